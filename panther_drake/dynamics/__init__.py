@@ -1,0 +1,1 @@
+"""Dynamics cores: the single-rigid-body model (3.8)."""

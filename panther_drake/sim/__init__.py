@@ -1,0 +1,1 @@
+"""Simulation: diagram builders, scenarios, terrain, metrics."""

@@ -1,0 +1,1 @@
+"""Drake LeafSystems wrapping the numerical cores."""

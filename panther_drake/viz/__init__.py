@@ -1,0 +1,1 @@
+"""Meshcat helpers and plots."""

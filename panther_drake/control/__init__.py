@@ -1,0 +1,1 @@
+"""Pure numerical control cores (numpy in, numpy out)."""

@@ -1,0 +1,102 @@
+"""Shared pieces of every simulation diagram: the plant, terrain, selectors, loggers."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, Meshcat, SceneGraph
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    ContactModel,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import JointIndex, ModelInstanceIndex
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, VectorLogSink
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+
+from panther_drake.sim.scenario import PlantConfig, TerrainBox
+from panther_drake.sim.terrain import add_ground, add_terrain_boxes
+
+
+def add_plant(builder: DiagramBuilder, config: PlantConfig) -> tuple[MultibodyPlant, SceneGraph]:
+    """A discrete MultibodyPlant with point contact and the configured approximation."""
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=config.time_step,
+            discrete_contact_approximation=config.contact_approximation,
+            contact_model="point",
+        ),
+        builder,
+    )
+    assert plant.get_contact_model() == ContactModel.kPoint
+    return plant, scene_graph
+
+
+def add_environment(plant: MultibodyPlant, config: PlantConfig,
+                    terrain: Sequence[TerrainBox]) -> None:
+    if config.ground:
+        add_ground(plant, config.ground_mu)
+    add_terrain_boxes(plant, list(terrain))
+
+
+def exclude_self_collisions(plant: MultibodyPlant, scene_graph: SceneGraph,
+                            model: ModelInstanceIndex) -> None:
+    """Filters contact between any two bodies of ``model`` (call after Finalize)."""
+    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(model)]
+    geometries = plant.CollectRegisteredGeometries(bodies)
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
+
+
+def joint_indices(plant: MultibodyPlant, model: ModelInstanceIndex,
+                  names: Sequence[str]) -> list[JointIndex]:
+    return [plant.GetJointByName(n, model).index() for n in names]
+
+
+def add_joint_state_selector(builder: DiagramBuilder, plant: MultibodyPlant,
+                             indices: Sequence[JointIndex]) -> MatrixGain:
+    """A MatrixGain turning the plant's full state into ``[q; v]`` of the named joints."""
+    S = plant.MakeStateSelectorMatrix(list(indices))
+    selector = builder.AddNamedSystem("joint_state_selector", MatrixGain(S))
+    builder.Connect(plant.get_state_output_port(), selector.get_input_port())
+    return selector
+
+
+def check_actuator_order(plant: MultibodyPlant, model: ModelInstanceIndex,
+                         names: Sequence[str]) -> None:
+    """The actuation input port follows actuator order; the controllers use ``names``."""
+    actuated = [plant.get_joint_actuator(i).joint().name()
+                for i in plant.GetJointActuatorIndices(model)]
+    if actuated != list(names):
+        raise RuntimeError(f"actuator order {actuated} differs from the joint order {list(names)}")
+
+
+def add_meshcat(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
+                meshcat: Meshcat) -> MeshcatVisualizer:
+    """Illustration geometry and ground-reaction-force arrows in Meshcat."""
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 64)
+    )
+    ContactVisualizer.AddToBuilder(
+        builder, plant, meshcat,
+        ContactVisualizerParams(publish_period=1 / 64, newtons_per_meter=60.0, radius=0.004,
+                                force_threshold=0.5),
+    )
+    return visualizer
+
+
+def effort_limits(plant: MultibodyPlant, model: ModelInstanceIndex) -> np.ndarray:
+    return np.array([plant.get_joint_actuator(i).effort_limit()
+                     for i in plant.GetJointActuatorIndices(model)])
+
+
+def add_logger(builder: DiagramBuilder, port, period: float, name: str) -> VectorLogSink:
+    """A periodic VectorLogSink on ``port``."""
+    logger = LogVectorOutput(port, builder, publish_period=period)
+    logger.set_name(name)
+    return logger

@@ -1,0 +1,94 @@
+"""Running a built diagram: simulate, record Meshcat, collect metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+
+from panther_drake.sim import metrics as metrics_mod
+from panther_drake.sim.panther_sim import PantherDiagram, make_panther_diagram
+from panther_drake.sim.scenario import PantherScenario
+
+
+def make_meshcat() -> Meshcat:
+    """A Meshcat server on a free local port (works headless; no browser needed)."""
+    return Meshcat()
+
+
+def simulate_panther(
+    scenario: PantherScenario | None = None,
+    meshcat: Meshcat | None = None,
+    record: str | Path | None = None,
+    realtime_rate: float = 0.0,
+) -> tuple[dict, PantherDiagram]:
+    """Builds and runs Panther's diagram; returns ``(metrics, handles)``.
+
+    Args:
+        scenario: the run (default: stand).
+        meshcat: draw live in this Meshcat; one is created when ``record`` is set.
+        record: write Meshcat's static HTML recording to this file.
+        realtime_rate: 0 runs as fast as possible, 1 paces to wall-clock time.
+    """
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_panther_diagram(scenario, meshcat=meshcat)
+    simulator = Simulator(handles.diagram)
+    simulator.set_target_realtime_rate(realtime_rate)
+    context = simulator.get_mutable_context()
+    handles.set_initial_state(context)
+    if meshcat is not None and record is not None:
+        meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
+    simulator.Initialize()
+    duration = handles.scenario.duration
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    if meshcat is not None and record is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        write_recording(meshcat, record)
+
+    log = handles.state_logger.FindLog(context)
+    times, states = log.sample_times(), log.data().T
+    nq = handles.plant.num_positions(handles.model)
+    torques = handles.torque_logger.FindLog(context).data().T
+    settle = handles.scenario.stand.start_time + handles.scenario.stand.rise_time
+    out = {"scenario": handles.scenario.name, "robot": "panther"}
+    out.update(metrics_mod.timing_metrics(duration, wall))
+    out.update(metrics_mod.floating_base_metrics(times, states[:, :nq], handles.nominal_height,
+                                                 settle_time=settle))
+    out.update(metrics_mod.torque_metrics(
+        torques, np.array([handles.plant.get_joint_actuator(i).effort_limit()
+                           for i in handles.plant.GetJointActuatorIndices(handles.model)])))
+    return out, handles
+
+
+def write_recording(meshcat: Meshcat, path: str | Path) -> Path:
+    """Writes Meshcat's current scene and recording as a self-contained HTML file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path
+
+
+def write_metrics(metrics: dict, path: str | Path) -> Path:
+    """Writes ``metrics`` as JSON (NaN and inf become null, so the file is valid JSON)."""
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, list | tuple):
+            return [clean(v) for v in x]
+        return x
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(clean(metrics), indent=2) + "\n")
+    return path

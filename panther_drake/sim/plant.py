@@ -77,8 +77,12 @@ def check_actuator_order(plant: MultibodyPlant, model: ModelInstanceIndex,
 
 
 def add_meshcat(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
-                meshcat: Meshcat) -> MeshcatVisualizer:
-    """Illustration geometry and ground-reaction-force arrows in Meshcat."""
+                meshcat: Meshcat, camera: Sequence[float] = (0.7, -1.0, 0.5),
+                target: Sequence[float] = (0.0, 0.0, 0.15)) -> MeshcatVisualizer:
+    """Illustration geometry and ground-reaction-force arrows (green) in Meshcat,
+    with the camera at ``camera`` looking at ``target`` (world, m)."""
+    meshcat.SetCameraPose(np.asarray(camera, dtype=float), np.asarray(target, dtype=float))
+    meshcat.SetProperty("/Grid", "visible", False)  # the ground is drawn instead
     visualizer = MeshcatVisualizer.AddToBuilder(
         builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 64)
     )

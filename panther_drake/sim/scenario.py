@@ -5,7 +5,6 @@ A scenario is plain data (``DESIGN.md``, principle 2).  Load one with
 :meth:`validate`, so bad values fail with one clear message.
 """
 
-from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
@@ -81,7 +80,7 @@ class PantherScenario:
     #: Period of the state and torque loggers (s).
     log_period: float = 5e-3
 
-    def validate(self) -> PantherScenario:
+    def validate(self) -> "PantherScenario":
         _positive(self, "duration", self.duration)
         _positive(self, "plant.time_step", self.plant.time_step)
         _positive(self, "log_period", self.log_period)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Box, HalfSpace, ProximityProperties
+from pydrake.geometry import Box, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 
@@ -12,6 +12,9 @@ from panther_drake.sim.scenario import TerrainBox
 #: Terrain is stiff next to the feet (combined in series with the foot's stiffness).
 TERRAIN_STIFFNESS = 1e7  # N/m, chosen
 TERRAIN_RELAXATION_TIME = 0.01  # s, chosen (SAP dissipation)
+GROUND_SIZE = 40.0  # m
+GROUND_THICKNESS = 1.0  # m
+GROUND_VISUAL_SIZE = 6.0  # m
 TERRAIN_COLOR = np.array([0.55, 0.6, 0.55, 1.0])
 
 
@@ -26,11 +29,17 @@ def _properties(mu: float) -> ProximityProperties:
 
 def add_ground(plant: MultibodyPlant, mu: float = 0.8) -> None:
     """Adds the flat ground z = 0 (collision half-space and a large visual box)."""
+    # A thick box rather than a HalfSpace: same point contact, and Drake warns
+    # that half spaces are unsupported for deformable contact.
     world = plant.world_body()
-    plant.RegisterCollisionGeometry(world, RigidTransform(), HalfSpace(), "ground",
-                                    _properties(mu))
-    plant.RegisterVisualGeometry(world, RigidTransform([0.0, 0.0, -0.005]), Box(10.0, 10.0, 0.01),
-                                 "ground_visual", np.array([0.8, 0.8, 0.78, 1.0]))
+    X_WG = RigidTransform([0.0, 0.0, -GROUND_THICKNESS / 2])
+    shape = Box(GROUND_SIZE, GROUND_SIZE, GROUND_THICKNESS)
+    plant.RegisterCollisionGeometry(world, X_WG, shape, "ground", _properties(mu))
+    # The visual top sits 1 mm low so that it does not z-fight Meshcat's grid.
+    plant.RegisterVisualGeometry(
+        world, RigidTransform([0.0, 0.0, -0.001 - GROUND_THICKNESS / 2]),
+        Box(GROUND_VISUAL_SIZE, GROUND_VISUAL_SIZE, GROUND_THICKNESS), "ground_visual",
+        np.array([0.8, 0.8, 0.78, 1.0]))
 
 
 def add_terrain_boxes(plant: MultibodyPlant, boxes: list[TerrainBox]) -> None:

@@ -1,0 +1,15 @@
+"""Speed benchmarks run by ``panther bench NAME``; each returns a JSON-able dict.
+
+Results measured on the project's reference machine are kept in
+``benchmarks/README.md`` at the top of the repository.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from panther_drake.benchmarks.stand import bench_stand
+
+BENCHMARKS: dict[str, Callable[..., dict]] = {
+    "stand": bench_stand,
+}

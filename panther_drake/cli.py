@@ -1,0 +1,155 @@
+"""The ``panther`` command line.
+
+::
+
+    panther sim stand --duration 3 --record stand.html --metrics stand.json
+    panther sim r1-stand --record r1.html
+    panther design gearbox --ratio 23.36 --json gearbox.json
+    panther bench stand --runs 5
+
+Expected errors (unknown scenario, bad YAML, out-of-range values) print one
+line ``panther: error: ...`` and exit with status 2; ``--debug`` shows the
+traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+
+class CliError(Exception):
+    """An error to report to the user in one line."""
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but usage errors are one line too."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CliError(f"{self.prog}: error: {message}")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    from panther_drake.sim.scenarios import SCENARIOS
+
+    parser = _Parser(prog="panther", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("sim", help="simulate a scenario on the full MultibodyPlant")
+    sim.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
+    sim.add_argument("--duration", type=_positive_float, help="simulated time (s)")
+    sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
+    sim.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
+    sim.add_argument("--meshcat", action="store_true",
+                     help="serve the scene live in Meshcat and run in real time")
+    sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
+
+    design = sub.add_parser("design", help="actuator design tools (Section 2.2)")
+    design_sub = design.add_subparsers(dest="what", required=True, parser_class=_Parser)
+    gearbox = design_sub.add_parser("gearbox", help="gear ratio, inertia, gear-teeth IP (2.8)")
+    gearbox.add_argument("--ratio", type=_positive_float, default=23.36,
+                         help="desired gear ratio (default 23.36, Section 2.2.2)")
+    gearbox.add_argument("--json", metavar="FILE", help="write the report as JSON")
+
+    bench = sub.add_parser("bench", help="speed benchmarks")
+    bench.add_argument("name", nargs="?", default="all", help="benchmark name or 'all'")
+    bench.add_argument("--runs", type=_positive_int, default=5, help="repetitions (median)")
+    bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    return parser
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from panther_drake.sim.run import write_metrics
+    from panther_drake.sim.scenarios import SCENARIOS, run_scenario
+
+    if args.scenario not in SCENARIOS:
+        raise CliError(f"unknown scenario {args.scenario!r}; choose one of {', '.join(SCENARIOS)}")
+    metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
+                           record=args.record, live=args.meshcat)
+    if args.metrics:
+        write_metrics(metrics, args.metrics)
+    keys = ("fell", "final_base_height_m", "max_tilt_rad", "realtime_factor")
+    print(", ".join(f"{k}={metrics[k]:.4g}" if isinstance(metrics[k], float) else
+                    f"{k}={metrics[k]}" for k in keys if k in metrics))
+    for label, path in (("recording", args.record), ("metrics", args.metrics)):
+        if path:
+            print(f"{label}: {Path(path).resolve()}")
+    return 0
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    from panther_drake.robots.actuator import gearbox_report
+
+    report = gearbox_report(args.ratio)
+    text = json.dumps(report, indent=2)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+    print(text)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from panther_drake.benchmarks import BENCHMARKS
+
+    names = list(BENCHMARKS) if args.name == "all" else [args.name]
+    unknown = [n for n in names if n not in BENCHMARKS]
+    if unknown:
+        raise CliError(f"unknown benchmark {unknown[0]!r}; choose one of "
+                       f"{', '.join(BENCHMARKS)} or 'all'")
+    results = {}
+    for name in names:
+        print(f"[bench] {name} ({args.runs} runs)", file=sys.stderr)
+        results[name] = BENCHMARKS[name](runs=args.runs)
+    text = json.dumps(results, indent=2)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+    print(text)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    try:
+        args = _build_parser().parse_args(argv)
+        handler = {"sim": _cmd_sim, "design": _cmd_design, "bench": _cmd_bench}[args.command]
+        return handler(args)
+    except (CliError, ValueError, OSError) as e:
+        if debug:
+            raise
+        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if not message.startswith("panther"):
+            message = f"panther: error: {message}"
+        print(message, file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""The named scenarios of ``panther sim NAME`` and how each one runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from panther_drake.sim.scenario import PantherScenario, ScenarioError, load_scenario
+
+
+@dataclass(frozen=True)
+class ScenarioEntry:
+    """A named scenario: its default data and the function that runs it."""
+
+    description: str
+    defaults: Callable[[], object]
+    run: Callable[..., tuple[dict, object]]
+
+
+def _run_panther(scenario, meshcat, record, realtime_rate):
+    from panther_drake.sim.run import simulate_panther
+
+    return simulate_panther(scenario, meshcat=meshcat, record=record,
+                            realtime_rate=realtime_rate)
+
+
+SCENARIOS: dict[str, ScenarioEntry] = {
+    "stand": ScenarioEntry(
+        "Panther drops from 5 cm in a crouch, stands up to its nominal height and holds it",
+        PantherScenario, _run_panther),
+}
+
+
+def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
+                 record: str | Path | None = None, live: bool = False) -> dict:
+    """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns metrics.
+
+    Raises:
+        ScenarioError: unknown name, bad config file or bad values.
+    """
+    if name not in SCENARIOS:
+        raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
+    entry = SCENARIOS[name]
+    scenario = load_scenario(type(entry.defaults()), config, defaults=entry.defaults())
+    if duration is not None:
+        scenario = dataclasses.replace(scenario, duration=duration).validate()
+    meshcat = None
+    if live:
+        from panther_drake.sim.run import make_meshcat
+
+        meshcat = make_meshcat()
+        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+    metrics, _ = entry.run(scenario, meshcat=meshcat, record=record,
+                           realtime_rate=1.0 if live else 0.0)
+    return metrics

@@ -62,12 +62,13 @@ def test_lengths_and_axes(panther):
         h = position(hip[n])
         assert np.linalg.norm(knee - h) == pytest.approx(0.14, abs=1e-12)  # thigh
         assert np.linalg.norm(foot - knee) == pytest.approx(0.14, abs=1e-12)  # shank
-        axes = [plant.GetJointByName(f"{n}_{j}", model).revolute_axis() for j in JOINT_NAMES_PER_LEG]
+        axes = [plant.GetJointByName(f"{n}_{j}", model).revolute_axis()
+                for j in JOINT_NAMES_PER_LEG]
         np.testing.assert_allclose(axes, [[1, 0, 0], [0, 1, 0], [0, 1, 0]], atol=1e-15)
 
 
 def test_limits_and_reflected_inertia(panther):
-    plant, model, context = panther
+    plant, model, _ = panther
     for n in LEG_NAMES:
         for j in JOINT_NAMES_PER_LEG:
             joint = plant.GetJointByName(f"{n}_{j}", model)
@@ -119,7 +120,8 @@ def test_composite_inertia_is_valid_and_close_to_table(panther):
     # The base link alone is a valid body at least body_width wide.
     b = np.diag(PARAMS.base_inertia())
     assert b[0] + b[2] - b[1] >= 2 * PARAMS.base_mass * PARAMS.body_width**2 / 12 - 1e-12
-    assert SpatialInertia(PARAMS.base_mass, np.zeros(3), base.default_unit_inertia()).IsPhysicallyValid()
+    unit = base.default_unit_inertia()
+    assert SpatialInertia(PARAMS.base_mass, np.zeros(3), unit).IsPhysicallyValid()
 
 
 def test_composite_inertia_is_the_closest_valid_one():

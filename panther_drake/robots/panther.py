@@ -171,7 +171,7 @@ class PantherParams:
         out = []
         for name in LEG_NAMES:
             _, sy = LEG_SIGNS[name]
-            abad_com = self.abad_position(name) + [0.0, sy * self.abad_offset / 2, 0.0]
+            abad_com = self.abad_position(name) + np.array([0.0, sy * self.abad_offset / 2, 0.0])
             out.append((self.abad_link_mass, abad_com, self.abad_link_inertia()))
             hip = self.hip_position(name)
             knee = hip + np.array([knee_x, 0.0, knee_z])

@@ -53,7 +53,7 @@ def foot_jacobian(q: np.ndarray, leg_name: str, params: PantherParams) -> np.nda
     _check_leg(leg_name)
     q = _check_q(q)
     _, sy = LEG_SIGNS[leg_name]
-    x_s, z_s = leg.foot_position(q[1:], params.thigh_length, params.shank_length)
+    _, z_s = leg.foot_position(q[1:], params.thigh_length, params.shank_length)
     J_s = leg.foot_jacobian(q[1:], params.thigh_length, params.shank_length)
     Rx = _rot_x(q[0])
     # d Rx / d q_abad = Rx hat(e_x).

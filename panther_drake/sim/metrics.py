@@ -57,6 +57,32 @@ def floating_base_metrics(
     }
 
 
+def planar_metrics(times: np.ndarray, x: np.ndarray, z: np.ndarray, pitch: np.ndarray,
+                   nominal_height: float, settle_time: float,
+                   fall_height_fraction: float = 0.5, fall_tilt: float = 0.8) -> dict:
+    """Metrics of a planar (boom) run: base x, z (m) and pitch (rad) per sample.
+
+    The same fall rules as :func:`floating_base_metrics`; the tilt is ``|pitch|``.
+    """
+    if not (times.size == x.size == z.size == pitch.size) or times.size == 0:
+        raise ValueError("planar_metrics: signals do not match")
+    held = times >= settle_time
+    if not np.any(held):
+        held = np.ones_like(times, dtype=bool)
+    tilt = np.abs(pitch)
+    finite = np.all(np.isfinite(x)) and np.all(np.isfinite(z)) and np.all(np.isfinite(pitch))
+    fell = bool(np.any(z[held] < fall_height_fraction * nominal_height)
+                or np.any(tilt[held] > fall_tilt) or not finite)
+    return {
+        "fell": fell,
+        "final_base_height_m": float(z[-1]),
+        "nominal_height_m": float(nominal_height),
+        "final_height_error_m": float(z[-1] - nominal_height),
+        "max_tilt_rad": float(np.max(tilt[held])),
+        "final_base_x_m": float(x[-1]),
+    }
+
+
 def timing_metrics(sim_time: float, wall_time: float) -> dict:
     return {
         "sim_time_s": float(sim_time),

@@ -1,4 +1,4 @@
-"""``make_panther_diagram``: Panther's MultibodyPlant, terrain, stand controller, Meshcat, loggers."""
+"""``make_panther_diagram``: Panther's plant, terrain, stand controller, Meshcat, loggers."""
 
 from __future__ import annotations
 
@@ -145,7 +145,8 @@ def make_panther_diagram(
     builder.Connect(selector.get_output_port(), controller.GetInputPort("joint_state"))
     builder.Connect(reference.get_output_port(), controller.GetInputPort("desired_state"))
     builder.Connect(feedforward.get_output_port(), controller.GetInputPort("feedforward_torque"))
-    builder.Connect(controller.GetOutputPort("joint_torques"), plant.get_actuation_input_port(model))
+    builder.Connect(controller.GetOutputPort("joint_torques"),
+                    plant.get_actuation_input_port(model))
 
     state_logger = plant_util.add_logger(builder, plant.get_state_output_port(model),
                                          scenario.log_period, "state_logger")

@@ -5,7 +5,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, Meshcat, SceneGraph
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    SceneGraph,
+)
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     ContactModel,
@@ -15,8 +22,6 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, VectorLogSink
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
-from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 
 from panther_drake.sim.scenario import PlantConfig, TerrainBox
 from panther_drake.sim.terrain import add_ground, add_terrain_boxes

@@ -13,12 +13,45 @@ from pydrake.systems.analysis import Simulator
 
 from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim.panther_sim import PantherDiagram, make_panther_diagram
-from panther_drake.sim.scenario import PantherScenario
+from panther_drake.sim.planar_sim import PlanarDiagram, make_planar_diagram
+from panther_drake.sim.scenario import PantherScenario, PlanarScenario
 
 
 def make_meshcat() -> Meshcat:
     """A Meshcat server on a free local port (works headless; no browser needed)."""
     return Meshcat()
+
+
+def _simulate(handles, meshcat: Meshcat | None, record: str | Path | None,
+              realtime_rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Runs a built diagram for its scenario's duration.
+
+    Returns ``(times, model_states, joint_torques, wall_time_s)`` from the loggers.
+    """
+    simulator = Simulator(handles.diagram)
+    simulator.set_target_realtime_rate(realtime_rate)
+    context = simulator.get_mutable_context()
+    handles.set_initial_state(context)
+    recording = meshcat is not None and record is not None
+    if recording:
+        meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(handles.scenario.duration)
+    wall = time.perf_counter() - start
+    if recording:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        write_recording(meshcat, record)
+    log = handles.state_logger.FindLog(context)
+    torques = handles.torque_logger.FindLog(context).data().T
+    return log.sample_times(), log.data().T, torques, wall
+
+
+def _limits(handles) -> np.ndarray:
+    plant = handles.plant
+    return np.array([plant.get_joint_actuator(i).effort_limit()
+                     for i in plant.GetJointActuatorIndices(handles.model)])
 
 
 def simulate_panther(
@@ -38,34 +71,45 @@ def simulate_panther(
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
     handles = make_panther_diagram(scenario, meshcat=meshcat)
-    simulator = Simulator(handles.diagram)
-    simulator.set_target_realtime_rate(realtime_rate)
-    context = simulator.get_mutable_context()
-    handles.set_initial_state(context)
-    if meshcat is not None and record is not None:
-        meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
-    simulator.Initialize()
-    duration = handles.scenario.duration
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
-    if meshcat is not None and record is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        write_recording(meshcat, record)
-
-    log = handles.state_logger.FindLog(context)
-    times, states = log.sample_times(), log.data().T
+    times, states, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
     nq = handles.plant.num_positions(handles.model)
-    torques = handles.torque_logger.FindLog(context).data().T
     settle = handles.scenario.stand.start_time + handles.scenario.stand.rise_time
     out = {"scenario": handles.scenario.name, "robot": "panther"}
-    out.update(metrics_mod.timing_metrics(duration, wall))
+    out.update(metrics_mod.timing_metrics(handles.scenario.duration, wall))
     out.update(metrics_mod.floating_base_metrics(times, states[:, :nq], handles.nominal_height,
                                                  settle_time=settle))
-    out.update(metrics_mod.torque_metrics(
-        torques, np.array([handles.plant.get_joint_actuator(i).effort_limit()
-                           for i in handles.plant.GetJointActuatorIndices(handles.model)])))
+    out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
+    return out, handles
+
+
+def simulate_planar(
+    scenario: PlanarScenario | None = None,
+    meshcat: Meshcat | None = None,
+    record: str | Path | None = None,
+    realtime_rate: float = 0.0,
+) -> tuple[dict, PlanarDiagram]:
+    """Builds and runs an R1 or R2 diagram; returns ``(metrics, handles)`` (see
+    :func:`simulate_panther` for the arguments)."""
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_planar_diagram(scenario, meshcat=meshcat)
+    times, states, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
+    plant, model = handles.plant, handles.model
+    nq = plant.num_positions(model)
+
+    def column(name):
+        return states[:, plant.GetJointByName(name, model).position_start()
+                      - plant.GetJointByName("x", model).position_start()]
+
+    pitch = column("pitch") if handles.scenario.robot == "r2" else np.zeros_like(times)
+    settle = handles.scenario.stand.start_time + handles.scenario.stand.rise_time
+    out = {"scenario": handles.scenario.name, "robot": handles.scenario.robot,
+           "mass_kg": handles.params.total_mass}
+    out.update(metrics_mod.timing_metrics(handles.scenario.duration, wall))
+    out.update(metrics_mod.planar_metrics(times, column("x"), column("z"), pitch,
+                                          handles.nominal_height, settle_time=settle))
+    out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
+    assert states.shape[1] == 2 * nq
     return out, handles
 
 

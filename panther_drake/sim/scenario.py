@@ -156,3 +156,44 @@ def load_scenario(schema: type[T], filename: str | Path | None = None,
             raise ScenarioError(f"{path}: {first}") from e
     validate = getattr(scenario, "validate", None)
     return validate() if validate is not None else scenario
+
+
+@dataclass
+class PlanarScenario:
+    """A run of the planar robots R1 (``robot: r1``) or R2 (``robot: r2``) on their boom."""
+
+    name: str = "r1-stand"
+    robot: str = "r1"
+    #: Total mass override (kg); None keeps the robot's default (R1 0.91, R2 2.56).
+    mass: float | None = None
+    duration: float = 2.0
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    drop_height: float = 0.05
+    crouch_leg_length: float = 0.13
+    #: Target hip height above the ground (m), chosen like Panther's stance.
+    stand_height: float = 0.20
+    stand: StandConfig = field(default_factory=StandConfig)
+    terrain: list[TerrainBox] = field(default_factory=list)
+    log_period: float = 5e-3
+
+    def validate(self) -> "PlanarScenario":
+        if self.robot not in ("r1", "r2"):
+            raise ScenarioError(f"scenario {self.name!r}: robot must be 'r1' or 'r2', "
+                                f"got {self.robot!r}")
+        if self.mass is not None:
+            _positive(self, "mass", self.mass)
+        _positive(self, "duration", self.duration)
+        _positive(self, "plant.time_step", self.plant.time_step)
+        _positive(self, "log_period", self.log_period)
+        _positive(self, "crouch_leg_length", self.crouch_leg_length)
+        _positive(self, "stand_height", self.stand_height)
+        _positive(self, "stand.rise_time", self.stand.rise_time)
+        _nonnegative(self, "drop_height", self.drop_height)
+        _nonnegative(self, "stand.start_time", self.stand.start_time)
+        _nonnegative(self, "stand.kp", self.stand.kp)
+        _nonnegative(self, "stand.kd", self.stand.kd)
+        for box in self.terrain:
+            _vector(self, f"terrain[{box.name}].size", box.size, 3)
+            _vector(self, f"terrain[{box.name}].position", box.position, 3)
+            _vector(self, f"terrain[{box.name}].rpy", box.rpy, 3)
+        return self

@@ -8,7 +8,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from panther_drake.sim.scenario import PantherScenario, ScenarioError, load_scenario
+from panther_drake.sim.scenario import (
+    PantherScenario,
+    PlanarScenario,
+    ScenarioError,
+    load_scenario,
+)
 
 
 @dataclass(frozen=True)
@@ -27,10 +32,23 @@ def _run_panther(scenario, meshcat, record, realtime_rate):
                             realtime_rate=realtime_rate)
 
 
+def _run_planar(scenario, meshcat, record, realtime_rate):
+    from panther_drake.sim.run import simulate_planar
+
+    return simulate_planar(scenario, meshcat=meshcat, record=record,
+                           realtime_rate=realtime_rate)
+
+
 SCENARIOS: dict[str, ScenarioEntry] = {
     "stand": ScenarioEntry(
         "Panther drops from 5 cm in a crouch, stands up to its nominal height and holds it",
         PantherScenario, _run_panther),
+    "r1-stand": ScenarioEntry(
+        "R1 (one leg on a boom) drops in a crouch and stands to a 0.20 m hip height",
+        lambda: PlanarScenario(name="r1-stand", robot="r1"), _run_planar),
+    "r2-stand": ScenarioEntry(
+        "R2 (two legs, torso pitch, on a boom) drops in a crouch and stands",
+        lambda: PlanarScenario(name="r2-stand", robot="r2"), _run_planar),
 }
 
 

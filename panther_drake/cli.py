@@ -15,11 +15,18 @@ traceback instead.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+#: Modules that add their own subcommands (``panther study``, ``panther plan``):
+#: each has ``add_parser(subparsers)``, which adds one subcommand whose parser
+#: calls ``set_defaults(handler=fn)`` with ``fn(args) -> int``, and may raise
+#: :class:`CliError` or ValueError for a one-line error.
+PLUGIN_MODULES: tuple[str, ...] = ()
 
 
 class CliError(Exception):
@@ -80,6 +87,12 @@ def _build_parser() -> argparse.ArgumentParser:
     bench.add_argument("name", nargs="?", default="all", help="benchmark name or 'all'")
     bench.add_argument("--runs", type=_positive_int, default=5, help="repetitions (median)")
     bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
+
+    sim.set_defaults(handler=_cmd_sim)
+    gearbox.set_defaults(handler=_cmd_design)
+    bench.set_defaults(handler=_cmd_bench)
+    for module_name in PLUGIN_MODULES:
+        importlib.import_module(module_name).add_parser(sub)
     return parser
 
 
@@ -137,8 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in argv
     try:
         args = _build_parser().parse_args(argv)
-        handler = {"sim": _cmd_sim, "design": _cmd_design, "bench": _cmd_bench}[args.command]
-        return handler(args)
+        return args.handler(args)
     except (CliError, ValueError, OSError) as e:
         if debug:
             raise

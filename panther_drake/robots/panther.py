@@ -20,8 +20,9 @@ stance is fixed by their masses and geometry, and the base link's principal
 moments ``b`` minimise ``|| composite(b) - I_table ||_F`` subject to being the
 inertia of a body at least as wide as the real one (``bx + bz - by >=
 2 m_base w^2 / 12``, the ``2 sum(m y^2)`` of a uniform slab of width ``w``).
-The solution moves each diagonal entry by about 0.004 kg m^2 (see
-:meth:`PantherParams.composite_inertia` and the printout of
+The solution, diag of the composite = (0.0339, 0.1041, 0.0829)
+with Ixz = -0.0011 from the backward knees, moves each diagonal entry by
+0.0079 kg m^2 (see :meth:`PantherParams.composite_inertia` and the printout of
 ``python -m panther_drake.robots.write_models``); the MPC's single-rigid-body
 model may keep Table 2.1's values, a realistic model mismatch.
 """

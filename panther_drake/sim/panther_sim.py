@@ -49,6 +49,8 @@ class PantherDiagram:
     q0_joints: np.ndarray
     X_WB0: RigidTransform
     nominal_height: float
+    #: After a run: ``{"t", "state", "torque"}`` arrays from the loggers.
+    logs: dict | None = None
 
     def set_initial_state(self, context: Context) -> None:
         """Writes the scenario's initial base pose and crouch into ``context``."""

@@ -37,6 +37,8 @@ class PlanarDiagram:
     #: Initial generalized positions, named.
     q0: dict[str, float]
     nominal_height: float
+    #: After a run: ``{"t", "state", "torque"}`` arrays from the loggers.
+    logs: dict | None = None
 
     def set_initial_state(self, context: Context) -> None:
         plant_context = self.plant.GetMyMutableContextFromRoot(context)

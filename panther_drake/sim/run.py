@@ -26,7 +26,8 @@ def _simulate(handles, meshcat: Meshcat | None, record: str | Path | None,
               realtime_rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Runs a built diagram for its scenario's duration.
 
-    Returns ``(times, model_states, joint_torques, wall_time_s)`` from the loggers.
+    Returns ``(times, model_states, joint_torques, wall_time_s)`` from the loggers
+    and keeps the same arrays in ``handles.logs``.
     """
     simulator = Simulator(handles.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
@@ -45,6 +46,7 @@ def _simulate(handles, meshcat: Meshcat | None, record: str | Path | None,
         write_recording(meshcat, record)
     log = handles.state_logger.FindLog(context)
     torques = handles.torque_logger.FindLog(context).data().T
+    handles.logs = {"t": log.sample_times(), "state": log.data().T, "torque": torques}
     return log.sample_times(), log.data().T, torques, wall
 
 

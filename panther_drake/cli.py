@@ -102,8 +102,15 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
     if args.scenario not in SCENARIOS:
         raise CliError(f"unknown scenario {args.scenario!r}; choose one of {', '.join(SCENARIOS)}")
+    meshcat = None
+    if args.meshcat:
+        from panther_drake.sim.run import make_meshcat
+
+        meshcat = make_meshcat()
+        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
-                           record=args.record, live=args.meshcat)
+                           record=args.record, meshcat=meshcat,
+                           realtime_rate=1.0 if args.meshcat else 0.0)
     if args.metrics:
         write_metrics(metrics, args.metrics)
     keys = ("fell", "final_base_height_m", "max_tilt_rad", "realtime_factor")
@@ -112,6 +119,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     for label, path in (("recording", args.record), ("metrics", args.metrics)):
         if path:
             print(f"{label}: {Path(path).resolve()}")
+    if meshcat is not None and sys.stdin.isatty():
+        input("The scene stays up in Meshcat; press Enter to exit. ")
     return 0
 
 

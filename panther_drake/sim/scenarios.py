@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,8 +52,13 @@ SCENARIOS: dict[str, ScenarioEntry] = {
 
 
 def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
-                 record: str | Path | None = None, live: bool = False) -> dict:
+                 record: str | Path | None = None, meshcat=None,
+                 realtime_rate: float = 0.0) -> dict:
     """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns metrics.
+
+    Args:
+        meshcat: a live Meshcat to draw in (a recording makes its own when None).
+        realtime_rate: 0 runs as fast as possible; 1 paces the run to the wall clock.
 
     Raises:
         ScenarioError: unknown name, bad config file or bad values.
@@ -65,12 +69,6 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
     scenario = load_scenario(type(entry.defaults()), config, defaults=entry.defaults())
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration).validate()
-    meshcat = None
-    if live:
-        from panther_drake.sim.run import make_meshcat
-
-        meshcat = make_meshcat()
-        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     metrics, _ = entry.run(scenario, meshcat=meshcat, record=record,
-                           realtime_rate=1.0 if live else 0.0)
+                           realtime_rate=realtime_rate)
     return metrics

@@ -10,8 +10,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource, VectorLogSink
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.primitives import VectorLogSink
 
 from panther_drake.control.joint_pd import stance_feedforward
 from panther_drake.robots import leg, panther_kinematics
@@ -23,7 +22,7 @@ from panther_drake.robots.panther import (
 )
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PantherScenario
-from panther_drake.systems.joint_pd import JointPdController
+from panther_drake.sim.stand import add_stand_controller
 
 #: Joint names in the controllers' order: leg-major FL, FR, HL, HR; ABAD, HIP, KNEE.
 JOINT_NAMES: tuple[str, ...] = tuple(
@@ -78,24 +77,6 @@ def standing_feedforward(params: PantherParams, q_joints: np.ndarray) -> np.ndar
     return stance_feedforward(jacobians, [weight] * 4)
 
 
-def stand_trajectories(params: PantherParams, scenario: PantherScenario, q_start: np.ndarray,
-                       q_goal: np.ndarray) -> tuple[PiecewisePolynomial, PiecewisePolynomial]:
-    """Desired joint positions (hold, cubic rise, hold) and the matching feed-forward."""
-    t0 = scenario.stand.start_time
-    t1 = t0 + scenario.stand.rise_time
-    t_end = max(scenario.duration, t1) + 1.0
-    breaks = [0.0, max(t0, 1e-6), t1, t_end]
-    zeros = np.zeros((12, 4))
-    q_traj = PiecewisePolynomial.CubicHermite(
-        breaks, np.column_stack([q_start, q_start, q_goal, q_goal]), zeros
-    )
-    ff_start, ff_goal = (standing_feedforward(params, q) for q in (q_start, q_goal))
-    ff_traj = PiecewisePolynomial.CubicHermite(
-        breaks, np.column_stack([ff_start, ff_start, ff_goal, ff_goal]), zeros
-    )
-    return q_traj, ff_traj
-
-
 def make_panther_diagram(
     scenario: PantherScenario | None = None,
     meshcat: Meshcat | None = None,
@@ -132,23 +113,9 @@ def make_panther_diagram(
     q_crouch = crouch_joint_angles(params, scenario.crouch_leg_length)
     q_stand = crouch_joint_angles(params, nominal_height - params.foot_radius)
 
-    selector = plant_util.add_joint_state_selector(
-        builder, plant, plant_util.joint_indices(plant, model, JOINT_NAMES)
-    )
-    controller = builder.AddNamedSystem(
-        "stand_controller",
-        JointPdController(scenario.stand.kp, scenario.stand.kd,
-                          plant_util.effort_limits(plant, model)),
-    )
-    q_traj, ff_traj = stand_trajectories(params, scenario, q_crouch, q_stand)
-    reference = builder.AddNamedSystem("stand_reference",
-                                       TrajectorySource(q_traj, output_derivative_order=1))
-    feedforward = builder.AddNamedSystem("stand_feedforward", TrajectorySource(ff_traj))
-    builder.Connect(selector.get_output_port(), controller.GetInputPort("joint_state"))
-    builder.Connect(reference.get_output_port(), controller.GetInputPort("desired_state"))
-    builder.Connect(feedforward.get_output_port(), controller.GetInputPort("feedforward_torque"))
-    builder.Connect(controller.GetOutputPort("joint_torques"),
-                    plant.get_actuation_input_port(model))
+    controller = add_stand_controller(
+        builder, plant, model, JOINT_NAMES, scenario.stand, scenario.duration, q_crouch, q_stand,
+        standing_feedforward(params, q_crouch), standing_feedforward(params, q_stand))
 
     state_logger = plant_util.add_logger(builder, plant.get_state_output_port(model),
                                          scenario.log_period, "state_logger")

@@ -9,14 +9,13 @@ from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource, VectorLogSink
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.primitives import VectorLogSink
 
 from panther_drake.control.joint_pd import stance_feedforward
 from panther_drake.robots import biped_r2, hopper_r1, leg
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PlanarScenario
-from panther_drake.systems.joint_pd import JointPdController
+from panther_drake.sim.stand import add_stand_controller
 
 GRAVITY = 9.81  # m/s^2
 
@@ -95,30 +94,9 @@ def make_planar_diagram(scenario: PlanarScenario | None = None,
                                        params.shank_length) for i in range(legs)]
         return stance_feedforward(jacobians, [weight] * legs)
 
-    t0 = scenario.stand.start_time
-    t1 = t0 + scenario.stand.rise_time
-    breaks = [0.0, max(t0, 1e-6), t1, max(scenario.duration, t1) + 1.0]
-    zeros = np.zeros((2 * legs, 4))
-    q_traj = PiecewisePolynomial.CubicHermite(
-        breaks, np.column_stack([q_crouch, q_crouch, q_stand, q_stand]), zeros)
-    ff_traj = PiecewisePolynomial.CubicHermite(
-        breaks, np.column_stack([feedforward(q_crouch), feedforward(q_crouch),
-                                 feedforward(q_stand), feedforward(q_stand)]), zeros)
-
-    selector = plant_util.add_joint_state_selector(
-        builder, plant, plant_util.joint_indices(plant, model, actuated))
-    controller = builder.AddNamedSystem(
-        "stand_controller",
-        JointPdController(scenario.stand.kp, scenario.stand.kd,
-                          plant_util.effort_limits(plant, model)))
-    reference = builder.AddNamedSystem("stand_reference",
-                                       TrajectorySource(q_traj, output_derivative_order=1))
-    ff_source = builder.AddNamedSystem("stand_feedforward", TrajectorySource(ff_traj))
-    builder.Connect(selector.get_output_port(), controller.GetInputPort("joint_state"))
-    builder.Connect(reference.get_output_port(), controller.GetInputPort("desired_state"))
-    builder.Connect(ff_source.get_output_port(), controller.GetInputPort("feedforward_torque"))
-    builder.Connect(controller.GetOutputPort("joint_torques"),
-                    plant.get_actuation_input_port(model))
+    controller = add_stand_controller(
+        builder, plant, model, actuated, scenario.stand, scenario.duration, q_crouch, q_stand,
+        feedforward(q_crouch), feedforward(q_stand))
     state_logger = plant_util.add_logger(builder, plant.get_state_output_port(model),
                                          scenario.log_period, "state_logger")
     torque_logger = plant_util.add_logger(builder, controller.GetOutputPort("joint_torques"),

@@ -26,7 +26,7 @@ from pathlib import Path
 #: each has ``add_parser(subparsers)``, which adds one subcommand whose parser
 #: calls ``set_defaults(handler=fn)`` with ``fn(args) -> int``, and may raise
 #: :class:`CliError` or ValueError for a one-line error.
-PLUGIN_MODULES: tuple[str, ...] = ("panther_drake.planning.cli",)
+PLUGIN_MODULES: tuple[str, ...] = ("panther_drake.planning.cli", "panther_drake.studies.cli")
 
 
 class CliError(Exception):

@@ -1,0 +1,96 @@
+"""``panther bench mpc``: the full RF-MPC step (linearize + assemble + solve).
+
+The MPC problems are recorded from a real trot rollout (the ``trot`` study:
+Table B.1, Sim. TrotWalk, SRB model at 1 ms, MPC at 100 Hz), for horizons
+N = 6 and N = 10, and each recorded step is then re-solved by every QP back
+end; the median and 95th percentile of the wall time of
+:meth:`~panther_drake.control.rf_mpc.RfMpc.solve` are reported, with the
+largest force difference to the default back end (daqp) as a sanity check.
+Wall time is inflated on a loaded machine; the thread CPU time
+(``time.thread_time``) is reported beside it.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+
+import numpy as np
+
+from panther_drake.control.gait import GaitSchedule
+from panther_drake.control.qp import QP_SOLVERS
+from panther_drake.control.rf_mpc import RfMpc, table_b1
+from panther_drake.dynamics.srb import SrbParams
+from panther_drake.reference.trot import TrotReference
+from panther_drake.sim.srb_runner import SrbRunConfig, nominal_feet, run_srb
+from panther_drake.studies.common import rest_state
+
+__all__ = ["bench_mpc", "record_trot_problems"]
+
+
+class _Recorder:
+    """Wraps an MPC and records every (x, u_op, reference) it is asked to solve."""
+
+    def __init__(self, mpc: RfMpc) -> None:
+        self.mpc = mpc
+        self.config = mpc.config
+        self.calls: list = []
+
+    def solve(self, x, u_op, ref, previous=None):
+        self.calls.append((x.copy(), np.asarray(u_op).copy(), ref))
+        return self.mpc.solve(x, u_op, ref, previous)
+
+
+def record_trot_problems(horizon: int, steps: int = 500) -> list:
+    """MPC problems of a trot rollout (``steps`` MPC ticks at 100 Hz)."""
+    prm = SrbParams.panther()
+    p0 = np.array([0.0, 0.0, 0.2])
+    rec = _Recorder(RfMpc(table_b1("trot", horizon=horizon), prm))  # Table B.1, Sim. TrotWalk
+    log = run_srb(rec, TrotReference(p0=tuple(p0)), GaitSchedule.trot(), rest_state(p0),
+                  nominal_feet(p0), prm, SrbRunConfig(t_final=steps / 100.0))
+    if log.fell:
+        raise RuntimeError("bench mpc: the trot rollout fell; the benchmark is invalid")
+    return rec.calls[:steps]
+
+
+def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 10)) -> dict:
+    """Times :meth:`RfMpc.solve` per back end on recorded trot problems.
+
+    ``runs`` passes over the ``steps`` recorded problems; statistics are over
+    all ``runs * steps`` solves.
+    """
+    prm = SrbParams.panther()
+    results: dict = {"steps": steps, "runs": runs, "machine": platform.machine(),
+                     "python": platform.python_version()}
+    for N in horizons:
+        problems = record_trot_problems(N, steps)
+        plans = {}
+        for solver in QP_SOLVERS:
+            mpc = RfMpc(table_b1("trot", horizon=N, solver=solver), prm)
+            times, cpu, qp_times, fails, us = [], [], [], 0, []
+            for _ in range(runs):
+                prev = None
+                for x, u_op, ref in problems:
+                    c0, t0 = time.thread_time(), time.perf_counter()
+                    sol = mpc.solve(x, u_op, ref, prev)
+                    times.append(time.perf_counter() - t0)
+                    cpu.append(time.thread_time() - c0)
+                    qp_times.append(sol.qp_time)
+                    fails += not sol.success
+                    us.append(sol.u)
+                    prev = sol
+            plans[solver] = np.array(us)
+            results[f"N{N}_{solver}"] = {
+                "step_median_ms": float(np.median(times) * 1e3),
+                "step_p95_ms": float(np.percentile(times, 95) * 1e3),
+                "step_cpu_median_ms": float(np.median(cpu) * 1e3),
+                "step_cpu_p95_ms": float(np.percentile(cpu, 95) * 1e3),
+                "qp_median_ms": float(np.median(qp_times) * 1e3),
+                "failures": int(fails),
+                "qp_vars_median": int(np.median([3 * ref.contact.sum() for _, _, ref in
+                                                 problems])),
+            }
+        for solver in QP_SOLVERS:
+            results[f"N{N}_{solver}"]["max_force_diff_to_daqp_N"] = float(
+                np.abs(plans[solver] - plans["daqp"]).max())
+    return results

@@ -1,0 +1,75 @@
+"""The SRB simulation studies of Chapter 3, each run by ``panther study NAME``.
+
+Every study returns a metrics dict (what a user and a test judge it by) and
+can write a PNG reproducing its thesis figure; see :data:`STUDIES`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["STUDIES", "run_study"]
+
+
+def _singularity(fast: bool, plot: str | Path | None) -> dict:
+    from panther_drake.studies import singularity
+
+    m = singularity.run(fast=fast)
+    if plot:
+        singularity.plot(m, plot)
+    return m
+
+
+def _trot(fast: bool, plot: str | Path | None) -> dict:
+    from panther_drake.studies import trot
+
+    m, log = trot.run(fast=fast)
+    if plot:
+        trot.plot(log, plot)
+    return m
+
+
+def _bound(fast: bool, plot: str | Path | None) -> dict:
+    from panther_drake.studies import bound
+
+    m, log = bound.run(fast=fast)
+    if plot:
+        bound.plot(log, plot)
+    return m
+
+
+def _linearization(fast: bool, plot: str | Path | None) -> dict:
+    from panther_drake.studies import linearization
+
+    m, logs = linearization.run(fast=fast)
+    if plot:
+        linearization.plot(logs, plot)
+    return m
+
+
+def _twist_jump(fast: bool, plot: str | Path | None) -> dict:
+    from panther_drake.studies import twist_jump
+
+    m, data = twist_jump.run(fast=fast)
+    if plot:
+        twist_jump.plot(data, plot)
+    return m
+
+
+#: name -> (function(fast, plot_path) -> metrics, one-line description)
+STUDIES: dict[str, tuple[Callable[[bool, str | Path | None], dict], str]] = {
+    "singularity": (_singularity, "pose control near the Euler-angle singularity (Fig. 3.1)"),
+    "trot": (_trot, "walking trot to 0.5 m/s (Fig. 3.3)"),
+    "bound": (_bound, "bounding to 2.5 m/s, periodic orbit (Fig. 3.4)"),
+    "linearization": (_linearization, "scheme 1 vs 2 under a 27 N push (Fig. 3.6)"),
+    "twist-jump": (_twist_jump, "backflip with a twist off a 45 deg slope (Fig. 3.5); "
+                   "runs an IPOPT TO first (minutes)"),
+}
+
+
+def run_study(name: str, fast: bool = False, plot: str | Path | None = None) -> dict:
+    """Run study ``name``; writes the PNG to ``plot`` if given; returns the metrics."""
+    if name not in STUDIES:
+        raise ValueError(f"unknown study {name!r}; choose one of {', '.join(STUDIES)}")
+    return STUDIES[name][0](fast, plot)

@@ -1,0 +1,117 @@
+"""Momentum-residual contact observer (2.18), generic over n joints (Section 2.4.3).
+
+The residual of the thesis (2.18) for joints with diagonal inertia ``I`` (kg m^2)::
+
+    r_k = K_I [ I qdot_k - p_0 - sum_{i=1}^{k} (tau_i + r_{i-1}) dt ],   r_0 = 0
+
+with ``qdot`` the joint velocities (rad/s), ``tau`` the commanded joint torques (N m),
+``K_I`` a diagonal gain (1/s) and ``dt`` the sample period (s).  It is a first-order
+estimate (time constant ``1 / K_I``) of the external joint torque (N m) that the commanded
+torque does not explain.  ``p_0 = I qdot_0`` is the momentum at the start (the thesis
+starts at rest, ``p_0 = 0``).  Contact is declared on a joint when ``|r| > r_th``.
+
+For Panther the thesis uses the four knees (``n = 4``); for R1 its one knee.  The core is
+pure numpy: :func:`observer_step` maps ``(state, qdot, tau)`` to the new state, so a
+``LeafSystem`` can keep the state in its discrete state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MomentumObserver:
+    """Constants of (2.18) for ``n`` joints.
+
+    Attributes:
+        inertia: ``I^kn`` diagonal, one entry per joint (kg m^2).
+        gain: ``K_I`` diagonal (1/s).
+        threshold: ``r_th`` (N m), scalar or per joint.
+        dt: sample period (s).
+    """
+
+    inertia: tuple[float, ...]
+    gain: tuple[float, ...]
+    threshold: tuple[float, ...]
+    dt: float
+
+    def __post_init__(self) -> None:
+        n = len(self.inertia)
+        if n == 0:
+            raise ValueError("MomentumObserver needs at least one joint")
+        for name in ("gain", "threshold"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"MomentumObserver.{name} needs {n} entries, got "
+                                 f"{len(getattr(self, name))}")
+        arrays = {"inertia": self.inertia, "gain": self.gain, "threshold": self.threshold}
+        for name, v in arrays.items():
+            a = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(a)) or np.any(a <= 0):
+                raise ValueError(f"MomentumObserver.{name} must be positive, got {v}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"MomentumObserver.dt must be positive (s), got {self.dt}")
+
+    @classmethod
+    def make(cls, inertia, gain, threshold, dt: float) -> MomentumObserver:
+        """Broadcasts scalar ``gain``/``threshold`` to the joints of ``inertia``."""
+        inertia = tuple(float(x) for x in np.atleast_1d(inertia))
+        n = len(inertia)
+        return cls(inertia, tuple(np.broadcast_to(np.asarray(gain, float), (n,)).tolist()),
+                   tuple(np.broadcast_to(np.asarray(threshold, float), (n,)).tolist()),
+                   float(dt))
+
+    @property
+    def n(self) -> int:
+        return len(self.inertia)
+
+    def initial_state(self, qdot0: np.ndarray | None = None) -> np.ndarray:
+        """State ``[p_0 (n), integral (n), r (n)]`` (N m s, N m s, N m); ``r_0 = 0``."""
+        p0 = np.zeros(self.n) if qdot0 is None else np.asarray(self.inertia) * np.asarray(
+            qdot0, dtype=float).reshape(self.n)
+        return np.concatenate([p0, np.zeros(self.n), np.zeros(self.n)])
+
+
+def observer_step(obs: MomentumObserver, state: np.ndarray, qdot: np.ndarray,
+                  tau: np.ndarray) -> np.ndarray:
+    """One step of (2.18): returns the new state ``[p_0, sum (tau_i + r_{i-1}) dt, r_k]``.
+
+    ``qdot`` (rad/s) and ``tau`` (N m, commanded, the one applied during the last step)
+    have one entry per joint.
+    """
+    n = obs.n
+    state = np.asarray(state, dtype=float)
+    qdot = np.asarray(qdot, dtype=float).reshape(-1)
+    tau = np.asarray(tau, dtype=float).reshape(-1)
+    if state.shape != (3 * n,) or qdot.shape != (n,) or tau.shape != (n,):
+        raise ValueError(f"observer_step: state (3n,), qdot (n,), tau (n,) with n = {n}; "
+                         f"got {state.shape}, {qdot.shape}, {tau.shape}")
+    p0, integral, r_prev = state[:n], state[n:2 * n], state[2 * n:]
+    integral = integral + (tau + r_prev) * obs.dt
+    r = np.asarray(obs.gain) * (np.asarray(obs.inertia) * qdot - p0 - integral)  # (2.18)
+    return np.concatenate([p0, integral, r])
+
+
+def residual(state: np.ndarray, n: int) -> np.ndarray:
+    """The residual ``r_k`` (N m) stored in an observer state."""
+    return np.asarray(state, dtype=float)[2 * n:3 * n]
+
+
+def detect_contact(obs: MomentumObserver, state: np.ndarray) -> np.ndarray:
+    """Per joint: ``|r_k| > r_th`` (the contact test of Section 2.4.3)."""
+    return np.abs(residual(state, obs.n)) > np.asarray(obs.threshold)
+
+
+def run_observer(obs: MomentumObserver, qdot: np.ndarray, tau: np.ndarray,
+                 qdot0: np.ndarray | None = None) -> np.ndarray:
+    """Residuals (K, n) over sequences ``qdot`` (K, n) and ``tau`` (K, n)."""
+    qdot = np.asarray(qdot, dtype=float).reshape(len(qdot), -1)
+    tau = np.asarray(tau, dtype=float).reshape(len(tau), -1)
+    state = obs.initial_state(qdot0)
+    out = np.zeros_like(qdot)
+    for k in range(len(qdot)):
+        state = observer_step(obs, state, qdot[k], tau[k])
+        out[k] = residual(state, obs.n)
+    return out

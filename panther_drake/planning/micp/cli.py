@@ -1,0 +1,121 @@
+"""``panther plan r1``: the MICP planner of Section 4.3 on a named terrain.
+
+::
+
+    panther plan r1 --terrain parkour --jumps 2 --formulation hull --solver auto \\
+        --time-limit 120 --plot parkour.png --metrics parkour.json --execute
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from pathlib import Path
+
+from panther_drake.planning.solvers import SOLVERS
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return v
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return v
+
+
+def add_parser(plan_subparsers) -> None:
+    """Adds ``r1`` to ``panther plan``."""
+    from panther_drake.planning.micp.terrains import TERRAINS
+
+    p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)")
+    p.add_argument("--terrain", default="parkour",
+                   help=f"one of {', '.join(TERRAINS)} or a terrain YAML file")
+    p.add_argument("--jumps", type=_count, default=2, help="number of jumps (default 2)")
+    p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",
+                   help="cell disjunction: thesis big-M or convex hull (default)")
+    p.add_argument("--solver", choices=SOLVERS, default="auto")
+    p.add_argument("--time-limit", type=_positive, default=600.0,
+                   help="wall clock (s, default 600)")
+    p.add_argument("--cells", type=_count, default=None,
+                   help="angular sectors of the C-space grid (N_d = 2 x this x rings)")
+    p.add_argument("--rings", type=_count, default=None, help="radial rings of the grid")
+    p.add_argument("--nodes", type=_count, default=None, help="nodes N_t per stance")
+    p.add_argument("--polygon", type=int, default=12,
+                   help="torque ellipses as inscribed polygons with this many sides (a MILP, "
+                        "which auto sends to SCIP); 0 keeps the cones (default 12)")
+    p.add_argument("--small", action="store_true",
+                   help="test-size program: 6 cells, 4 nodes, Bezier order 3, T_air grid 0.1 s")
+    p.add_argument("--plot", metavar="FILE.png", help="terrain, CoM path, GRFs, torques")
+    p.add_argument("--record", metavar="FILE.html", help="Meshcat recording (with --execute)")
+    p.add_argument("--metrics", metavar="FILE.json", help="solver report (+ tracking)")
+    p.add_argument("--execute", action="store_true", help="run the plan on the Drake plant")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from panther_drake.planning.micp.cspace import CSpaceConfig
+    from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
+    from panther_drake.planning.micp.terrains import get_terrain
+    from panther_drake.sim.run import write_metrics
+
+    terrain = get_terrain(args.terrain)
+    cs = CSpaceConfig()
+    cs_changes = {k: v for k, v in (("n_angle", args.cells), ("n_radius", args.rings))
+                  if v is not None}
+    if cs_changes:
+        cs = dataclasses.replace(cs, **cs_changes)
+    if args.polygon != 0 and args.polygon < 3:
+        raise ValueError(f"--polygon needs 0 or >= 3 sides, got {args.polygon}")
+    extra = {"n_nodes": 4, "bezier_order": 3, "t_air_step": 0.1} if args.small else {}
+    if args.small and not cs_changes:
+        cs = dataclasses.replace(cs, n_angle=3, n_radius=1)
+    if args.nodes:
+        extra["n_nodes"] = args.nodes
+    cfg = R1PlanConfig(n_jumps=args.jumps, formulation=args.formulation, cspace=cs,
+                       objective="goal_l1", torque_polygon=args.polygon or None, **extra)
+    plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit)
+    mip = result.mip
+    print(f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
+          f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
+          f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)")
+    metrics = {"terrain": terrain.name, "plan": result.report()}
+    if plan is None:
+        if mip.status == "infeasible":
+            print(f"infeasible: {mip.certificate['method']}")
+        else:
+            print(f"no plan: {mip.message}")
+    else:
+        v = result.verification
+        print(f"plan: footholds on {v['foothold_segments']}, max |tau| at nodes "
+              f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final CoM "
+              f"{[round(x, 3) for x in v['final_com']]} in goal: {v['final_in_goal']}")
+        if args.plot:
+            from panther_drake.planning.micp.plots import plot_plan
+            plot_plan(plan, terrain, cfg, args.plot)
+            print(f"plot: {Path(args.plot).resolve()}")
+        if args.execute:
+            from panther_drake.sim.r1_execute import execute_plan
+            ex = execute_plan(plan, terrain, cfg.params, record=args.record)
+            metrics["execution"] = {k: v for k, v in ex.items()
+                                    if k not in ("times", "com", "com_plan")}
+            print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
+                  f"{ex['com_max_deviation_m']:.3f} m, reached goal: {ex['reached_goal']}")
+            if args.record:
+                print(f"recording: {Path(args.record).resolve()}")
+    if args.metrics:
+        write_metrics(metrics, args.metrics)
+        print(f"metrics: {Path(args.metrics).resolve()}")
+    return 0 if plan is not None or mip.status == "infeasible" else 1

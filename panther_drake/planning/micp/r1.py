@@ -1,0 +1,688 @@
+"""The MIQCP (4.19) for R1: jumps over piecewise affine terrain with relaxed torque limits.
+
+Decision variables (4.18) per stance ``j = 0..N_j`` (``N_j`` jumps, ``N_j + 1`` stances: the
+start stance at rest, ``N_j - 1`` intermediate stances and the landing stance that ends at
+rest in the goal): GRF Bezier coefficients ``alpha_u`` (M+1, 2) (N, world), touchdown CoM
+state ``q0, v0``, foothold ``p_fp``; per flight the aerial time ``T_air``; binaries
+``B^fp`` (segment of each foothold, (4.6)-(4.8)), ``B^cs`` (cell of each node, (4.9)-(4.10))
+and ``B^mc`` (piece of each ``T_air``, McCormick envelopes for ``v T`` and the secant of
+``T^2``, Section 4.2.4).
+
+Constraints: the Bezier maps (4.3)/(A.1) of the reduced model (4.2) ``m q'' = u + m a_g``
+with fixed stance durations; the flight kinematics (4.5) (relaxed); foothold on its segment
+(4.7) with big-M; ``N_t`` nodes per stance at which the local configuration
+``q - p_fp`` lies in the chosen cell (4.9) and ``|L_k^T u| <= tau_max`` (4.17, the
+ellipsoid ``X_k = L_k L_k^T`` of (4.16)); the friction cone (4.20) on every GRF Bezier
+coefficient (hence on the whole polynomial, convex-hull property); start and goal sets
+(4.19c)-(4.19d).
+
+Two formulations of the cell disjunction (4.19h)-(4.19j):
+
+- ``"bigm"`` (the thesis): ``A_k q <= b_k + M (1 - B_k)``, ``|L_k^T u| <= tau + M (1 - B_k)``;
+- ``"hull"``: disaggregated (perspective) copies ``q = sum_k q_k``, ``u = sum_k u_k``,
+  ``A_k q_k <= b_k B_k``, ``|L_k^T u_k| <= tau B_k``, whose continuous relaxation is the
+  convex hull of the union of the cells' sets (exact relaxation of the disjunction).
+
+Flights (4.5): by default (``flight_model="discrete"``) the aerial time is chosen from a grid
+by binaries and the take-off velocity is disaggregated over the grid, which makes (4.5)
+exact and linear, so every plan is exactly ballistic.  The thesis' McCormick envelopes of
+``v T`` and a secant of ``T^2`` (Section 4.2.4, ``flight_model="mccormick"``) are a
+relaxation; their plans are then *polished*: with the binaries fixed, the exact flight
+equations become nonlinear equalities solved by SNOPT (IPOPT fallback) from the MIP
+solution; if that fails the MIP plan is kept and its continuity error is reported.
+
+Torque ellipses can be replaced by inscribed regular polygons (``torque_polygon``), which is
+conservative and turns the program into a MILP (SCIP's strength, DESIGN.md).
+
+The returned :class:`~panther_drake.planning.plan.JumpPlan` carries the solver report in
+``plan.info``; :func:`verify_plan` re-checks it against the true (unrelaxed) constraints.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver
+from pydrake.symbolic import Expression, Variable
+
+from panther_drake.math.bezier import bernstein_basis, integration_operator
+from panther_drake.planning import solvers
+from panther_drake.planning.micp.cspace import CSpaceConfig, in_cspace, joint_torques
+from panther_drake.planning.micp.ellipsoids import CellEllipsoids, cell_ellipsoids
+from panther_drake.planning.plan import GRAVITY, JumpPlan, StancePhase
+from panther_drake.planning.terrain import Terrain
+from panther_drake.robots.hopper_r1 import HopperR1Params
+
+FORMULATIONS = ("bigm", "hull")
+OBJECTIVES = ("goal_l2", "goal_l1", "feasibility")
+A_G = np.array([0.0, -GRAVITY])  # Table 4.1
+
+
+@dataclass(frozen=True)
+class R1PlanConfig:
+    """Settings of the MIQCP (chosen values unless cited)."""
+
+    n_jumps: int = 2
+    #: Order M of the GRF Bezier polynomial (Section 4.2.1; the thesis gives no number).
+    bezier_order: int = 4
+    #: Nodes N_t per stance (Section 4.2.1), endpoints included.
+    n_nodes: int = 5
+    #: Fixed stance durations (s): jump stances and the final landing stance.
+    stance_time: float = 0.30
+    landing_time: float = 0.35
+    #: Aerial time range (s) and its number of pieces (McCormick and secant of T^2, 4.2.4).
+    t_air: tuple[float, float] = (0.10, 0.70)
+    n_t_pieces: int = 3
+    #: ``"discrete"``: T_air from the grid ``t_air[0] + k t_air_step`` chosen by binaries,
+    #: with ``v`` disaggregated over the grid, which makes (4.5) exact and linear (chosen,
+    #: default); ``"mccormick"``: the thesis' McCormick envelopes (Section 4.2.4), relaxed,
+    #: followed by an NLP polish of the flights.
+    flight_model: str = "discrete"
+    t_air_step: float = 0.05
+    #: Take-off velocity ranges of the McCormick envelopes (m/s), x and z (Section 4.2.4).
+    vx_range: tuple[float, float] = (-1.0, 4.0)
+    vz_range: tuple[float, float] = (-1.0, 5.0)
+    #: GRF box (N): |Fx| <= f_max, 0 <= Fz <= f_max.
+    f_max: float = 150.0
+    formulation: str = "bigm"
+    objective: str = "goal_l2"
+    #: Replace the torque ellipses by inscribed polygons with this many sides (None: cones).
+    torque_polygon: int | None = None
+    #: GRF zero at every liftoff and touchdown (the foot leaves/meets the ground unloaded).
+    zero_force_at_switch: bool = False
+    #: Hip clearance above a sloped segment's line at the nodes (m), (4.4c) per segment.
+    hip_clearance: float = 0.05
+    #: Footholds stay this far inside their segment's x-domain (m), so the foot does not
+    #: land on an edge (chosen; (4.7) with a shrunken domain).
+    foothold_margin: float = 0.04
+    #: Start CoM height above the foot (m), at rest; None uses ``terrain.start``.
+    start_height: float | None = None
+    cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_jumps, bool) or int(self.n_jumps) != self.n_jumps \
+                or self.n_jumps < 1:
+            raise ValueError(f"n_jumps must be a positive integer, got {self.n_jumps!r}")
+        if self.bezier_order < 1 or self.n_nodes < 2 or self.n_t_pieces < 1:
+            raise ValueError("bezier_order >= 1, n_nodes >= 2 and n_t_pieces >= 1 required")
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(f"formulation must be one of {FORMULATIONS}, got "
+                             f"{self.formulation!r}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        for name in ("t_air", "vx_range", "vz_range"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ValueError(f"{name} must be (lo, hi) with lo < hi, got {(lo, hi)}")
+        if not self.t_air[0] > 0:
+            raise ValueError(f"t_air must be positive, got {self.t_air}")
+        if not (self.stance_time > 0 and self.landing_time > 0 and self.f_max > 0):
+            raise ValueError("stance_time, landing_time and f_max must be positive")
+        if self.flight_model not in ("discrete", "mccormick"):
+            raise ValueError(f"flight_model must be 'discrete' or 'mccormick', got "
+                             f"{self.flight_model!r}")
+        if not self.t_air_step > 0:
+            raise ValueError(f"t_air_step must be positive, got {self.t_air_step}")
+        if self.torque_polygon is not None and self.torque_polygon < 3:
+            raise ValueError(f"torque_polygon needs >= 3 sides, got {self.torque_polygon}")
+
+    def replace(self, **changes) -> R1PlanConfig:
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def params(self) -> HopperR1Params:
+        return self.cspace.params
+
+
+@dataclass
+class R1Program:
+    """The built MIQCP and handles to its variables (arrays of ``pydrake`` variables)."""
+
+    prog: MathematicalProgram
+    config: R1PlanConfig
+    terrain: Terrain
+    ellipsoids: CellEllipsoids
+    alpha_u: list[np.ndarray]
+    q0: list[np.ndarray]
+    v0: list[np.ndarray]
+    foot: list[np.ndarray]
+    t_air: list
+    b_fp: list[np.ndarray]
+    b_cs: list[np.ndarray]
+    b_mc: list[np.ndarray]
+    durations: list[float]
+    start: np.ndarray
+    start_foot: np.ndarray
+    build_time_s: float = 0.0
+
+    def stats(self) -> dict:
+        p = self.prog
+        binaries = sum(int(np.size(b)) for b in self.b_fp + self.b_cs + self.b_mc)
+        return {"variables": p.num_vars(), "binaries": binaries,
+                "lorentz_cones": len(p.lorentz_cone_constraints()),
+                "linear_constraints": len(p.linear_constraints())
+                + len(p.linear_equality_constraints()),
+                "build_time_s": self.build_time_s}
+
+
+@dataclass
+class R1PlanResult:
+    """What :func:`plan_r1` returns besides the plan."""
+
+    status: str
+    mip: solvers.MipResult
+    plan: JumpPlan | None
+    program_stats: dict
+    polished: bool = False
+    polish_message: str = ""
+    verification: dict | None = None
+
+    @property
+    def feasible(self) -> bool:
+        return self.plan is not None
+
+    def report(self) -> dict:
+        return {"status": self.status, "solver": self.mip.report(),
+                "program": self.program_stats, "polished": self.polished,
+                "polish_message": self.polish_message, "verification": self.verification}
+
+
+def _start_state(terrain: Terrain, config: R1PlanConfig) -> tuple[np.ndarray, np.ndarray]:
+    if terrain.start is None:
+        raise ValueError(f"terrain {terrain.name!r} has no start position")
+    x0 = float(terrain.start[0])
+    s = terrain.segment_index(x0)
+    if s is None:
+        raise ValueError(f"terrain {terrain.name!r}: start x = {x0} is over no segment")
+    foot = np.array([x0, float(terrain.segments[s].height(x0))])
+    h = config.start_height if config.start_height is not None else terrain.start[1] - foot[1]
+    return foot + np.array([0.0, h]), foot
+
+
+def _stance_maps(M: int, T: float, n_nodes: int):
+    """Bezier maps of one stance: velocity/position coefficients (4.3) and node bases."""
+    A1, B1 = integration_operator(M, T)  # acc (M+1) -> vel (M+2)
+    A2, B2 = integration_operator(M + 1, T)  # vel (M+2) -> pos (M+3)
+    s = np.linspace(0.0, 1.0, n_nodes)
+    return A1, B1, A2, B2, bernstein_basis(M, s), bernstein_basis(M + 2, s)
+
+
+def build_program(terrain: Terrain, config: R1PlanConfig | None = None,
+                  fixed: dict | None = None) -> R1Program:
+    """Builds the MIQCP (4.19) for ``terrain`` (see :func:`_build`)."""
+    # numpy's spurious "invalid value in matmul" on object arrays (see math/bezier.py).
+    with np.errstate(invalid="ignore"):
+        return _build(terrain, config, fixed)
+
+
+def _build(terrain: Terrain, config: R1PlanConfig | None,
+           fixed: dict | None) -> R1Program:
+    """Builds the MIQCP (4.19) for ``terrain``.
+
+    ``fixed`` (used by the polish step) maps ``"b_fp"``, ``"b_cs"``, ``"b_mc"`` to 0/1
+    arrays and ``"t_air"`` to aerial times: those variables become constants (so the
+    flight kinematics (4.5) are exact and the program is convex).
+    """
+    t_start = time.perf_counter()
+    cfg = config or R1PlanConfig()
+    terrain = terrain.validate()
+    if terrain.goal is None:
+        raise ValueError(f"terrain {terrain.name!r} has no goal region")
+    ell = cell_ellipsoids(cfg.cspace)
+    par = cfg.params
+    m, tau = par.total_mass, par.torque_limit  # (4.2) D = m I; (4.11) tau_max
+    M, Nt, Nj = cfg.bezier_order, cfg.n_nodes, cfg.n_jumps
+    segs = terrain.segments
+    Ns, Nd = len(segs), len(ell.cells)
+    start, start_foot = _start_state(terrain, cfg)
+    start_seg = terrain.segment_index(start_foot[0])
+    prog = MathematicalProgram()
+    qlb, qub = np.array(cfg.cspace.q_lb), np.array(cfg.cspace.q_ub)
+    x_lo, x_hi = terrain.x_range
+    z_lo = min(min(s.z_lo, s.z_hi) for s in segs)
+    z_hi = max(max(s.z_lo, s.z_hi) for s in segs)
+    fmax = cfg.f_max
+    polygon = None
+    if cfg.torque_polygon is not None:
+        ang = 2 * np.pi * np.arange(cfg.torque_polygon) / cfg.torque_polygon
+        polygon = (np.stack([np.cos(ang), np.sin(ang)], axis=1),
+                   tau * np.cos(np.pi / cfg.torque_polygon))  # inscribed: conservative
+    fixed = fixed or {}
+
+    def binaries(name, shape, key, j):
+        if key in fixed:
+            return np.asarray(fixed[key][j], dtype=float).reshape(shape)
+        return prog.NewBinaryVariables(*shape, name) if len(shape) == 2 else \
+            prog.NewBinaryVariables(shape[0], name)
+
+    alpha_u, q0s, v0s, feet, t_airs, b_fps, b_css, b_mcs, durations = ([] for _ in range(9))
+    lift_q = lift_v = None
+    # Big-M constants (chosen from the variable boxes).
+    M_seg = 2.0 * (x_hi - x_lo + z_hi - z_lo) + 1.0
+    M_fric = 2.0 * (1.0 + max(s.mu for s in segs)) * np.sqrt(2.0) * fmax
+    normals = np.abs(ell.L).max() * np.sqrt(2) * fmax * np.sqrt(2)
+    M_tau = max(normals - tau, 0.0) + 1.0
+    corners = np.array([[qlb[0], qlb[1]], [qlb[0], qub[1]], [qub[0], qlb[1]], [qub[0], qub[1]]])
+    for j in range(Nj + 1):
+        T = cfg.landing_time if j == Nj else cfg.stance_time
+        durations.append(T)
+        A1, B1, A2, B2, Bu, Bq = _stance_maps(M, T, Nt)
+        au = prog.NewContinuousVariables(M + 1, 2, f"alpha_u{j}")
+        prog.AddBoundingBoxConstraint(-fmax, fmax, au[:, 0])
+        prog.AddBoundingBoxConstraint(0.0, fmax, au[:, 1])
+        if j == 0:
+            q0, v0, foot = start.astype(object), np.zeros(2, dtype=object), start_foot
+            b_fp = None
+        else:
+            q0 = prog.NewContinuousVariables(2, f"q_td{j}")
+            v0 = prog.NewContinuousVariables(2, f"v_td{j}")
+            foot = prog.NewContinuousVariables(2, f"p_fp{j}")
+            prog.AddBoundingBoxConstraint([x_lo, z_lo], [x_hi, z_hi], foot)
+            b_fp = binaries(f"B_fp{j}", (Ns,), "b_fp", j - 1)
+            if "b_fp" not in fixed:
+                prog.AddLinearEqualityConstraint(np.sum(b_fp) == 1)  # (4.8)
+        with np.errstate(invalid="ignore"):
+            acc = au / m + A_G[None, :]  # (4.2)
+            av = A1 @ acc + B1 @ v0[None, :]  # (4.3)
+            aq = A2 @ av + B2 @ q0[None, :]
+            u_nodes = Bu @ au
+            q_nodes = Bq @ aq
+        # Foothold on its segment (4.6)-(4.7), friction cone (4.20) on the coefficients.
+        seg_choices = [(start_seg, 1.0)] if j == 0 else list(enumerate(b_fp))
+        for s_idx, b in seg_choices:
+            seg = segs[s_idx]
+            big = (1.0 - b) if j > 0 else 0.0
+            if j > 0:
+                As, bs = seg.halfspaces()
+                bs = bs - np.array([0.0, 0.0, cfg.foothold_margin, cfg.foothold_margin])
+                for row, rhs in zip(As, bs, strict=True):
+                    _add(prog, row @ foot - rhs - M_seg * big, "<=0")
+            n, t, mu = seg.normal, seg.tangent, seg.mu
+            for k in range(M + 1):
+                un, ut = n @ au[k], t @ au[k]
+                _add(prog, ut - mu * un - M_fric * big, "<=0")
+                _add(prog, -ut - mu * un - M_fric * big, "<=0")
+                _add(prog, -un - M_fric * big, "<=0")
+            if abs(seg.slope) > 1e-12:  # (4.4c) with the segment's normal, at the nodes
+                for i in range(Nt):
+                    _add(prog, cfg.hip_clearance - n @ (q_nodes[i] - foot) - M_seg * big,
+                         "<=0")
+        # Rest at start and end; unloaded foot at the switches.
+        weight = np.array([0.0, m * GRAVITY])
+        if j == 0:
+            _eq(prog, au[0], weight)
+        if j == Nj:
+            _eq(prog, au[-1], weight)
+            _eq(prog, av[-1], np.zeros(2))
+            Ag, bg = terrain.goal.halfspaces()  # (4.19d)
+            for row, rhs in zip(Ag, bg, strict=True):
+                _add(prog, row @ aq[-1] - rhs, "<=0")
+        if cfg.zero_force_at_switch:
+            if j < Nj:
+                _eq(prog, au[-1], np.zeros(2))
+            if j > 0:
+                _eq(prog, au[0], np.zeros(2))
+        # C-space cells and torque ellipsoids at the nodes (4.9)-(4.10), (4.17).
+        b_cs = binaries(f"B_cs{j}", (Nt, Nd), "b_cs", j)
+        for i in range(Nt):
+            ql = q_nodes[i] - foot
+            for d in range(2):
+                _add(prog, ql[d] - qub[d], "<=0")
+                _add(prog, qlb[d] - ql[d], "<=0")
+            if "b_cs" not in fixed:
+                prog.AddLinearEqualityConstraint(np.sum(b_cs[i]) == 1)  # (4.10)
+            _cell_disjunction(prog, cfg, ell, ql, u_nodes[i], b_cs[i], tau, corners, M_tau,
+                              polygon, fmax)
+        # Flight from the previous liftoff (4.5).
+        if j > 0:
+            T_air, b_mc = _flight(prog, cfg, lift_q, lift_v, q0, v0, fixed, j - 1)
+            t_airs.append(T_air)
+            b_mcs.append(b_mc)
+        lift_q, lift_v = aq[-1], av[-1]
+        alpha_u.append(au)
+        q0s.append(q0)
+        v0s.append(v0)
+        feet.append(foot)
+        if b_fp is not None:
+            b_fps.append(b_fp)
+        b_css.append(b_cs)
+    # Objective (4.19a).
+    goal_c = terrain.goal.array().mean(axis=0)
+    final = aq[-1]
+    if cfg.objective == "goal_l2":
+        prog.AddQuadraticCost(1.0 * ((final[0] - goal_c[0]) ** 2
+                                            + (final[1] - goal_c[1]) ** 2))
+    elif cfg.objective == "goal_l1":
+        e = prog.NewContinuousVariables(2, "goal_err")
+        for d in range(2):
+            _add(prog, final[d] - goal_c[d] - e[d], "<=0")
+            _add(prog, goal_c[d] - final[d] - e[d], "<=0")
+        prog.AddLinearCost(np.sum(e))
+    return R1Program(prog, cfg, terrain, ell, alpha_u, q0s, v0s, feet, t_airs, b_fps, b_css,
+                     b_mcs, durations, start, start_foot, time.perf_counter() - t_start)
+
+
+def _constant(expr) -> float | None:
+    if isinstance(expr, float | int | np.floating):
+        return float(expr)
+    if isinstance(expr, Expression) and expr.GetVariables().empty():
+        return float(expr.Evaluate())
+    return None
+
+
+def _add(prog: MathematicalProgram, expr, kind: str = "<=0") -> None:
+    """Adds ``expr <= 0`` (``kind == "<=0"``) or ``expr == 0`` (``"==0"``); a constant
+    ``expr`` is checked instead (ValueError if violated)."""
+    c = _constant(expr)
+    if c is not None:
+        if (kind == "<=0" and c > 1e-9) or (kind == "==0" and abs(c) > 1e-9):
+            raise ValueError("a constant constraint of the fixed program is violated")
+        return
+    if kind == "==0":
+        prog.AddLinearEqualityConstraint(expr == 0)
+    else:
+        prog.AddLinearConstraint(expr <= 0)
+
+
+def _eq(prog: MathematicalProgram, exprs, values) -> None:
+    """Component-wise ``exprs == values``."""
+    for e, v in zip(np.asarray(exprs).reshape(-1), np.asarray(values, dtype=float).reshape(-1),
+                    strict=True):
+        _add(prog, e - v, "==0")
+
+
+def _cell_disjunction(prog, cfg: R1PlanConfig, ell: CellEllipsoids, ql, u, b, tau,
+                      corners, M_tau, polygon, fmax) -> None:
+    """(4.19h)-(4.19j) for one node: big-M (thesis) or convex hull (perspective)."""
+    if np.asarray(b).dtype != object:  # polish: only the chosen cell
+        k = int(np.argmax(b))
+        cell = ell.cells[k]
+        for row, rhs in zip(cell.A, cell.b, strict=True):
+            _add(prog, row @ ql - rhs, "<=0")
+        _torque(prog, ell.L[k], u, tau, 1.0, polygon, 0.0)
+        return
+    if cfg.formulation == "bigm":
+        for k, cell in enumerate(ell.cells):
+            Mk = np.maximum((corners @ cell.A.T - cell.b).max(axis=0), 0.0)  # valid big-M
+            for row, rhs, mk in zip(cell.A, cell.b, Mk, strict=True):
+                prog.AddLinearConstraint(row @ ql - rhs - mk * (1.0 - b[k]) <= 0)  # (4.9)
+            _torque(prog, ell.L[k], u, tau, 1.0, polygon, M_tau * (1.0 - b[k]))  # (4.17)
+        return
+    # Convex hull: disaggregate q and u over the cells.
+    Nd = len(ell.cells)
+    qk = prog.NewContinuousVariables(Nd, 2, "q_k")
+    uk = prog.NewContinuousVariables(Nd, 2, "u_k")
+    for d in range(2):
+        prog.AddLinearEqualityConstraint(np.sum(qk[:, d]) - ql[d] == 0)
+        prog.AddLinearEqualityConstraint(np.sum(uk[:, d]) - u[d] == 0)
+    for k, cell in enumerate(ell.cells):
+        for row, rhs in zip(cell.A, cell.b, strict=True):
+            prog.AddLinearConstraint(row @ qk[k] - rhs * b[k] <= 0)
+        prog.AddLinearConstraint(uk[k, 1] >= 0)
+        prog.AddLinearConstraint(uk[k, 1] - fmax * b[k] <= 0)
+        prog.AddLinearConstraint(uk[k, 0] - fmax * b[k] <= 0)
+        prog.AddLinearConstraint(-uk[k, 0] - fmax * b[k] <= 0)
+        _torque(prog, ell.L[k], uk[k], tau, b[k], polygon, 0.0)
+
+
+def _torque(prog, L, u, tau, scale, polygon, slack) -> None:
+    """``|L^T u| <= tau * scale + slack`` as a Lorentz cone, or an inscribed polygon."""
+    with np.errstate(invalid="ignore"):
+        y = L.T @ u
+    if polygon is None:
+        prog.AddLorentzConeConstraint(np.array([tau * scale + slack, y[0], y[1]]))
+    else:
+        D, r = polygon
+        for d in D:
+            prog.AddLinearConstraint(d @ y - r * scale - slack <= 0)
+
+
+def _flight(prog, cfg: R1PlanConfig, qL, vL, q1, v1, fixed, j):
+    """(4.5) from liftoff ``(qL, vL)`` to touchdown ``(q1, v1)``: piecewise McCormick
+    envelopes of ``w = v T`` and the piecewise secant of ``T^2`` (Section 4.2.4), on
+    ``n_t_pieces`` pieces of ``T`` chosen by binaries ``B^mc`` (disaggregated form)."""
+    if "b_mc" in fixed:  # polish: exact kinematics (4.5), T fixed (convex) or free (NLP)
+        if "t_air" in fixed:
+            T = float(fixed["t_air"][j])
+        else:
+            T = prog.NewContinuousVariables(1, f"T_air{j}")[0]
+            prog.AddBoundingBoxConstraint(cfg.t_air[0], cfg.t_air[1], T)
+        for d in range(2):
+            e_q = q1[d] - qL[d] - vL[d] * T - 0.5 * A_G[d] * T * T
+            e_v = v1[d] - vL[d] - A_G[d] * T
+            if isinstance(T, float):
+                _add(prog, e_q, "==0")
+                _add(prog, e_v, "==0")
+            else:
+                prog.AddConstraint(e_q == 0)
+                prog.AddConstraint(e_v == 0)
+        return T, np.zeros(0)
+    if cfg.flight_model == "discrete":
+        return _flight_discrete(prog, cfg, qL, vL, q1, v1, j)
+    P = cfg.n_t_pieces
+    taus = np.linspace(cfg.t_air[0], cfg.t_air[1], P + 1)
+    lam = prog.NewBinaryVariables(P, f"B_mc{j}")
+    prog.AddLinearEqualityConstraint(np.sum(lam) == 1)
+    T = prog.NewContinuousVariables(1, f"T_air{j}")[0]
+    Tp = prog.NewContinuousVariables(P, f"T_piece{j}")
+    prog.AddLinearEqualityConstraint(np.sum(Tp) - T == 0)
+    for p in range(P):
+        prog.AddLinearConstraint(taus[p] * lam[p] - Tp[p] <= 0)
+        prog.AddLinearConstraint(Tp[p] - taus[p + 1] * lam[p] <= 0)
+    # Secant of T^2 on each piece: exact at the breakpoints, above T^2 in between.
+    T2 = sum((taus[p] + taus[p + 1]) * Tp[p] - taus[p] * taus[p + 1] * lam[p]
+             for p in range(P))
+    ranges = (cfg.vx_range, cfg.vz_range)
+    for d in range(2):
+        lo, hi = ranges[d]
+        prog.AddLinearConstraint(vL[d] - hi <= 0)
+        prog.AddLinearConstraint(lo - vL[d] <= 0)
+        vp = prog.NewContinuousVariables(P, f"v_piece{j}_{d}")
+        wp = prog.NewContinuousVariables(P, f"w_piece{j}_{d}")
+        prog.AddLinearEqualityConstraint(np.sum(vp) - vL[d] == 0)
+        for p in range(P):
+            a, c = taus[p], taus[p + 1]
+            prog.AddLinearConstraint(lo * lam[p] - vp[p] <= 0)
+            prog.AddLinearConstraint(vp[p] - hi * lam[p] <= 0)
+            # McCormick envelope of w = v T on [lo, hi] x [a, c] (scaled by lam_p).
+            prog.AddLinearConstraint(lo * Tp[p] + a * vp[p] - lo * a * lam[p] - wp[p] <= 0)
+            prog.AddLinearConstraint(hi * Tp[p] + c * vp[p] - hi * c * lam[p] - wp[p] <= 0)
+            prog.AddLinearConstraint(wp[p] - hi * Tp[p] - a * vp[p] + hi * a * lam[p] <= 0)
+            prog.AddLinearConstraint(wp[p] - lo * Tp[p] - c * vp[p] + lo * c * lam[p] <= 0)
+        prog.AddLinearEqualityConstraint(q1[d] - qL[d] - np.sum(wp) - 0.5 * A_G[d] * T2 == 0)
+        prog.AddLinearEqualityConstraint(v1[d] - vL[d] - A_G[d] * T == 0)
+    return T, lam
+
+
+def air_times(cfg: R1PlanConfig) -> np.ndarray:
+    """The aerial-time grid of the ``"discrete"`` flight model (s)."""
+    n = int(np.floor((cfg.t_air[1] - cfg.t_air[0]) / cfg.t_air_step + 1e-9))
+    return cfg.t_air[0] + cfg.t_air_step * np.arange(n + 1)
+
+
+def _flight_discrete(prog, cfg: R1PlanConfig, qL, vL, q1, v1, j):
+    """(4.5) exactly, with ``T = sum_k tau_k lam_k`` on a grid: ``v = sum_k v_k``,
+    ``lam_k lo <= v_k <= lam_k hi``, ``v T = sum_k tau_k v_k``, ``T^2 = sum_k tau_k^2 lam_k``
+    (all linear, the convex hull of the disjunction over the grid)."""
+    taus = air_times(cfg)
+    lam = prog.NewBinaryVariables(taus.size, f"B_mc{j}")
+    prog.AddLinearEqualityConstraint(np.sum(lam) == 1)
+    T = taus @ lam
+    ranges = (cfg.vx_range, cfg.vz_range)
+    for d in range(2):
+        lo, hi = ranges[d]
+        vk = prog.NewContinuousVariables(taus.size, f"v_k{j}_{d}")
+        prog.AddLinearEqualityConstraint(np.sum(vk) - vL[d] == 0)
+        for k in range(taus.size):
+            prog.AddLinearConstraint(lo * lam[k] - vk[k] <= 0)
+            prog.AddLinearConstraint(vk[k] - hi * lam[k] <= 0)
+        prog.AddLinearEqualityConstraint(q1[d] - qL[d] - taus @ vk
+                                         - 0.5 * A_G[d] * ((taus**2) @ lam) == 0)
+        prog.AddLinearEqualityConstraint(v1[d] - vL[d] - A_G[d] * T == 0)
+    return T, lam
+
+
+def _values(result: solvers.MipResult, arr) -> np.ndarray:
+    """Values of variables, expressions or constants (any array shape) in a MIP solution."""
+    a = np.asarray(arr, dtype=object)
+    out = np.empty(a.shape, dtype=float)
+    for idx, e in np.ndenumerate(a):
+        if isinstance(e, Variable):
+            out[idx] = result.value(np.array([e]))[0]
+        elif isinstance(e, Expression):
+            env = {v: float(result.value(np.array([v]))[0]) for v in e.GetVariables()}
+            out[idx] = e.Evaluate(env)
+        else:
+            out[idx] = float(e)
+    return out
+
+
+def _to_plan(rp: R1Program, get) -> JumpPlan:
+    cfg = rp.config
+    stances, t = [], 0.0
+    for j in range(cfg.n_jumps + 1):
+        q0 = get(rp.q0[j]) if j > 0 else rp.start
+        v0 = get(rp.v0[j]) if j > 0 else np.zeros(2)
+        foot = get(rp.foot[j]) if j > 0 else rp.start_foot
+        if j > 0:
+            t += float(np.atleast_1d(get(rp.t_air[j - 1]))[0])
+        stances.append(StancePhase(t, rp.durations[j], foot, get(rp.alpha_u[j]), q0, v0))
+        t += rp.durations[j]
+    return JumpPlan(cfg.params.total_mass, stances, 0.0)
+
+
+def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
+                samples_per_stance: int = 50) -> dict:
+    """Checks a plan against the *true* constraints (not the relaxations).
+
+    At the ``N_t`` nodes and at ``samples_per_stance`` points per stance: joint torques
+    ``-J(q)^T u`` with the exact Jacobian from IK (4.11) (max |tau_i| and max 2-norm), the
+    friction cone (4.20) of the foothold's segment, the C-space (4.4); footholds on their
+    segments (4.7); flight continuity (4.5); the final CoM in the goal.
+    """
+    par = config.params
+    out = {"continuity_error": plan.continuity_error()}
+    tau_nodes, tau_all, fric, cs_ok, foot_err = [], [], [], True, 0.0
+    for s in plan.stances:
+        seg_i = terrain.segment_index(s.foot[0])
+        if seg_i is None:
+            foot_err = np.inf
+            continue
+        seg = terrain.segments[seg_i]
+        foot_err = max(foot_err, abs(s.foot[1] - float(seg.height(s.foot[0]))))
+        for n, key in ((config.n_nodes, "node"), (samples_per_stance, "dense")):
+            tl = np.linspace(0.0, s.duration, n)
+            q, _ = s.state(tl, plan.mass)
+            u = s.grf(tl)
+            ql = q - s.foot
+            inside = in_cspace(ql, config.cspace, tol=1e-6)
+            if key == "node":
+                cs_ok = cs_ok and bool(np.all(inside))
+            qr = np.linalg.norm(ql, axis=1)
+            valid = qr < par.reach - 1e-9
+            tq = np.full((n, 2), np.inf)
+            tq[valid] = joint_torques(ql[valid], u[valid], par)
+            (tau_nodes if key == "node" else tau_all).append(tq)
+            un, ut = u @ seg.normal, u @ seg.tangent
+            fric.append(float(np.max(np.abs(ut) - seg.mu * un)))
+    tn, ta = np.vstack(tau_nodes), np.vstack(tau_all)
+    final_q, final_v = plan.stances[-1].liftoff_state(plan.mass)
+    out.update({
+        "max_abs_torque_nodes": float(np.max(np.abs(tn))),
+        "max_torque_norm_nodes": float(np.max(np.linalg.norm(tn, axis=1))),
+        "max_abs_torque_dense": float(np.max(np.abs(ta))),
+        "torque_limit": par.torque_limit,
+        "friction_violation_max": float(max(fric)),
+        "nodes_in_cspace": bool(cs_ok),
+        "foothold_error_m": float(foot_err),
+        "final_com": final_q.tolist(),
+        "final_velocity": final_v.tolist(),
+        "final_in_goal": bool(terrain.in_goal(final_q, tol=1e-5)),
+        "footholds": [s.foot.tolist() for s in plan.stances],
+        "foothold_segments": [terrain.segments[i].name if (i := terrain.segment_index(
+            s.foot[0])) is not None else None for s in plan.stances],
+    })
+    return out
+
+
+def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = "auto",
+            time_limit: float = 60.0, rel_gap: float = 1e-4, polish: bool = True
+            ) -> tuple[JumpPlan | None, R1PlanResult]:
+    """Solves the MIQCP (4.19) on ``terrain``; returns ``(plan or None, result)``.
+
+    ``plan`` is None when the solver proves infeasibility (``result.mip.certificate``) or
+    finds no incumbent in ``time_limit`` seconds.  ``plan.info`` holds the solver report,
+    program size, polish outcome and :func:`verify_plan` numbers.
+    """
+    cfg = config or R1PlanConfig()
+    rp = build_program(terrain, cfg)
+    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap)
+    stats = rp.stats()
+    if not mip.has_solution:
+        return None, R1PlanResult(mip.status, mip, None, stats)
+
+    def get(a):
+        return _values(mip, a)
+
+    plan = _to_plan(rp, get)
+    polished, msg = False, "not attempted"
+    if cfg.flight_model == "discrete":
+        msg = "not needed: the discrete flight model is exact"
+    elif polish:
+        plan, polished, msg = _polish(rp, get, plan)
+    verification = verify_plan(plan, terrain, cfg)
+    out = R1PlanResult(mip.status, mip, plan, stats, polished, msg, verification)
+    plan.info = {"planner": "micp_r1", "terrain": terrain.name, "config": {
+        "n_jumps": cfg.n_jumps, "formulation": cfg.formulation, "objective": cfg.objective,
+        "n_cells": len(rp.ellipsoids.cells), "n_nodes": cfg.n_nodes,
+        "bezier_order": cfg.bezier_order, "torque_polygon": cfg.torque_polygon},
+        **out.report()}
+    return plan, out
+
+
+def _polish(rp: R1Program, get, plan: JumpPlan) -> tuple[JumpPlan, bool, str]:
+    """Fixes the binaries of the MIP solution and re-solves with the exact flight
+    kinematics (4.5) as nonlinear equalities (SNOPT, else IPOPT), initialised from the MIP
+    solution.  Returns the polished plan (or the MIP plan if the NLP fails)."""
+    fixed = {"b_fp": [np.round(get(b)) for b in rp.b_fp],
+             "b_cs": [np.round(get(b)) for b in rp.b_cs],
+             "b_mc": [np.round(get(b)) for b in rp.b_mc]}
+    try:
+        rp2 = build_program(rp.terrain, rp.config, fixed=fixed)
+    except ValueError as e:
+        return plan, False, f"polish skipped: {e}"
+    prog = rp2.prog
+    guess = np.zeros(prog.num_vars())
+    for a, b in ((rp2.alpha_u, rp.alpha_u), (rp2.q0[1:], rp.q0[1:]), (rp2.v0[1:], rp.v0[1:]),
+                 (rp2.foot[1:], rp.foot[1:])):
+        for x2, x1 in zip(a, b, strict=True):
+            prog.SetDecisionVariableValueInVector(x2, get(x1), guess)
+    for T2, T1 in zip(rp2.t_air, rp.t_air, strict=True):
+        prog.SetDecisionVariableValueInVector(np.array([T2]), np.atleast_1d(get(np.array([T1]))),
+                                              guess)
+    for solver in (SnoptSolver(), IpoptSolver()):
+        if not solver.available():
+            continue
+        res = solver.Solve(prog, guess)
+        if res.is_success():
+            name = solver.solver_id().name()
+            return (_to_plan(rp2, lambda a, r=res: _drake_values(r, a)), True,
+                    f"exact flight kinematics with the MIP's binaries fixed: {name} solved")
+    return plan, False, f"polish failed ({res.get_solution_result()}); MIP values kept"
+
+
+def _drake_values(res, a) -> np.ndarray:
+    """Values of variables, expressions or constants (any shape) in a Drake result."""
+    arr = np.asarray(a, dtype=object)
+    out = np.empty(arr.shape, dtype=float)
+    for idx, e in np.ndenumerate(arr):
+        if isinstance(e, Variable):
+            out[idx] = res.GetSolution(e)
+        elif isinstance(e, Expression):
+            out[idx] = res.GetSolution(e).Evaluate()
+        else:
+            out[idx] = float(e)
+    return out

@@ -1,0 +1,390 @@
+"""Mixed-integer back ends for Drake ``MathematicalProgram`` s (DESIGN.md, "Solvers: MICP").
+
+:func:`solve_mip` solves a mixed-integer convex program (binaries, linear constraints,
+bounding boxes, Lorentz and rotated Lorentz cones, linear / convex quadratic / L2-norm
+costs) with one of:
+
+- ``"bnb"``: Drake's ``MixedIntegerBranchAndBound`` with Clarabel relaxations, run in a
+  forked child process with a wall-clock limit (it has no time limit of its own and can
+  use GBs of memory; DESIGN.md).  A killed child has no incumbent to return.
+- ``"scip"``: SCIP (pyscipopt) through :func:`to_scip`, a translator from the program's
+  bindings (cones become SOC-detectable quadratic constraints on auxiliary variables,
+  quadratic and norm costs become epigraph variables).  Native time limit, incumbent and
+  gap.
+- ``"mosek"`` / ``"gurobi"``: Drake's own interfaces, when Drake reports them available
+  and enabled (licence).
+- ``"auto"``: Mosek, else Gurobi, else B&B for conic programs and SCIP for MILPs.
+
+Every call returns a :class:`MipResult` (solver, status, objective, best bound, gap,
+nodes, time).  An infeasible program returns ``x = None`` and an infeasibility
+``certificate``; a time limit returns the incumbent (if any) and the gap.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import resource
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.solvers import (
+    ClarabelSolver,
+    GurobiSolver,
+    MathematicalProgram,
+    MixedIntegerBranchAndBound,
+    MosekSolver,
+    SolutionResult,
+    SolverOptions,
+)
+from pydrake.symbolic import Variable
+
+SOLVERS: tuple[str, ...] = ("auto", "bnb", "scip", "mosek", "gurobi")
+
+#: Convergence tolerances of Drake's MixedIntegerBranchAndBound (C++ defaults
+#: ``absolute_gap_tol_ = 1E-2``, ``relative_gap_tol_ = 1E-2``; pydrake exposes only
+#: ``max_explored_nodes``).
+BNB_ABS_GAP = 1e-2
+BNB_REL_GAP = 1e-2
+
+#: Status strings of :class:`MipResult`.
+OPTIMAL, FEASIBLE, INFEASIBLE, TIME_LIMIT, NODE_LIMIT, ERROR = (
+    "optimal", "feasible", "infeasible", "time_limit", "node_limit", "error")
+
+
+@dataclass
+class MipResult:
+    """Outcome of a mixed-integer solve.
+
+    ``x`` holds the values of ``prog.decision_variables()`` (None without a solution);
+    ``gap`` is ``|objective - best_bound| / max(|objective|, 1)`` when both are known
+    (relative for objectives above 1, absolute below, where a relative gap is meaningless).
+    """
+
+    solver: str
+    status: str
+    objective: float | None = None
+    best_bound: float | None = None
+    gap: float | None = None
+    nodes: int | None = None
+    time_s: float = 0.0
+    x: np.ndarray | None = None
+    #: For ``status == "infeasible"``: how infeasibility was established.
+    certificate: dict | None = None
+    message: str = ""
+    _index: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def has_solution(self) -> bool:
+        return self.x is not None
+
+    def value(self, variables) -> np.ndarray:
+        """Solution values of a variable array (any shape) of the solved program."""
+        if self.x is None:
+            raise RuntimeError(f"no solution ({self.solver}: {self.status})")
+        V = np.asarray(variables, dtype=object)
+        flat = [self.x[self._index[v.get_id()]] for v in V.reshape(-1)]
+        return np.array(flat, dtype=float).reshape(V.shape)
+
+    def report(self) -> dict:
+        """JSON-able summary (no solution vector)."""
+        return {"solver": self.solver, "status": self.status, "objective": self.objective,
+                "best_bound": self.best_bound, "gap": self.gap, "nodes": self.nodes,
+                "time_s": self.time_s, "certificate": self.certificate,
+                "message": self.message}
+
+
+def _gap(obj: float | None, bound: float | None) -> float | None:
+    if obj is None or bound is None or not (math.isfinite(obj) and math.isfinite(bound)):
+        return None
+    return abs(obj - bound) / max(abs(obj), 1.0)
+
+
+def _index(prog: MathematicalProgram) -> dict:
+    return {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
+
+
+def available_solvers() -> dict[str, bool]:
+    """Which back ends can run here (Mosek/Gurobi need Drake's report of a licence)."""
+    try:
+        import pyscipopt  # noqa: F401
+        scip = True
+    except ImportError:
+        scip = False
+    return {
+        "bnb": True,
+        "scip": scip,
+        "mosek": bool(MosekSolver().available() and MosekSolver().enabled()),
+        "gurobi": bool(GurobiSolver().available() and GurobiSolver().enabled()),
+    }
+
+
+def resolve_solver(name: str, prog: MathematicalProgram | None = None) -> str:
+    """``auto`` -> the best usable back end; otherwise checks that ``name`` is usable.
+
+    ``auto`` picks Mosek, else Gurobi, else (measured on the R1 MIQCPs, see the issue 5
+    report) Drake's B&B for programs with cones and SCIP for MILPs (e.g. the polygon form).
+    """
+    if name not in SOLVERS:
+        raise ValueError(f"unknown solver {name!r}; choose one of {', '.join(SOLVERS)}")
+    avail = available_solvers()
+    if name == "auto":
+        conic = prog is None or bool(prog.lorentz_cone_constraints()
+                                     or prog.rotated_lorentz_cone_constraints()
+                                     or prog.quadratic_costs() or prog.l2norm_costs())
+        order = ("mosek", "gurobi", "bnb", "scip") if conic else ("mosek", "gurobi", "scip",
+                                                                  "bnb")
+        for cand in order:
+            if avail[cand]:
+                return cand
+    if not avail[name]:
+        raise ValueError(f"solver {name!r} is not usable here (Drake reports it unavailable "
+                         f"or unlicensed); available: "
+                         f"{', '.join(k for k, v in avail.items() if v)}")
+    return name
+
+
+def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float = 60.0,
+              rel_gap: float = 1e-4, memory_limit_gb: float = 3.0,
+              verbose: bool = False) -> MipResult:
+    """Solves ``prog`` with the chosen back end under a wall-clock ``time_limit`` (s).
+
+    Raises:
+        ValueError: unknown/unusable solver, bad limits, or (SCIP) a binding the translator
+            does not support.
+    """
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise ValueError(f"time_limit must be positive and finite (s), got {time_limit}")
+    if not rel_gap >= 0:
+        raise ValueError(f"rel_gap must be >= 0, got {rel_gap}")
+    name = resolve_solver(solver, prog)
+    if name == "bnb":
+        result = _solve_bnb(prog, time_limit, memory_limit_gb)
+    elif name == "scip":
+        result = _solve_scip(prog, time_limit, rel_gap, verbose)
+    else:
+        result = _solve_commercial(prog, name, time_limit, rel_gap)
+    result._index = _index(prog)
+    return result
+
+
+# --- Drake branch and bound in a child process -------------------------------------------
+def _bnb_child(prog: MathematicalProgram, memory_limit_gb: float, conn) -> None:
+    try:
+        limit = int(memory_limit_gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        bnb = MixedIntegerBranchAndBound(prog, ClarabelSolver().solver_id())
+        status = bnb.Solve()
+        if status == SolutionResult.kSolutionFound:
+            x = np.asarray(bnb.GetSolution(prog.decision_variables()), dtype=float)
+            conn.send(("ok", float(bnb.GetOptimalCost()), x))
+        elif status == SolutionResult.kInfeasibleConstraints:
+            conn.send(("infeasible", None, None))
+        else:
+            conn.send(("error", str(status), None))
+    except BaseException as e:  # report every failure (incl. MemoryError) to the parent
+        conn.send(("error", f"{type(e).__name__}: {e}", None))
+    finally:
+        conn.close()
+
+
+def _solve_bnb(prog: MathematicalProgram, time_limit: float,
+               memory_limit_gb: float) -> MipResult:
+    ctx = mp.get_context("fork")  # the child inherits the program; nothing is pickled
+    recv, send = ctx.Pipe(duplex=False)
+    start = time.perf_counter()
+    child = ctx.Process(target=_bnb_child, args=(prog, memory_limit_gb, send), daemon=True)
+    child.start()
+    send.close()
+    got = recv.poll(time_limit)
+    elapsed = time.perf_counter() - start
+    if not got:
+        child.kill()
+        child.join()
+        return MipResult("bnb", TIME_LIMIT, time_s=elapsed,
+                         message=f"killed after the {time_limit:g} s wall clock; Drake's "
+                                 f"branch and bound keeps no incumbent outside the process")
+    try:
+        kind, value, x = recv.recv()
+    except EOFError:
+        kind, value, x = "error", f"child exited with code {child.exitcode}", None
+    child.join()
+    elapsed = time.perf_counter() - start
+    if kind == "ok":
+        # Drake's B&B stops when upper - lower <= 1e-2 or (upper - lower)/|lower| <= 1e-2
+        # (its C++ defaults, not settable from Python): a guaranteed lower bound is
+        # ``value - max(1e-2, 1.0101e-2 |value|)``.
+        bound = value - max(BNB_ABS_GAP, 1.0101 * BNB_REL_GAP * abs(value))
+        return MipResult("bnb", OPTIMAL, value, bound, _gap(value, bound), None, elapsed, x,
+                         message="optimal within Drake B&B's default gaps (abs 1e-2, rel 1e-2)")
+    if kind == "infeasible":
+        return MipResult("bnb", INFEASIBLE, time_s=elapsed, certificate={
+            "method": "Drake MixedIntegerBranchAndBound explored the whole tree; every "
+                      "leaf's convex (Clarabel) relaxation was infeasible or pruned",
+            "solver": "bnb", "time_s": elapsed})
+    return MipResult("bnb", ERROR, time_s=elapsed, message=str(value))
+
+
+# --- SCIP -------------------------------------------------------------------------------
+def to_scip(prog: MathematicalProgram):
+    """Translates ``prog`` into a ``pyscipopt.Model``; returns ``(model, scip_vars)`` with
+    ``scip_vars[i]`` the SCIP variable of ``prog.decision_variables()[i]``.
+
+    Supported: binary and continuous variables, bounding boxes, linear (in)equalities,
+    Lorentz cones ``z0 >= |z_1:|`` and rotated Lorentz cones ``z0 z1 >= |z_2:|^2`` on
+    affine ``z = A x + b`` (both as SOC-detectable quadratics on auxiliary variables),
+    linear costs, convex quadratic costs and L2-norm costs (epigraph variables).
+
+    Raises:
+        ValueError: for any other binding (named).
+    """
+    from pyscipopt import Model, quicksum
+
+    model = Model("drake_prog")
+    dvars = prog.decision_variables()
+    idx = _index(prog)
+    lb = np.full(len(dvars), -np.inf)
+    ub = np.full(len(dvars), np.inf)
+    for b in prog.bounding_box_constraints():
+        for v, lo, hi in zip(b.variables(), b.evaluator().lower_bound(),
+                             b.evaluator().upper_bound(), strict=True):
+            i = idx[v.get_id()]
+            lb[i], ub[i] = max(lb[i], lo), min(ub[i], hi)
+    xs = []
+    for i, v in enumerate(dvars):
+        if v.get_type() == Variable.Type.BINARY:
+            xs.append(model.addVar(f"b{i}", vtype="B", lb=max(0.0, lb[i]), ub=min(1.0, ub[i])))
+        elif v.get_type() == Variable.Type.CONTINUOUS:
+            xs.append(model.addVar(f"x{i}", vtype="C",
+                                   lb=None if np.isinf(lb[i]) else lb[i],
+                                   ub=None if np.isinf(ub[i]) else ub[i]))
+        else:
+            raise ValueError(f"to_scip: unsupported variable type {v.get_type()} of {v}")
+
+    def affine(binding, A, c):
+        vs = [xs[idx[v.get_id()]] for v in binding.variables()]
+        A = np.asarray(A.todense() if hasattr(A, "todense") else A)
+        return [quicksum(float(a) * x for a, x in zip(row, vs, strict=True) if a != 0.0)
+                + float(ci) for row, ci in zip(A, c, strict=True)]
+
+    handled = len(prog.bounding_box_constraints())
+    for b in list(prog.linear_constraints()) + list(prog.linear_equality_constraints()):
+        e = b.evaluator()
+        rows = affine(b, e.GetDenseA(), np.zeros(e.num_constraints()))
+        for r, lo, hi in zip(rows, e.lower_bound(), e.upper_bound(), strict=True):
+            if lo == hi:
+                model.addCons(r == float(lo))
+            else:
+                if np.isfinite(lo):
+                    model.addCons(r >= float(lo))
+                if np.isfinite(hi):
+                    model.addCons(r <= float(hi))
+        handled += 1
+
+    def soc(z):  # z0 >= |z[1:]| via auxiliary variables (SCIP's SOC detection)
+        y = [model.addVar(vtype="C", lb=0.0 if k == 0 else None, ub=None)
+             for k in range(len(z))]
+        for yk, zk in zip(y, z, strict=True):
+            model.addCons(yk == zk)
+        model.addCons(quicksum(yk * yk for yk in y[1:]) <= y[0] * y[0])
+
+    for b in prog.lorentz_cone_constraints():
+        e = b.evaluator()
+        soc(affine(b, e.A(), e.b()))
+        handled += 1
+    for b in prog.rotated_lorentz_cone_constraints():
+        e = b.evaluator()
+        z = affine(b, e.A(), e.b())
+        soc([z[0] + z[1], z[0] - z[1], *[2.0 * zk for zk in z[2:]]])
+        handled += 1
+    n_all = len(prog.GetAllConstraints())
+    if handled != n_all:
+        raise ValueError(f"to_scip: {n_all - handled} constraint(s) of unsupported type "
+                         f"(supported: linear, bounding box, Lorentz, rotated Lorentz)")
+
+    obj = 0.0
+    for b in prog.linear_costs():
+        e = b.evaluator()
+        obj = obj + affine(b, e.a()[None, :], [e.b()])[0]
+    for b in prog.quadratic_costs():
+        e = b.evaluator()
+        vs = [xs[idx[v.get_id()]] for v in b.variables()]
+        t = model.addVar(vtype="C", lb=None)
+        Q, bb = e.Q(), e.b()
+        quad = quicksum(0.5 * float(Q[i, j]) * vs[i] * vs[j] for i in range(len(vs))
+                        for j in range(len(vs)) if Q[i, j] != 0.0)
+        model.addCons(quad + quicksum(float(bi) * v for bi, v in zip(bb, vs, strict=True))
+                      + float(e.c()) <= t)
+        obj = obj + t
+    for b in prog.l2norm_costs():
+        e = b.evaluator()
+        t = model.addVar(vtype="C", lb=0.0)
+        soc([t, *affine(b, e.get_sparse_A(), e.b())])
+        obj = obj + t
+    n_costs = len(prog.GetAllCosts())
+    if n_costs != (len(prog.linear_costs()) + len(prog.quadratic_costs())
+                   + len(prog.l2norm_costs())):
+        raise ValueError("to_scip: unsupported cost type (supported: linear, quadratic, L2)")
+    if not isinstance(obj, float):
+        model.setObjective(obj, "minimize")
+    return model, xs
+
+
+def _solve_scip(prog: MathematicalProgram, time_limit: float, rel_gap: float,
+                verbose: bool) -> MipResult:
+    start = time.perf_counter()
+    model, xs = to_scip(prog)
+    if not verbose:
+        model.hideOutput()
+    model.setParam("limits/time", float(max(time_limit - (time.perf_counter() - start), 1.0)))
+    model.setParam("limits/gap", float(rel_gap))
+    model.setParam("parallel/maxnthreads", 1)
+    model.optimize()
+    elapsed = time.perf_counter() - start
+    status = str(model.getStatus())
+    nodes = int(model.getNNodes())
+    if status == "infeasible":
+        return MipResult("scip", INFEASIBLE, nodes=nodes, time_s=elapsed, certificate={
+            "method": "SCIP proved infeasibility (branch and bound with convex "
+                      "relaxations; status 'infeasible')",
+            "solver": "scip", "nodes": nodes, "time_s": elapsed})
+    bound = float(model.getDualbound())
+    if model.getNSols() == 0:
+        st = TIME_LIMIT if status == "timelimit" else ERROR
+        return MipResult("scip", st, best_bound=bound, nodes=nodes, time_s=elapsed,
+                         message=f"SCIP status {status!r}, no incumbent")
+    sol = model.getBestSol()
+    x = np.array([model.getSolVal(sol, v) for v in xs], dtype=float)
+    obj = float(model.getSolObjVal(sol)) if prog.GetAllCosts() else 0.0
+    st = {"optimal": OPTIMAL, "gaplimit": OPTIMAL, "timelimit": TIME_LIMIT}.get(status,
+                                                                                 FEASIBLE)
+    if not prog.GetAllCosts():
+        bound = 0.0
+    return MipResult("scip", st, obj, bound, _gap(obj, bound), nodes, elapsed, x,
+                     message=f"SCIP status {status!r}")
+
+
+# --- Mosek / Gurobi through Drake ---------------------------------------------------------
+def _solve_commercial(prog: MathematicalProgram, name: str, time_limit: float,
+                      rel_gap: float) -> MipResult:
+    solver = MosekSolver() if name == "mosek" else GurobiSolver()
+    options = SolverOptions()
+    if name == "mosek":
+        options.SetOption(solver.id(), "MSK_DPAR_OPTIMIZER_MAX_TIME", float(time_limit))
+        options.SetOption(solver.id(), "MSK_DPAR_MIO_TOL_REL_GAP", float(rel_gap))
+    else:
+        options.SetOption(solver.id(), "TimeLimit", float(time_limit))
+        options.SetOption(solver.id(), "MIPGap", float(rel_gap))
+    start = time.perf_counter()
+    result = solver.Solve(prog, None, options)
+    elapsed = time.perf_counter() - start
+    sr = result.get_solution_result()
+    if sr == SolutionResult.kInfeasibleConstraints:
+        return MipResult(name, INFEASIBLE, time_s=elapsed, certificate={
+            "method": f"{name} reported the program infeasible", "solver": name})
+    if not result.is_success():
+        return MipResult(name, ERROR, time_s=elapsed, message=str(sr))
+    obj = float(result.get_optimal_cost())
+    x = np.asarray(result.GetSolution(prog.decision_variables()), dtype=float)
+    return MipResult(name, OPTIMAL, obj, None, None, None, elapsed, x, message=str(sr))

@@ -1,0 +1,154 @@
+"""Executing a :class:`~panther_drake.planning.plan.JumpPlan` on R1's Drake plant (Fig. 4.6).
+
+:func:`execute_plan` is shared by the MICP (issue 5) and hybrid (issue 6) planners: any
+consistent plan (stance feet on the terrain's segments, flights ballistic) can be run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from panther_drake.planning.plan import JumpPlan
+from panther_drake.planning.terrain import Terrain, draw_terrain
+from panther_drake.robots import hopper_r1
+from panther_drake.robots.hopper_r1 import HopperR1Params
+from panther_drake.sim import plant as plant_util
+from panther_drake.sim.scenario import PlantConfig
+from panther_drake.systems.r1_jump_controller import (
+    R1JumpController,
+    R1JumpControllerConfig,
+    system_com,
+)
+
+
+def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None = None,
+                 meshcat=None, record: str | Path | None = None,
+                 controller: R1JumpControllerConfig | None = None,
+                 settle_time: float = 0.5) -> dict:
+    """Simulates R1 (MultibodyPlant, SAP, 1 ms) executing ``plan`` on ``terrain``.
+
+    The robot starts at the plan's first touchdown state (position and velocity; legs by IK
+    to the first foothold; the foot sphere's centre ``foot_radius`` above the surface, so
+    every CoM is offset by ``foot_radius`` up), and runs for ``plan.duration +
+    settle_time`` seconds with :class:`R1JumpController`.  Params default to
+    ``HopperR1Params(total_mass=plan.mass)``.
+
+    Returns metrics (SI units): ``com_rms_deviation_m`` / ``com_max_deviation_m`` (simulated
+    whole-robot CoM, legs included, minus planned CoM, same absolute time, over the plan's
+    duration), ``final_com``,
+    ``reached_goal`` (the final CoM, offset removed, in ``terrain.goal``), ``fell``,
+    ``max_abs_torque`` vs ``torque_limit``, ``saturated_fraction``, ``touchdown_times`` (by
+    the contact observer) vs ``planned_touchdown_times``, ``stances_reached``, ``wall_time_s``,
+    and the arrays ``times`` (K,), ``com`` (K, 2) (simulated whole-robot CoM) and
+    ``com_plan`` (planned CoM + offset, over the plan's duration) for plots (drop them
+    before writing JSON).
+    With ``record`` (and a Meshcat, created if None) writes an HTML recording.
+    """
+    if not plan.stances:
+        raise ValueError("execute_plan: the plan has no stance")
+    p = params or HopperR1Params(total_mass=plan.mass)
+    if abs(p.total_mass - plan.mass) > 1e-9:
+        raise ValueError(f"execute_plan: params mass {p.total_mass} differs from the plan's "
+                         f"{plan.mass} kg")
+    normals, mus = [], []
+    for j, s in enumerate(plan.stances):
+        i = terrain.segment_index(float(s.foot[0]))
+        if i is None:
+            raise ValueError(f"execute_plan: stance {j} foothold {s.foot} is over no segment")
+        normals.append(terrain.segments[i].normal)
+        mus.append(terrain.segments[i].mu)
+    if record is not None and meshcat is None:
+        from pydrake.geometry import Meshcat
+        meshcat = Meshcat()
+    cfg = controller or R1JumpControllerConfig(com_offset=p.foot_radius)
+
+    builder = DiagramBuilder()
+    pc = PlantConfig(ground=False)
+    plant, scene_graph = plant_util.add_plant(builder, pc)
+    plant_util.add_environment(plant, pc, terrain.to_boxes())
+    model = hopper_r1.load_hopper_r1(plant, p)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, model)
+    ctrl = builder.AddNamedSystem("r1_jump_controller",
+                                  R1JumpController(plan, p, normals, mus, cfg))
+    builder.Connect(plant.get_state_output_port(model), ctrl.GetInputPort("state"))
+    builder.Connect(ctrl.GetOutputPort("joint_torques"), plant.get_actuation_input_port(model))
+    log = plant_util.add_logger(builder, plant.get_state_output_port(model), 2e-3, "state_log")
+    tau_log = plant_util.add_logger(builder, ctrl.GetOutputPort("joint_torques"), 2e-3,
+                                    "torque_log")
+    phase_log = plant_util.add_logger(builder, ctrl.GetOutputPort("phase"), 2e-3, "phase_log")
+    if meshcat is not None:
+        plant_util.add_meshcat(builder, plant, scene_graph, meshcat, camera=(0.7, -2.5, 0.5),
+                               target=(0.7, 0.0, 0.3))
+        draw_terrain(meshcat, terrain)
+    diagram = builder.Build()
+
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    s0 = plan.stances[0]
+    com0 = s0.com_touchdown + np.array([0.0, p.foot_radius])
+    qj = hopper_r1.inverse_kinematics(s0.foot + np.array([0.0, p.foot_radius]) - com0, p)
+    idx = hopper_r1.position_indices(plant, model)
+    q = np.zeros(plant.num_positions())
+    q[idx] = [com0[0], com0[1], qj[0], qj[1]]
+    plant.SetPositions(pctx, q)
+    # The first touchdown velocity (zero for the MICP's start at rest): the foot stays put,
+    # so the joints move with J qdot = -v (foot relative to the hip).
+    v = np.zeros(plant.num_velocities())
+    J0 = hopper_r1.foot_jacobian(qj, p)
+    if abs(np.linalg.det(J0)) > 1e-9:
+        v[idx] = [*s0.vel_touchdown, *np.linalg.solve(J0, -s0.vel_touchdown)]
+    plant.SetVelocities(pctx, v)
+    if meshcat is not None and record is not None:
+        meshcat.StartRecording(frames_per_second=64.0)
+    import time
+    t0 = time.perf_counter()
+    duration = plan.duration + settle_time
+    sim.AdvanceTo(duration)
+    wall = time.perf_counter() - t0
+    if meshcat is not None and record is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        Path(record).parent.mkdir(parents=True, exist_ok=True)
+        Path(record).write_text(meshcat.StaticHtml())
+
+    data = log.FindLog(ctx)
+    times, X = data.sample_times(), data.data().T
+    nq = plant.num_positions()
+    vidx = np.concatenate([idx, nq + idx])
+    com = np.array([system_com(xk[vidx], p)[0] for xk in X])  # whole-robot CoM
+    taus = tau_log.FindLog(ctx).data().T
+    phases = phase_log.FindLog(ctx).data().T
+    in_plan = times <= plan.duration
+    ref = np.array([plan.com_state(t)[0] for t in times[in_plan]]) + np.array([0, p.foot_radius])
+    dev = np.linalg.norm(com[in_plan] - ref, axis=1)
+    td = ctrl.GetOutputPort("touchdown_times").Eval(ctrl.GetMyContextFromRoot(ctx))
+    final = com[-1] - np.array([0.0, p.foot_radius])
+    z_ground = terrain.height(final[0])
+    fell = bool(not np.all(np.isfinite(X)) or (np.isfinite(z_ground[0])
+                                                and final[1] - z_ground[0] < 0.05))
+    return {
+        "com_rms_deviation_m": float(np.sqrt(np.mean(dev**2))),
+        "com_max_deviation_m": float(dev.max()),
+        "final_com": final.tolist(),
+        "reached_goal": bool(terrain.in_goal(final, tol=1e-3)),
+        "fell": fell,
+        "max_abs_torque": float(np.max(np.abs(taus))),
+        "torque_limit": p.torque_limit,
+        "saturated_fraction": float(np.mean(np.any(np.abs(taus) >= p.torque_limit - 1e-9,
+                                                   axis=1))),
+        "touchdown_times": [None if not np.isfinite(t) else float(t) for t in td[1:]],
+        "planned_touchdown_times": [s.t_touchdown for s in plan.stances[1:]],
+        "stances_reached": int(phases[:, 0].max()) + 1,
+        "n_stances": len(plan.stances),
+        "simulated_time_s": duration,
+        "wall_time_s": wall,
+        "times": times,
+        "com": com,
+        "com_plan": ref,
+    }

@@ -1,0 +1,41 @@
+"""``panther plan r1``: a small solve with plot and metrics, infeasible, and bad input."""
+
+import json
+
+import pytest
+
+from panther_drake.cli import main
+
+
+def test_plan_r1_small_step_up(tmp_path, capsys):
+    png, js = tmp_path / "plan.png", tmp_path / "plan.json"
+    rc = main(["plan", "r1", "--terrain", "step_up", "--jumps", "1", "--small",
+               "--solver", "bnb", "--polygon", "0", "--formulation", "bigm",
+               "--time-limit", "60", "--plot", str(png), "--metrics", str(js)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "optimal" in out and "in goal: True" in out
+    assert png.stat().st_size > 10_000
+    metrics = json.loads(js.read_text())
+    assert metrics["plan"]["solver"]["solver"] == "bnb"
+    assert metrics["plan"]["verification"]["max_abs_torque_nodes"] <= 10.0
+
+
+def test_plan_r1_infeasible_is_reported(capsys):
+    rc = main(["plan", "r1", "--terrain", "parkour", "--jumps", "1", "--small",
+               "--time-limit", "60"])
+    assert rc == 0
+    assert "infeasible" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--terrain", "moon"], "unknown terrain"),
+    (["--jumps", "0"], "must be >= 1"),
+    (["--polygon", "2"], "--polygon"),
+    (["--solver", "cplex"], "invalid choice"),
+])
+def test_bad_input_one_line(args, fragment, capsys):
+    rc = main(["plan", "r1", *args])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and "\n" not in err

@@ -1,0 +1,119 @@
+"""The MIQCP (4.19) on small instances: both formulations, true constraints, infeasibility."""
+
+import numpy as np
+import pytest
+
+from panther_drake.planning.micp.cspace import CSpaceConfig, joint_torques
+from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
+from panther_drake.planning.micp.terrains import get_terrain
+from panther_drake.robots.hopper_r1 import HopperR1Params
+
+SMALL = dict(n_jumps=1, n_nodes=4, bezier_order=3, t_air_step=0.1, objective="goal_l1")
+
+
+def _cfg(**kw):
+    return R1PlanConfig(**{**SMALL, "cspace": CSpaceConfig(n_angle=3, n_radius=1), **kw})
+
+
+@pytest.fixture(scope="module")
+def step_plans():
+    t = get_terrain("step_up")
+    return t, {f: plan_r1(t, _cfg(formulation=f), solver="bnb", time_limit=60)
+               for f in ("bigm", "hull")}
+
+
+def _check_plan(plan, terrain, cfg):
+    par = cfg.params
+    # Dynamics (4.2): finite-difference acceleration of the CoM equals u/m + a_g.
+    for s in plan.stances:
+        t = np.linspace(0.02, s.duration - 0.02, 7)
+        h = 1e-4
+        p_m, _ = s.state(t - h, plan.mass)
+        p_0, _ = s.state(t, plan.mass)
+        p_p, _ = s.state(t + h, plan.mass)
+        acc = (p_p - 2 * p_0 + p_m) / h**2
+        np.testing.assert_allclose(acc, s.grf(t) / plan.mass + [0, -9.81], atol=1e-3)
+        seg = terrain.segments[terrain.segment_index(s.foot[0])]
+        assert abs(s.foot[1] - seg.height(s.foot[0])) < 1e-6  # foothold on its segment
+        # Torque limit (4.11) with the true Jacobian at the nodes; friction cone (4.20).
+        tn = np.linspace(0, s.duration, cfg.n_nodes)
+        q, _ = s.state(tn, plan.mass)
+        u = s.grf(tn)
+        tau = joint_torques(q - s.foot, u, par)
+        assert np.max(np.linalg.norm(tau, axis=1)) <= par.torque_limit + 1e-4
+        assert np.all(np.abs(u @ seg.tangent) <= seg.mu * (u @ seg.normal) + 1e-6)
+    assert plan.continuity_error() < 1e-6  # flights exactly ballistic (4.5)
+    final, v = plan.stances[-1].liftoff_state(plan.mass)
+    assert terrain.in_goal(final, tol=1e-6)
+    np.testing.assert_allclose(v, 0.0, atol=1e-6)
+
+
+def test_both_formulations_feasible_same_objective(step_plans):
+    terrain, plans = step_plans
+    for f, (plan, res) in plans.items():
+        assert plan is not None, f
+        assert res.mip.status == "optimal"
+        _check_plan(plan, terrain, _cfg(formulation=f))
+        assert plan.info["solver"]["status"] == "optimal"
+        assert plan.info["verification"]["foothold_segments"][-1] == "step"
+    # Same optimum within the solvers' guaranteed gaps (Drake's B&B: abs 1e-2).
+    (ob_b, lb_b), (ob_h, lb_h) = [(plans[f][1].mip.objective, plans[f][1].mip.best_bound)
+                                  for f in ("bigm", "hull")]
+    assert lb_b <= ob_h + 1e-6 and lb_h <= ob_b + 1e-6
+    assert abs(ob_b - ob_h) <= 1e-2 + 1e-6
+
+
+def test_gap_terrain():
+    t = get_terrain("gap")
+    plan, res = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
+    assert plan is not None and res.mip.solver == "bnb"
+    assert plan.info["verification"]["foothold_segments"] == ["near", "far"]
+    _check_plan(plan, t, _cfg())
+
+
+def test_weak_robot_is_infeasible():
+    t = get_terrain("step_up")
+    weak = CSpaceConfig(n_angle=3, n_radius=1, params=HopperR1Params(torque_limit=0.5))
+    plan, res = plan_r1(t, _cfg(formulation="hull", cspace=weak), solver="bnb", time_limit=60)
+    assert plan is None
+    assert res.status == "infeasible" and res.mip.certificate is not None
+
+
+def test_bad_config():
+    with pytest.raises(ValueError):
+        R1PlanConfig(formulation="sos")
+    with pytest.raises(ValueError):
+        R1PlanConfig(n_jumps=0)
+
+
+@pytest.mark.slow
+def test_parkour_full_size():
+    """Fig. 4.5 at full size (24 cells): two jumps reach the goal, one jump is infeasible
+    (inscribed 12-gon torque polygons, SCIP; ~2 min each on a loaded 2-core machine)."""
+    t = get_terrain("parkour")
+    cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
+    plan, _ = plan_r1(t, cfg, solver="scip", time_limit=900)
+    assert plan is not None
+    _check_plan(plan, t, cfg)
+    plan1, res1 = plan_r1(t, cfg.replace(n_jumps=1), solver="scip", time_limit=900)
+    assert plan1 is None and res1.status == "infeasible"
+
+
+def test_parkour_one_jump_is_infeasible():
+    """Fig. 4.5 at test size: one jump cannot reach the goal (a certificate, no plan)."""
+    t = get_terrain("parkour")
+    plan1, res1 = plan_r1(t, _cfg(formulation="hull", torque_polygon=12), solver="scip",
+                          time_limit=60)
+    assert plan1 is None and res1.status == "infeasible"
+    assert res1.mip.certificate["solver"] == "scip"
+
+
+@pytest.mark.slow
+def test_parkour_small_two_jumps_use_the_slope():
+    """Fig. 4.5 at test size: the two-jump plan bounces off the slope (~1 min)."""
+    t = get_terrain("parkour")
+    cfg = _cfg(n_jumps=2, formulation="hull", torque_polygon=12)
+    plan, _ = plan_r1(t, cfg, solver="scip", time_limit=300)
+    assert plan is not None
+    assert plan.info["verification"]["foothold_segments"] == ["pedestal", "slope", "platform"]
+    _check_plan(plan, t, cfg)

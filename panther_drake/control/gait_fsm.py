@@ -1,0 +1,242 @@
+"""The gait finite state machine of Section 3.4.1 (Fig. 3.8): per-leg phases, guards, resets.
+
+Every leg ``i`` (FL, FR, HL, HR) is in one of two modes, stance (1) or swing (0), with a
+dwell time ``t_bar_i`` (s) spent in the current mode.  The phase variable is the percentile
+completion of the mode, ``s_i = t_bar_i / T_j`` with ``j in {st, sw}``; the guard set of a
+mode is ``G = {t_bar = T_j}`` and the reset map ``Delta_j(t_bar) = 0`` starts the next mode
+(Section 3.4.1).  A gait is any set of per-leg stance/swing times and offsets; the period
+of leg ``i`` is ``T_i = T_st,i + T_sw,i``.
+
+Event-based mode (Section 3.4.1, last paragraph; used by the bound of Section 3.5.3): a
+touchdown detected by the contact observer ends a swing early once its phase is past
+``early_touchdown_phase``; a swing whose time is up without a detection is extended until
+one arrives or its phase reaches ``late_touchdown_phase``.
+
+Everything here is a pure function of numpy arrays: :class:`FsmState` is the value the
+:class:`~panther_drake.systems.gait.GaitScheduler` keeps in its discrete state.
+"""
+
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Mode values of a leg.
+SWING = 0.0
+STANCE = 1.0
+_EPS = 1e-9  # s: tolerance of the guard t_bar = T_j against float round-off
+
+
+@dataclass
+class GaitParams:
+    """Timing of a gait, per leg in the order FL, FR, HL, HR (s).
+
+    Attributes:
+        name: label of the gait.
+        t_stance: stance times ``T_st`` (4), > 0.
+        t_swing: swing times ``T_sw`` (4), >= 0; all zero means the stand (all legs in
+            stance forever).
+        offset: where each leg starts in its cycle at the gait's start (s): a leg with
+            offset ``c`` (taken modulo its period) starts in stance with dwell ``c`` if
+            ``c < T_st`` and otherwise in swing with dwell ``c - T_st``.
+        event_based: end swings on detected touchdowns (early and late touchdown).
+        early_touchdown_phase: smallest swing phase at which a detected touchdown ends the
+            swing (chosen 0.5: the foot is near the ground only in the second half of the
+            swing trajectory, see :mod:`panther_drake.control.swing`).
+        late_touchdown_phase: largest swing phase a swing is extended to when no touchdown
+            is detected (chosen 1.5: the foot keeps moving down for half a swing time more,
+            then the leg is put in stance anyway).
+    """
+
+    name: str = "stand"
+    t_stance: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0])
+    t_swing: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])
+    event_based: bool = False
+    early_touchdown_phase: float = 0.5  # chosen, see docstring
+    late_touchdown_phase: float = 1.5  # chosen, see docstring
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> "GaitParams":
+        for name in ("t_stance", "t_swing", "offset"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (4,) or not np.isfinite(v).all():
+                raise ValueError(f"GaitParams.{name} must be 4 finite numbers (s), got {v}")
+        if np.any(np.asarray(self.t_stance) <= 0.0):
+            raise ValueError(f"GaitParams.t_stance must be positive, got {self.t_stance}")
+        if np.any(np.asarray(self.t_swing) < 0.0):
+            raise ValueError(f"GaitParams.t_swing must be >= 0, got {self.t_swing}")
+        if not 0.0 <= self.early_touchdown_phase <= 1.0 <= self.late_touchdown_phase:
+            raise ValueError("GaitParams: need 0 <= early_touchdown_phase <= 1 <= "
+                             "late_touchdown_phase")
+        return self
+
+    @property
+    def is_stand(self) -> bool:
+        """True when no leg ever swings."""
+        return all(t == 0.0 for t in self.t_swing)
+
+    @property
+    def period(self) -> np.ndarray:
+        """Per-leg period ``T = T_st + T_sw`` (s)."""
+        return np.asarray(self.t_stance, dtype=float) + np.asarray(self.t_swing, dtype=float)
+
+
+def stand() -> "GaitParams":
+    """All four legs in stance (pose and balance experiments, Section 3.5.1)."""
+    return GaitParams(name="stand")
+
+
+def trot_walk(t_stance: float = 0.3, t_swing: float = 0.15) -> "GaitParams":
+    """Walking trot, T_st = 0.3 s, T_sw = 0.15 s (Table B.2, Exp. TrotWalk).
+
+    Diagonal pairs FL-HR and FR-HL half a period apart: a four-leg support of
+    ``(T_st - T_sw)/2`` between the swings of the pairs.
+    """
+    half = 0.5 * (t_stance + t_swing)
+    return GaitParams(name="trot-walk", t_stance=[t_stance] * 4, t_swing=[t_swing] * 4,
+                      offset=[0.0, half, half, 0.0])
+
+
+def trot_run(t_stance: float = 0.12, t_swing: float = 0.2) -> "GaitParams":
+    """Running trot, T_st = 0.12 s, T_sw = 0.2 s (Table B.2, Exp. TrotRun, first pair).
+
+    Pairs half a period (0.16 s) apart: every 0.16 s a pair's 0.12 s stance is followed
+    by a 40 ms aerial phase, the "40 ms free fall" of Fig. 3.12 (a).
+    """
+    half = 0.5 * (t_stance + t_swing)
+    return GaitParams(name="trot-run", t_stance=[t_stance] * 4, t_swing=[t_swing] * 4,
+                      offset=[0.0, half, half, 0.0])
+
+
+def bound(t_stance: float = 0.1, t_swing: float = 0.2, event_based: bool = True) -> "GaitParams":
+    """Bound, T_st = 0.1 s, T_sw = 0.2 s (Table B.2, Exp. Bound): front and hind pairs half
+    a period apart; touchdowns from the contact observer by default (Section 3.5.3)."""
+    half = 0.5 * (t_stance + t_swing)
+    return GaitParams(name="bound", t_stance=[t_stance] * 4, t_swing=[t_swing] * 4,
+                      offset=[0.0, 0.0, half, half], event_based=event_based)
+
+
+def custom(t_stance: list[float], t_swing: list[float], offset: list[float],
+           name: str = "custom", event_based: bool = False) -> "GaitParams":
+    """Any gait given as per-leg stance/swing times and offsets (s)."""
+    return GaitParams(name=name, t_stance=list(t_stance), t_swing=list(t_swing),
+                      offset=list(offset), event_based=event_based)
+
+
+GAITS = {"stand": stand, "trot-walk": trot_walk, "trot-run": trot_run, "bound": bound}
+
+
+@dataclass(frozen=True)
+class FsmState:
+    """State of the FSM: ``mode`` (4, 1 stance / 0 swing) and ``dwell`` ``t_bar`` (4, s)."""
+
+    mode: np.ndarray
+    dwell: np.ndarray
+
+    def to_vector(self) -> np.ndarray:
+        return np.concatenate([self.mode, self.dwell])
+
+    @staticmethod
+    def from_vector(x: np.ndarray) -> "FsmState":
+        x = np.asarray(x, dtype=float)
+        if x.shape != (8,) or not np.isfinite(x).all():
+            raise ValueError(f"FSM state must be 8 finite numbers, got {x}")
+        return FsmState(x[:4].copy(), x[4:].copy())
+
+
+def standing_state() -> "FsmState":
+    """All legs in stance, dwell 0."""
+    return FsmState(np.ones(4), np.zeros(4))
+
+
+def initial_state(gait: GaitParams) -> "FsmState":
+    """The state at the gait's start from its offsets (see :class:`GaitParams`)."""
+    if gait.is_stand:
+        return standing_state()
+    t_st = np.asarray(gait.t_stance, dtype=float)
+    c = np.mod(np.asarray(gait.offset, dtype=float), gait.period)
+    in_stance = c < t_st - _EPS
+    mode = np.where(in_stance, STANCE, SWING)
+    dwell = np.where(in_stance, c, c - t_st)
+    return FsmState(mode, np.maximum(dwell, 0.0))
+
+
+def mode_duration(gait: GaitParams, mode: np.ndarray) -> np.ndarray:
+    """Nominal duration ``T_j`` (s) of each leg's current mode."""
+    return np.where(np.asarray(mode) > 0.5, gait.t_stance, gait.t_swing).astype(float)
+
+
+def phase(gait: GaitParams, state: FsmState) -> np.ndarray:
+    """Phase variables ``s_i = t_bar_i / T_j`` (Section 3.4.1); 0 for the stand.  In the
+    event-based mode a late swing has ``s > 1``."""
+    T = mode_duration(gait, state.mode)
+    return np.where(T > 0.0, state.dwell / np.where(T > 0.0, T, 1.0), 0.0)
+
+
+def step(gait: GaitParams, state: FsmState, dt: float,
+         touchdown: np.ndarray | None = None) -> "FsmState":
+    """Advances the FSM by ``dt`` (s): dwell grows, guards fire, resets apply.
+
+    Args:
+        gait: the gait timing.
+        state: the current state.
+        dt: time step (s), > 0.
+        touchdown: per-leg contact detections (4, truthy = contact) for the event-based
+            mode; ignored when ``gait.event_based`` is false or ``None``.
+
+    Returns:
+        The next state.  Time-based guard: ``t_bar >= T_j`` switches the mode and resets
+        ``t_bar`` to 0 (``Delta_j``).  Event-based swings: a detection with
+        ``s >= early_touchdown_phase`` ends the swing; without one the swing continues
+        past ``s = 1`` until ``s >= late_touchdown_phase``.
+    """
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"FSM time step must be positive, got {dt}")
+    if gait.is_stand:
+        return FsmState(np.ones(4), state.dwell + dt)
+    mode = state.mode.copy()
+    dwell = state.dwell + dt
+    T = mode_duration(gait, mode)
+    stance = mode > 0.5
+    done = dwell >= T - _EPS
+    if gait.event_based and touchdown is not None:
+        td = np.asarray(touchdown, dtype=float) > 0.5
+        if td.shape != (4,):
+            raise ValueError(f"touchdown must have 4 entries, got {td.shape}")
+        s = dwell / np.where(T > 0.0, T, 1.0)
+        early = td & (s >= gait.early_touchdown_phase)
+        late_limit = s >= gait.late_touchdown_phase - _EPS
+        done = np.where(stance, done, early | late_limit)
+    switch = done
+    mode = np.where(switch, 1.0 - mode, mode)
+    dwell = np.where(switch, 0.0, dwell)
+    return FsmState(mode, dwell)
+
+
+def contact_schedule(gait: GaitParams, state: FsmState, dt_pred: float,
+                     horizon: int) -> np.ndarray:
+    """Predicted contact flags over the MPC horizon, shape ``(horizon, 4)``.
+
+    Row ``k`` is the contact of each leg at ``t + k dt_pred`` (the force ``u_k`` of the MPC
+    acts over ``[t + k dt, t + (k+1) dt)``), predicted with the time-based schedule from the
+    current state: a late (extended) swing is predicted to touch down at once.  The
+    prediction may span several phases (Section 3.4.1).
+    """
+    if horizon < 1 or not (np.isfinite(dt_pred) and dt_pred > 0.0):
+        raise ValueError(f"need horizon >= 1 and dt_pred > 0, got {horizon}, {dt_pred}")
+    if gait.is_stand:
+        return np.ones((horizon, 4))
+    out = np.zeros((horizon, 4))
+    t_st = np.asarray(gait.t_stance, dtype=float)
+    period = gait.period
+    # Cycle time of each leg now: stance is [0, T_st), swing [T_st, T).
+    c0 = np.where(state.mode > 0.5, state.dwell, t_st + np.minimum(state.dwell,
+                                                                    period - t_st - _EPS))
+    for k in range(horizon):
+        c = np.mod(c0 + k * dt_pred + _EPS, period)
+        out[k] = (c < t_st).astype(float)
+    out[0] = (state.mode > 0.5).astype(float)  # now: the current mode, whatever the timing
+    return out

@@ -1,0 +1,189 @@
+"""The FSM's desired trajectories ``(X_d, U_d)`` over the MPC horizon (Fig. 3.7) and the
+footholds of (2.17), from a user command.
+
+Command (7): ``[v_x, v_y, yaw_rate, height, roll, pitch, yaw_offset]``: the planar
+velocity (m/s) in the heading frame (the desired yaw), the turning rate (rad/s), the CoM
+height (m) and the body orientation offsets of the pose experiment (rad, Fig. 3.9).
+
+Reference vector (the ``reference`` port), for a horizon ``N``, flattened in this order:
+
+- ``X_d``: ``(N+1, 18)`` desired states at ``t + k dt``, ``k = 0..N``, each
+  ``[p_W, v_W, vec(R_WB), w_B]``;
+- ``U_d``: ``(N, 12)`` desired forces (N, W) over ``[t + k dt, t + (k+1) dt)``;
+- ``p_feet``: ``(N, 12)`` foot positions (m, W) during step ``k``: stance feet where they
+  stand, footholds (2.17) where a leg lands.
+
+so ``reference_size(N) = 18 (N+1) + 24 N``; :func:`unpack_reference` inverts it.  These
+are the fields of :class:`panther_drake.control.rf_mpc.MpcReference` (with the contact
+schedule of :func:`panther_drake.control.gait_fsm.contact_schedule`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from panther_drake.control import gait_fsm
+from panther_drake.control.leg_kinematics import cross
+from panther_drake.control.swing import foot_placement
+from panther_drake.math.so3 import vec
+from panther_drake.robots.panther import LEG_NAMES, PantherParams
+
+COMMAND_SIZE = 7
+GRAVITY = 9.81  # m/s^2
+
+
+def reference_size(horizon: int) -> int:
+    """Length of the flattened reference for a horizon of ``horizon`` steps."""
+    return 18 * (horizon + 1) + 24 * horizon
+
+
+def default_command(height: float) -> np.ndarray:
+    """Stand still at ``height`` (m), level."""
+    return np.array([0.0, 0.0, 0.0, height, 0.0, 0.0, 0.0])
+
+
+def check_command(command: np.ndarray) -> np.ndarray:
+    c = np.asarray(command, dtype=float)
+    if c.shape != (COMMAND_SIZE,) or not np.isfinite(c).all():
+        raise ValueError(f"command must be {COMMAND_SIZE} finite numbers [vx, vy, yaw_rate, "
+                         f"height, roll, pitch, yaw_offset], got {c}")
+    if c[3] <= 0.0:
+        raise ValueError(f"commanded height must be positive, got {c[3]}")
+    return c
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    return rot_z(yaw) @ Ry @ Rx
+
+
+def yaw_of(R_WB: np.ndarray) -> float:
+    """Heading of the body x axis (rad)."""
+    return float(np.arctan2(R_WB[1, 0], R_WB[0, 0]))
+
+
+def pack_reference(X: np.ndarray, U: np.ndarray, p_feet: np.ndarray) -> np.ndarray:
+    """Flattens ``X`` (N+1, 18), ``U`` (N, 12), ``p_feet`` (N, 12) (module docstring)."""
+    return np.concatenate([np.ravel(X), np.ravel(U), np.ravel(p_feet)])
+
+
+def unpack_reference(reference: np.ndarray, horizon: int) -> dict[str, np.ndarray]:
+    """The fields of a flattened reference: ``p, v`` (N+1, 3), ``R`` (N+1, 3, 3) (from the
+    column-major ``vec``), ``w`` (N+1, 3), ``u`` (N, 12), ``p_feet`` (N, 4, 3)."""
+    r = np.asarray(reference, dtype=float)
+    if r.shape != (reference_size(horizon),):
+        raise ValueError(f"reference must have {reference_size(horizon)} entries for a "
+                         f"horizon {horizon}, got {r.shape}")
+    nx = 18 * (horizon + 1)
+    X = r[:nx].reshape(horizon + 1, 18)
+    U = r[nx: nx + 12 * horizon].reshape(horizon, 12)
+    feet = r[nx + 12 * horizon:].reshape(horizon, 4, 3)
+    R = X[:, 6:15].reshape(horizon + 1, 3, 3).transpose(0, 2, 1)  # vec is column-major
+    return {"p": X[:, :3].copy(), "v": X[:, 3:6].copy(), "R": R.copy(), "w": X[:, 15:].copy(),
+            "u": U.copy(), "p_feet": feet.copy()}
+
+
+def hip_states(x18: np.ndarray, params: PantherParams) -> tuple[np.ndarray, np.ndarray]:
+    """Hip positions and velocities (4, 3) in W of the body state ``x18``."""
+    p, v = x18[:3], x18[3:6]
+    R = x18[6:15].reshape(3, 3, order="F")
+    w_W = R @ x18[15:18]
+    r = np.array([R @ params.hip_position(n) for n in LEG_NAMES])
+    return p + r, v + cross(w_W, r)
+
+
+def footholds(x18: np.ndarray, command: np.ndarray, heading: float, t_remaining: np.ndarray,
+              t_stance: np.ndarray, params: PantherParams, clip: float,
+              ground_z: float) -> np.ndarray:
+    """Foot placement (2.17) of every leg (4, 3, W) for touchdowns ``t_remaining`` (4, s)
+    from now, with the desired hip velocity of the command (heading frame ``heading``)."""
+    c = check_command(command)
+    hips, v_hips = hip_states(x18, params)
+    Rz = rot_z(heading)
+    v_d = Rz @ np.array([c[0], c[1], 0.0])
+    w_d = np.array([0.0, 0.0, c[2]])
+    out = np.zeros((4, 3))
+    for i in range(4):
+        r = hips[i] - x18[:3]
+        v_hip_d = v_d + cross(w_d, r)
+        out[i] = foot_placement(hips[i], v_hips[i], v_hip_d, float(t_stance[i]), c[3],
+                                float(t_remaining[i]), clip, ground_z)
+    return out
+
+
+def build_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray, yaw_d: float,
+                    schedule: np.ndarray, state: gait_fsm.FsmState, gait: gait_fsm.GaitParams,
+                    feet_W: np.ndarray, dt_pred: float, mass: float, params: PantherParams,
+                    clip: float = 0.15, ground_z: float = 0.0,
+                    impulse_scaling: bool = False) -> np.ndarray:
+    """The flattened reference (module docstring) for the horizon of ``schedule``.
+
+    Args:
+        x18: estimated body state.
+        command: the user command (7).
+        p_d_xy: desired CoM x, y now (m, W); yaw_d: desired heading now (rad).
+        schedule: contact schedule (N, 4).
+        state, gait: the FSM state and gait (for the touchdown times of swing legs).
+        feet_W: current foot positions (4, 3, W).
+        dt_pred: prediction step (s).
+        mass: the MPC model's mass (kg).
+        clip, ground_z: foot-placement clip (m) and foothold height (m).
+        impulse_scaling: scale the stance forces so that their time average over a gait
+            period equals the weight (for gaits with aerial phases); otherwise the weight
+            is shared by the legs in stance at each step.
+
+    Desired states: ``p = [p_d_xy + v_d t_k, height]``, ``v = v_d`` (W, from the heading
+    frame), ``R = Rz(yaw_d + yaw_rate t_k + yaw_offset) Ry(pitch) Rx(roll)``,
+    ``w_B = R^T [0, 0, yaw_rate]``.
+    """
+    c = check_command(command)
+    schedule = np.asarray(schedule, dtype=float)
+    N = schedule.shape[0]
+    X = np.zeros((N + 1, 18))
+    for k in range(N + 1):
+        t = k * dt_pred
+        heading = yaw_d + c[2] * t
+        v_W = rot_z(heading) @ np.array([c[0], c[1], 0.0])
+        R = rpy_matrix(c[4], c[5], heading + c[6])
+        X[k, :3] = [p_d_xy[0] + v_W[0] * t, p_d_xy[1] + v_W[1] * t, c[3]]
+        X[k, 3:6] = v_W
+        X[k, 6:15] = vec(R)
+        X[k, 15:] = R.T @ np.array([0.0, 0.0, c[2]])
+    weight = mass * GRAVITY
+    U = np.zeros((N, 12))
+    if impulse_scaling and not gait.is_stand:
+        duty = np.asarray(gait.t_stance) / gait.period
+        fz = np.full(4, weight / np.sum(duty))
+    else:
+        fz = None
+    for k in range(N):
+        stance = schedule[k] > 0.5
+        if np.any(stance):
+            share = fz if fz is not None else np.full(4, weight / np.sum(stance))
+            U[k, 2::3] = np.where(stance, share, 0.0)
+    # Feet: stance legs stay where they are; a leg that lands within the horizon lands
+    # on its foothold (2.17).
+    t_st = np.asarray(gait.t_stance, dtype=float)
+    T_sw = np.asarray(gait.t_swing, dtype=float)
+    in_stance = state.mode > 0.5
+    if gait.is_stand:
+        holds = np.asarray(feet_W, dtype=float)
+    else:
+        t_touch = np.where(in_stance, np.maximum(t_st - state.dwell, 0.0) + T_sw,
+                           np.maximum(T_sw - state.dwell, 0.0))
+        holds = footholds(x18, c, yaw_d, t_touch, t_st, params, clip, ground_z)
+    feet = np.zeros((N, 4, 3))
+    for k in range(N):
+        t = k * dt_pred
+        for i in range(4):
+            keep = in_stance[i] and (gait.is_stand or t < t_st[i] - state.dwell[i])
+            feet[k, i] = feet_W[i] if keep else holds[i]
+    return pack_reference(X, U, feet.reshape(N, 12))

@@ -1,0 +1,159 @@
+"""The complementary filter (2.13) for the CoM position and velocity (Section 2.4.1).
+
+Velocity, at the IMU rate with period ``dt``::
+
+    v_{k+1} = v_k + a_k dt,     a_k = a_k^acc - K_v (v_k - v_k^enc)                (2.13)
+
+``a^acc`` is the accelerometer's specific force rotated to W plus gravity, ``v^enc`` the
+average over the feet in contact of the CoM velocity from leg kinematics.  The position is
+fused the same way ("similarly", Section 2.4.1) from the estimated velocity and the
+position from leg kinematics ``p^enc``::
+
+    p_{k+1} = p_k + (v_k - K_p (p_k - p_k^enc)) dt
+
+Low frequencies come from the legs, high frequencies from the accelerometer: the transfer
+functions from ``v^enc`` and from ``a^acc`` are ``K_v / (s + K_v)`` and ``1 / (s + K_v)``.
+
+Leg kinematics of a stance foot ``i`` (fixed on the ground at ``p_WF_i``), with the foot
+position ``p_BF_i`` and velocity ``v_BF_i = J_i(q) q_dot_i`` relative to B, in B::
+
+    p^enc_i = p_WF_i - R p_BF_i,      v^enc_i = -R (v_BF_i + w_B x p_BF_i)
+
+``p_WF_i`` is latched when the foot touches down (from the current estimate); its height
+can be pinned to a known flat ground instead (``ground_height``).  With no foot in contact
+(aerial phases) only the accelerometer integrates.
+
+Frames: W world (z up), B body at the CoM; ``R = R_WB``; ``w_B`` in B.  Units SI.
+"""
+
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from panther_drake.control.leg_kinematics import cross, feet_and_jacobians
+from panther_drake.robots.panther import PantherParams
+
+GRAVITY_W = np.array([0.0, 0.0, -9.81])  # m/s^2
+
+
+@dataclass
+class ComplementaryFilterConfig:
+    """Gains of (2.13).  The thesis calls ``K_p^v`` "tunable" and gives no values.
+
+    Attributes:
+        k_velocity: diagonal of ``K_p^v`` (1/s): chosen 10 in x, y (crossover ~1.6 Hz, well
+            below the 2.2 Hz walking-trot stride, so stance-leg kinematic ripple is
+            filtered while accelerometer bias makes only ``b / K`` = 5 mm/s of error per
+            0.05 m/s^2) and 20 in z (the height matters more for the MPC).
+        k_position: diagonal of the position gain (1/s): chosen 5 (slower than velocity).
+        ground_height: if set, the height (m) of the ground under the feet; a foot's
+            latched position has ``z = ground_height + foot_radius``.  ``None`` latches the
+            height from the estimate (uneven or moving ground).  Chosen 0.0: the flat
+            ground of the scenarios, which makes the height observable from the start.
+    """
+
+    k_velocity: list[float] = field(default_factory=lambda: [10.0, 10.0, 20.0])  # chosen
+    k_position: list[float] = field(default_factory=lambda: [5.0, 5.0, 5.0])  # chosen
+    ground_height: float | None = 0.0  # chosen
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> "ComplementaryFilterConfig":
+        for name in ("k_velocity", "k_position"):
+            k = np.asarray(getattr(self, name), dtype=float)
+            if k.shape != (3,) or not np.isfinite(k).all() or np.any(k < 0.0):
+                raise ValueError(f"ComplementaryFilterConfig.{name} must be 3 non-negative "
+                                 f"gains (1/s), got {k}")
+        if self.ground_height is not None and not np.isfinite(self.ground_height):
+            raise ValueError("ComplementaryFilterConfig.ground_height must be finite or None")
+        return self
+
+
+def complementary_step(p: np.ndarray, v: np.ndarray, a_acc_W: np.ndarray,
+                       p_enc: np.ndarray | None, v_enc: np.ndarray | None,
+                       k_position: np.ndarray, k_velocity: np.ndarray,
+                       dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of (2.13) and its position analogue (module docstring).
+
+    Args:
+        p, v: current estimates ``p_k`` (m) and ``v_k`` (m/s) in W.
+        a_acc_W: accelerometer acceleration in W, gravity removed (m/s^2).
+        p_enc, v_enc: leg-kinematics position and velocity (W), or ``None`` when no foot
+            is in contact (pure integration).
+        k_position, k_velocity: diagonal gains (3,) (1/s).
+        dt: IMU sampling period (s).
+
+    Returns:
+        ``(p_{k+1}, v_{k+1})``.
+    """
+    for name, x in (("p", p), ("v", v), ("a_acc_W", a_acc_W)):
+        if np.shape(x) != (3,) or not np.isfinite(x).all():
+            raise ValueError(f"complementary_step: {name} must be a finite 3-vector, got {x}")
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"complementary_step: dt must be positive, got {dt}")
+    a = np.asarray(a_acc_W, dtype=float).copy()
+    p_dot = np.asarray(v, dtype=float).copy()
+    if v_enc is not None:
+        a -= k_velocity * (v - v_enc)  # (2.13)
+    if p_enc is not None:
+        p_dot -= k_position * (p - p_enc)
+    return p + p_dot * dt, v + a * dt
+
+
+def accelerometer_to_world(f_B: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
+    """CoM acceleration in W (m/s^2) from the accelerometer's specific force ``f_B``
+    (what it measures: ``R^T (a_W - g_W)``, m/s^2, in B)."""
+    return R_WB @ f_B + GRAVITY_W
+
+
+@dataclass(frozen=True)
+class LegKinematics:
+    """Foot positions ``p_BF`` (4, 3) and velocities ``v_BF`` (4, 3) relative to B, in B."""
+
+    p_BF: np.ndarray
+    v_BF: np.ndarray
+
+
+def leg_kinematics(q: np.ndarray, v: np.ndarray, params: PantherParams) -> LegKinematics:
+    """Foot positions and velocities of all legs in B from the 12 joint angles (rad) and
+    rates (rad/s), leg-major FL, FR, HL, HR."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if q.shape != (12,) or v.shape != (12,):
+        raise ValueError(f"leg_kinematics: q and v must have 12 entries, got {q.shape}, "
+                         f"{v.shape}")
+    p_BF, J = feet_and_jacobians(q, params)
+    v_BF = np.einsum("lij,lj->li", J, v.reshape(4, 3))
+    return LegKinematics(p_BF, v_BF)
+
+
+def kinematic_estimates(kin: LegKinematics, R_WB: np.ndarray, w_B: np.ndarray,
+                        p_WF: np.ndarray, contact: np.ndarray
+                        ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(p^enc, v^enc)`` (W): averages over the feet in contact of
+    ``p_WF_i - R p_BF_i`` and ``-R (v_BF_i + w_B x p_BF_i)``; ``(None, None)`` without
+    contact."""
+    c = np.asarray(contact, dtype=float) > 0.5
+    if not np.any(c):
+        return None, None
+    p_enc = np.mean(p_WF[c] - kin.p_BF[c] @ R_WB.T, axis=0)
+    v_rel = kin.v_BF[c] + cross(w_B, kin.p_BF[c])
+    v_enc = -np.mean(v_rel @ R_WB.T, axis=0)
+    return p_enc, v_enc
+
+
+def latch_feet(p_WF: np.ndarray, p_hat: np.ndarray, R_WB: np.ndarray, kin: LegKinematics,
+               touchdown: np.ndarray, ground_height: float | None,
+               foot_radius: float) -> np.ndarray:
+    """World foot positions (4, 3): feet in ``touchdown`` (4, truthy) are latched at
+    ``p_hat + R p_BF`` (height pinned to ``ground_height + foot_radius`` if given); the
+    others keep their value."""
+    out = np.array(p_WF, dtype=float, copy=True)
+    td = np.asarray(touchdown, dtype=float) > 0.5
+    if np.any(td):
+        out[td] = p_hat + kin.p_BF[td] @ R_WB.T
+        if ground_height is not None:
+            out[td, 2] = ground_height + foot_radius
+    return out

@@ -1,0 +1,236 @@
+"""GaitScheduler: the finite state machine of Section 3.4.1 as a LeafSystem.
+
+Wraps :mod:`panther_drake.control.gait_fsm` (phases, guards, resets, the contact schedule)
+and :mod:`panther_drake.control.gait_reference` (``X_d``, ``U_d``, footholds).
+"""
+
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from panther_drake.control import gait_fsm, gait_reference
+from panther_drake.control.gait_fsm import FsmState, GaitParams
+from panther_drake.estimation.complementary import leg_kinematics
+from panther_drake.robots.panther import PantherParams
+
+_FSM, _STARTED, _INIT, _PXY, _YAW = slice(0, 8), 8, 9, slice(10, 12), 12
+_STATE_SIZE = 13
+
+
+@dataclass
+class GaitSchedulerConfig:
+    """Settings of :class:`GaitScheduler`.
+
+    Attributes:
+        gait: the gait timing (default: the stand).
+        start_time: the gait starts at this time (s); before it every leg is in stance.
+        horizon: MPC prediction horizon ``N_hor``: 6 (Table B.2, TrotWalk).
+        dt_pred: MPC prediction step ``T_pred`` (s): 0.08 (Table B.2, TrotWalk).
+        rate: FSM update rate (Hz): chosen 1 kHz, the estimator's rate (Section 3.4.2).
+        mass: mass of the MPC's model for ``U_d`` (kg): 5.5 (Table 2.1).
+        nominal_height: commanded CoM height when no command is connected (m): 0.20
+            (DESIGN.md, author's RF-MPC code).
+        max_position_error: the desired x, y are integrated from the commanded velocity and
+            kept within this distance of the estimate (m): chosen 0.05 so that a pushed or
+            slow robot is not asked to catch up more than a few centimetres.
+        max_yaw_error: the same for the heading (rad): chosen 0.2.
+        impulse_scaling: reference forces whose average over a period is the weight
+            (see :func:`~panther_drake.control.gait_reference.build_reference`); chosen
+            False (the weight shared by the stance legs).
+        step_clip: foot-placement clip (m): 0.15 (DESIGN.md).
+        ground_height: height of the flat ground for the footholds (m): chosen 0.0.
+    """
+
+    gait: GaitParams = field(default_factory=gait_fsm.stand)
+    start_time: float = 0.0
+    horizon: int = 6  # Table B.2
+    dt_pred: float = 0.08  # Table B.2
+    rate: float = 1000.0  # chosen
+    mass: float = 5.5  # Table 2.1
+    nominal_height: float = 0.20  # DESIGN.md
+    max_position_error: float = 0.05  # chosen
+    max_yaw_error: float = 0.2  # chosen
+    impulse_scaling: bool = False  # chosen
+    step_clip: float = 0.15  # DESIGN.md
+    ground_height: float = 0.0  # chosen
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> "GaitSchedulerConfig":
+        self.gait.validate()
+        if int(self.horizon) != self.horizon or self.horizon < 1:
+            raise ValueError(f"GaitSchedulerConfig.horizon must be a positive integer, got "
+                             f"{self.horizon}")
+        for name in ("dt_pred", "rate", "mass", "nominal_height", "max_position_error",
+                     "max_yaw_error", "step_clip"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"GaitSchedulerConfig.{name} must be positive, got {value}")
+        if not (np.isfinite(self.start_time) and self.start_time >= 0.0):
+            raise ValueError("GaitSchedulerConfig.start_time must be >= 0")
+        return self
+
+
+class GaitScheduler(LeafSystem):
+    """Per-leg phases, guards and resets (Fig. 3.8); the contact schedule and reference
+    for the MPC (Fig. 3.7).
+
+    Input ports:
+        ``body_state`` (18): the estimate ``[p_W, v_W, vec(R_WB), w_B]``.
+        ``joint_state`` (24): encoders ``[q, q_dot]``, for the stance feet's positions.
+        ``command`` (7): ``[v_x, v_y, yaw_rate, height, roll, pitch, yaw_offset]``
+            (heading frame; m/s, rad/s, m, rad); optional (default: stand still at
+            ``nominal_height``).
+        ``contact_detected`` (4): touchdown detections (1/0) of the contact observer; used
+            by event-based gaits; optional.
+    Output ports:
+        ``contact_schedule`` (4 N): contact flags of step ``k`` of the horizon, row-major
+            ``(N, 4)`` (from the state: no direct feedthrough).
+        ``reference`` (18 (N+1) + 24 N): ``X_d``, ``U_d`` and foot positions, see
+            :mod:`panther_drake.control.gait_reference` (direct feedthrough from
+            ``body_state``, ``joint_state``, ``command``).
+        ``contact_state`` (4): current stance (1) / swing (0) per leg (from the state).
+        ``gait_state`` (12): ``[mode (4), phase s (4), mode duration T_j (4, s)]`` (state;
+            while standing: phase 0 and duration 1 s).
+
+    Discrete state (13): FSM mode (4) and dwell (4), started flag, initialized flag,
+    desired x, y (2) and heading (1).  Periodic update at ``config.rate``.
+    """
+
+    def __init__(self, params: PantherParams | None = None,
+                 config: GaitSchedulerConfig | None = None):
+        super().__init__()
+        self._params = params or PantherParams()
+        self._config = (config or GaitSchedulerConfig()).validate()
+        cfg = self._config
+        n = int(cfg.horizon)
+        self._n = n
+        self._stand = gait_fsm.stand()
+        self._t_stance = np.asarray(cfg.gait.t_stance, dtype=float)
+        self._t_swing = np.asarray(cfg.gait.t_swing, dtype=float)
+        self._body = self.DeclareVectorInputPort("body_state", 18)
+        self._joints = self.DeclareVectorInputPort("joint_state", 24)
+        self._command = self.DeclareVectorInputPort("command", gait_reference.COMMAND_SIZE)
+        self._detected = self.DeclareVectorInputPort("contact_detected", 4)
+        x0 = np.zeros(_STATE_SIZE)
+        x0[_FSM] = gait_fsm.standing_state().to_vector()
+        self._state = self.DeclareDiscreteState(x0)
+        self._dt = 1.0 / cfg.rate
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        ticket = {self.discrete_state_ticket(self._state)}
+        self.DeclareVectorOutputPort("contact_schedule", 4 * n, self._calc_schedule, ticket)
+        self.DeclareVectorOutputPort("reference", gait_reference.reference_size(n),
+                                     self._calc_reference)
+        self.DeclareVectorOutputPort("contact_state", 4, self._calc_contact, ticket)
+        self.DeclareVectorOutputPort("gait_state", 12, self._calc_gait_state, ticket)
+
+    @property
+    def config(self) -> "GaitSchedulerConfig":
+        return self._config
+
+    # --- helpers --------------------------------------------------------------------------
+    def _gait(self, x: np.ndarray) -> GaitParams:
+        return self._config.gait if x[_STARTED] > 0.5 else self._stand
+
+    def _fsm(self, context: Context) -> tuple[np.ndarray, FsmState, GaitParams]:
+        x = context.get_discrete_state(self._state).get_value()
+        return x, FsmState(x[0:4].copy(), x[4:8].copy()), self._gait(x)
+
+    def _command_value(self, context: Context) -> np.ndarray:
+        if self._command.HasValue(context):
+            return gait_reference.check_command(self._command.Eval(context))
+        return gait_reference.default_command(self._config.nominal_height)
+
+    def _body_value(self, context: Context) -> np.ndarray:
+        x18 = np.asarray(self._body.Eval(context), dtype=float)
+        if not np.isfinite(x18).all():
+            raise ValueError("GaitScheduler: body_state contains NaN or inf")
+        return x18
+
+    # --- update -----------------------------------------------------------------------------
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        cfg = self._config
+        x = context.get_discrete_state(self._state).get_value().copy()
+        x18 = self._body_value(context)
+        cmd = self._command_value(context)
+        R = x18[6:15].reshape(3, 3, order="F")
+        if x[_INIT] < 0.5:
+            x[_PXY] = x18[:2]
+            x[_YAW] = gait_reference.yaw_of(R)
+            x[_INIT] = 1.0
+        else:  # integrate the commanded velocity, kept near the estimate
+            v_W = gait_reference.rot_z(x[_YAW]) @ np.array([cmd[0], cmd[1], 0.0])
+            p_d = x[_PXY] + v_W[:2] * self._dt
+            err = p_d - x18[:2]
+            norm = np.linalg.norm(err)
+            if norm > cfg.max_position_error:
+                p_d = x18[:2] + err * (cfg.max_position_error / norm)
+            x[_PXY] = p_d
+            yaw = gait_reference.yaw_of(R)
+            yaw_err = np.angle(np.exp(1j * (x[_YAW] + cmd[2] * self._dt - yaw)))
+            x[_YAW] = yaw + np.clip(yaw_err, -cfg.max_yaw_error, cfg.max_yaw_error)
+        t = context.get_time()
+        state = FsmState(x[0:4].copy(), x[4:8].copy())
+        if x[_STARTED] < 0.5:
+            if t >= cfg.start_time - 1e-9:
+                state = gait_fsm.initial_state(cfg.gait)
+                x[_STARTED] = 1.0
+        else:
+            touchdown = (self._detected.Eval(context) if self._detected.HasValue(context)
+                         else None)
+            state = gait_fsm.step(cfg.gait, state, self._dt, touchdown)
+        x[_FSM] = state.to_vector()
+        discrete_state.set_value(self._state, x)
+
+    # --- outputs ---------------------------------------------------------------------------
+    def _calc_schedule(self, context: Context, output: BasicVector) -> None:
+        _, state, gait = self._fsm(context)
+        output.SetFromVector(
+            gait_fsm.contact_schedule(gait, state, self._config.dt_pred, self._n).ravel())
+
+    def _calc_contact(self, context: Context, output: BasicVector) -> None:
+        x = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector((x[0:4] > 0.5).astype(float))
+
+    def _calc_gait_state(self, context: Context, output: BasicVector) -> None:
+        x = context.get_discrete_state(self._state).get_value()
+        mode, dwell = x[0:4], x[4:8]
+        if x[_STARTED] > 0.5 and not self._config.gait.is_stand:
+            T = np.where(mode > 0.5, self._t_stance, self._t_swing)
+            s = np.where(T > 0.0, dwell / np.where(T > 0.0, T, 1.0), 0.0)
+        else:  # the stand: T_st of the stand gait, phase 0
+            T, s = np.ones(4), np.zeros(4)
+        output.SetFromVector(np.concatenate([mode, s, T]))
+
+    def _calc_reference(self, context: Context, output: BasicVector) -> None:
+        cfg = self._config
+        x, state, gait = self._fsm(context)
+        x18 = self._body_value(context)
+        joints = np.asarray(self._joints.Eval(context), dtype=float)
+        kin = leg_kinematics(joints[:12], joints[12:], self._params)
+        R = x18[6:15].reshape(3, 3, order="F")
+        feet_W = x18[:3] + kin.p_BF @ R.T
+        if x[_INIT] > 0.5:
+            p_d_xy, yaw_d = x[_PXY], float(x[_YAW])
+        else:
+            p_d_xy, yaw_d = x18[:2], gait_reference.yaw_of(R)
+        schedule = gait_fsm.contact_schedule(gait, state, cfg.dt_pred, self._n)
+        output.SetFromVector(gait_reference.build_reference(
+            x18, self._command_value(context), p_d_xy, yaw_d, schedule, state, gait, feet_W,
+            cfg.dt_pred, cfg.mass, self._params, cfg.step_clip,
+            cfg.ground_height + self._params.foot_radius, cfg.impulse_scaling))
+
+
+def mpc_reference_fields(reference: np.ndarray, contact_schedule: np.ndarray,
+                         horizon: int) -> dict[str, np.ndarray]:
+    """The keyword arguments of :class:`panther_drake.control.rf_mpc.MpcReference` from the
+    ``reference`` and ``contact_schedule`` port values."""
+    fields = gait_reference.unpack_reference(reference, horizon)
+    c = np.asarray(contact_schedule, dtype=float)
+    if c.shape != (4 * horizon,):
+        raise ValueError(f"contact_schedule must have {4 * horizon} entries, got {c.shape}")
+    fields["contact"] = c.reshape(horizon, 4) > 0.5
+    return fields

@@ -1,0 +1,189 @@
+"""add_control_stack: the wiring of Fig. 3.7, and Panther standing for 2 s on the full
+stack (sensors, estimator in the loop, FSM, swing, observer, joint controller, friction)
+with a stand-in for the MPC."""
+
+import numpy as np
+import pytest
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from panther_drake.control import gait_fsm, gait_reference
+from panther_drake.math.so3 import hat, log_so3
+from panther_drake.robots.panther import PantherParams, load_panther
+from panther_drake.sim import plant as plant_util
+from panther_drake.sim.control_stack import ControlStackConfig, add_control_stack
+from panther_drake.sim.metrics import base_tilt
+from panther_drake.sim.panther_sim import JOINT_NAMES
+from panther_drake.sim.scenario import PlantConfig
+from panther_drake.systems.estimator import GroundTruthState
+from panther_drake.systems.gait import GaitSchedulerConfig
+from panther_drake.systems.sensors import SensorConfig
+
+HORIZON = 6
+
+
+class EqualShareStance(LeafSystem):
+    """Stand-in for the RF-MPC (same port names, periodic at f_MPC = 250 Hz, Table B.2,
+    forces held in its discrete state): mg/4 per stance foot at the nominal stance,
+    corrected by a PD on the estimated position, attitude and velocity towards the
+    GaitScheduler's reference, the wrench distributed over the stance feet at the
+    reference's foot positions (least squares).  Test scaffolding only."""
+
+    def __init__(self, mass: float = 5.5, horizon: int = HORIZON):
+        super().__init__()
+        self._mass = mass
+        self._n = horizon
+        self.DeclareVectorInputPort("body_state", 18)
+        self.DeclareVectorInputPort("contact_schedule", 4 * horizon)
+        self.DeclareVectorInputPort("reference", gait_reference.reference_size(horizon))
+        f0 = np.tile([0.0, 0.0, mass * 9.81 / 4], 4)
+        self._forces = self.DeclareDiscreteState(f0)
+        self.DeclarePeriodicDiscreteUpdateEvent(1 / 250, 0.0, self._update)
+        self.DeclareStateOutputPort("stance_forces", self._forces)
+
+    def _update(self, context, discrete_state):
+        x = self.GetInputPort("body_state").Eval(context)
+        stance = self.GetInputPort("contact_schedule").Eval(context)[:4] > 0.5
+        ref = gait_reference.unpack_reference(self.GetInputPort("reference").Eval(context),
+                                              self._n)
+        m = self._mass
+        R = x[6:15].reshape(3, 3, order="F")
+        force = m * (np.array([0.0, 0.0, 9.81]) + np.array([20.0, 20.0, 100.0])
+                     * (ref["p"][0] - x[:3]) - np.array([5.0, 5.0, 20.0]) * x[3:6])
+        torque = -20.0 * (R @ log_so3(ref["R"][0].T @ R)) - 1.0 * (R @ x[15:18])
+        A = np.zeros((6, 12))
+        for i in np.where(stance)[0]:
+            A[:3, 3 * i: 3 * i + 3] = np.eye(3)
+            A[3:, 3 * i: 3 * i + 3] = hat(ref["p_feet"][0, i] - x[:3])
+        discrete_state.set_value(self._forces, np.linalg.pinv(A) @ np.r_[force, torque])
+
+
+def build(config=None, mpc=None):
+    params = PantherParams()
+    builder = DiagramBuilder()
+    cfg = PlantConfig()
+    plant, scene_graph = plant_util.add_plant(builder, cfg)
+    plant_util.add_environment(plant, cfg, [])
+    model = load_panther(plant, params)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, model)
+    stack = add_control_stack(builder, plant, model, config or ControlStackConfig(), mpc,
+                              params)
+    return builder, plant, model, stack, params
+
+
+def test_structure_and_port_checks():
+    builder, _, _, stack, _ = build(mpc=EqualShareStance())
+    names = {s.get_name() for s in builder.GetSystems()}
+    assert {"sensors", "state_estimator", "gait_scheduler", "swing_controller",
+            "contact_observer", "joint_controller", "actuator_friction", "command"} <= names
+    assert stack.body_state.get_system() is stack.estimator  # the estimate, not the truth
+    diagram = builder.Build()
+    assert diagram.GetSubsystemByName("gait_scheduler").GetOutputPort(
+        "contact_schedule").size() == 4 * HORIZON
+    # Ground-truth switch, and an MPC missing a port.
+    _, _, _, truth_stack, _ = build(ControlStackConfig(ground_truth=True), EqualShareStance())
+    assert isinstance(truth_stack.ground_truth, GroundTruthState)
+    assert truth_stack.body_state.get_system() is truth_stack.ground_truth
+
+    class NoReference(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareVectorInputPort("body_state", 18)
+            self.DeclareVectorOutputPort("stance_forces", 12, lambda c, o: None)
+
+    with pytest.raises(ValueError, match="contact_schedule"):
+        build(mpc=NoReference())
+    with pytest.raises(ValueError, match="command"):
+        ControlStackConfig(command=[0.0] * 6).validate()
+
+
+def test_stands_on_the_full_stack_with_the_estimator_in_the_loop():
+    builder, plant, model, stack, params = build(mpc=EqualShareStance())
+    truth = builder.AddSystem(GroundTruthState())
+    builder.Connect(plant.get_state_output_port(model), truth.GetInputPort("plant_state"))
+    true_log = plant_util.add_logger(builder, truth.GetOutputPort("body_state"), 1e-2, "t")
+    est_log = plant_util.add_logger(builder, stack.body_state, 1e-2, "e")
+    q_log = plant_util.add_logger(builder, plant.get_state_output_port(model), 1e-2, "q")
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    plant.SetFreeBodyPose(pctx, plant.GetBodyByName("base", model),
+                          RigidTransform([0.0, 0.0, params.nominal_height + 0.002]))
+    for name, q in zip(JOINT_NAMES, params.nominal_joint_angles(), strict=True):
+        plant.GetJointByName(name, model).set_angle(pctx, q)
+    sim.AdvanceTo(2.0)
+    true_x = true_log.FindLog(ctx).data().T
+    est_x = est_log.FindLog(ctx).data().T
+    q = q_log.FindLog(ctx).data().T
+    n = min(len(true_x), len(est_x))
+    height_err = np.abs(true_x[:, 2] - params.nominal_height).max()
+    tilt = base_tilt(q[:, :4]).max()
+    v_rms = np.sqrt(np.mean((est_x[:n, 3:6] - true_x[:n, 3:6]) ** 2, axis=0))
+    drift = np.linalg.norm(true_x[-1, :2])
+    print(f"stand on stack: max height error {height_err * 1e3:.1f} mm, max tilt "
+          f"{tilt:.4f} rad, xy drift {drift * 1e3:.1f} mm, estimator v RMS {v_rms} m/s")
+    assert height_err < 0.01 and tilt < 0.05 and drift < 0.02  # it did not fall
+    assert np.all(v_rms < 0.01)
+
+
+def test_config_loads_from_yaml():
+    text = """
+sensors: {seed: 5, accel_noise: 0.1}
+estimator: {filter: {k_velocity: [5.0, 5.0, 10.0], ground_height: null}}
+gait:
+  gait: {name: trot-walk, t_stance: [0.3, 0.3, 0.3, 0.3], t_swing: [0.15, 0.15, 0.15, 0.15],
+         offset: [0.0, 0.225, 0.225, 0.0]}
+  start_time: 0.5
+command: [0.5, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0]
+"""
+    cfg = yaml_load_typed(schema=ControlStackConfig, data=text,
+                          defaults=ControlStackConfig()).validate()
+    assert cfg.sensors.seed == 5 and cfg.sensors.gyro_noise == SensorConfig().gyro_noise
+    assert cfg.estimator.filter.ground_height is None
+    assert cfg.gait.gait.t_swing == [0.15] * 4 and cfg.gait.start_time == 0.5
+    bad = yaml_load_typed(schema=ControlStackConfig, data="sensors: {imu_rate: -1.0}",
+                          defaults=ControlStackConfig())
+    with pytest.raises(ValueError, match="imu_rate"):
+        bad.validate()
+
+
+@pytest.mark.slow
+def test_trots_in_place_on_the_full_stack():
+    """Walking trot (Table B.2 timing) in place for 1.5 s with the stand-in MPC: swing legs,
+    the FSM and the estimator in the loop keep the body level."""
+    cfg = ControlStackConfig(gait=GaitSchedulerConfig(gait=gait_fsm.trot_walk(),
+                                                      start_time=0.3))
+    builder, plant, model, stack, params = build(cfg, mpc=EqualShareStance())
+    truth = builder.AddSystem(GroundTruthState())
+    builder.Connect(plant.get_state_output_port(model), truth.GetInputPort("plant_state"))
+    true_log = plant_util.add_logger(builder, truth.GetOutputPort("body_state"), 1e-2, "t")
+    est_log = plant_util.add_logger(builder, stack.body_state, 1e-2, "e")
+    c_log = plant_util.add_logger(builder, stack.gait.GetOutputPort("contact_state"), 1e-2,
+                                  "c")
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    plant.SetFreeBodyPose(pctx, plant.GetBodyByName("base", model),
+                          RigidTransform([0.0, 0.0, params.nominal_height + 0.002]))
+    for name, q in zip(JOINT_NAMES, params.nominal_joint_angles(), strict=True):
+        plant.GetJointByName(name, model).set_angle(pctx, q)
+    sim.AdvanceTo(1.5)
+    true_x = true_log.FindLog(ctx).data().T
+    est_x = est_log.FindLog(ctx).data().T
+    contact = c_log.FindLog(ctx).data().T
+    n = min(len(true_x), len(est_x))
+    assert np.any(contact.sum(axis=1) == 2)  # it trotted
+    R = true_x[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1, 1))
+    v_rms = np.sqrt(np.mean((est_x[:n, 3:6] - true_x[:n, 3:6]) ** 2, axis=0))
+    print(f"trot in place: max |roll| {np.abs(roll).max():.3f}, max |pitch| "
+          f"{np.abs(pitch).max():.3f} rad, estimator v RMS {v_rms} m/s")
+    assert np.abs(roll).max() < 0.06 and np.abs(pitch).max() < 0.06
+    assert np.abs(true_x[:, 2] - params.nominal_height).max() < 0.015
+    assert np.all(v_rms < 0.03)

@@ -1,0 +1,237 @@
+"""The gait FSM of Section 3.4.1 and the GaitScheduler system: structure, maths, a run."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from panther_drake.control import gait_fsm, gait_reference
+from panther_drake.control.gait_fsm import FsmState, GaitParams
+from panther_drake.control.rf_mpc import MpcReference
+from panther_drake.math.so3 import vec
+from panther_drake.robots.panther import PantherParams
+from panther_drake.systems.gait import GaitScheduler, GaitSchedulerConfig, mpc_reference_fields
+
+DT = 1e-3
+
+
+def run(gait, t_end, touchdown=None):
+    """States of the core FSM every DT from the gait's initial state."""
+    state = gait_fsm.initial_state(gait)
+    out = [state]
+    for k in range(round(t_end / DT)):
+        td = touchdown(k * DT, state) if touchdown else None
+        state = gait_fsm.step(gait, state, DT, td)
+        out.append(state)
+    return out
+
+
+def test_trot_walk_timing_table_b2():
+    gait = gait_fsm.trot_walk()
+    assert gait.t_stance == [0.3] * 4 and gait.t_swing == [0.15] * 4  # Table B.2
+    states = run(gait, 0.45)
+    modes = np.array([s.mode for s in states])
+    # FL and HR: stance [0, 0.3), swing [0.3, 0.45); FR and HL half a period later.
+    t = np.arange(len(states)) * DT
+    expected_fl = (t % 0.45) < 0.3 - 1e-9
+    assert np.array_equal(modes[:, 0] > 0.5, expected_fl)
+    assert np.array_equal(modes[:, 0], modes[:, 3])
+    assert np.array_equal(modes[:, 1], modes[:, 2])
+    expected_fr = ((t + 0.225) % 0.45) < 0.3 - 1e-9
+    assert np.array_equal(modes[:, 1] > 0.5, expected_fr)
+    # Diagonal pairs never swing together: four-leg support between the swings.
+    assert np.all(modes.sum(axis=1) >= 2)
+
+
+def test_guard_and_reset_map():
+    gait = gait_fsm.custom([0.1] * 4, [0.05] * 4, [0.0] * 4)
+    s = gait_fsm.initial_state(gait)
+    for _ in range(99):
+        s = gait_fsm.step(gait, s, DT)
+    assert np.all(s.mode == 1.0)
+    assert gait_fsm.phase(gait, s) == pytest.approx(np.full(4, 0.99))
+    s = gait_fsm.step(gait, s, DT)  # t_bar reaches T_st: guard G, reset Delta(t_bar) = 0
+    assert np.all(s.mode == 0.0) and np.all(s.dwell == 0.0)
+    for _ in range(50):
+        s = gait_fsm.step(gait, s, DT)
+    assert np.all(s.mode == 1.0) and np.all(s.dwell == 0.0)
+
+
+def test_period_returns_to_initial_state():
+    for gait in (gait_fsm.trot_walk(), gait_fsm.trot_run(), gait_fsm.bound(event_based=False)):
+        states = run(gait, float(gait.period[0]))
+        assert np.allclose(states[-1].to_vector(), states[0].to_vector(), atol=1e-9)
+
+
+def test_stand_never_swings():
+    states = run(gait_fsm.stand(), 0.5)
+    assert all(np.all(s.mode == 1.0) for s in states)
+    assert np.all(gait_fsm.contact_schedule(gait_fsm.stand(), states[-1], 0.02, 6) == 1.0)
+
+
+def test_contact_schedule_trot_run_has_aerial_phase():
+    gait = gait_fsm.trot_run()  # 0.12 s stance, 0.2 s swing: 40 ms flights (Fig. 3.12)
+    sched = gait_fsm.contact_schedule(gait, gait_fsm.initial_state(gait), 0.01, 32)
+    flight = np.where(sched.sum(axis=1) == 0)[0]
+    assert np.array_equal(flight, [12, 13, 14, 15, 28, 29, 30, 31])
+    # It matches the FSM stepped forward.
+    states = run(gait, 0.31)
+    for k in range(32):
+        assert np.array_equal(sched[k], states[10 * k].mode)
+
+
+def test_contact_schedule_spans_phases_from_any_state():
+    gait = gait_fsm.bound(event_based=False)
+    states = run(gait, 0.6)
+    for i in (0, 37, 123, 250, 480):
+        sched = gait_fsm.contact_schedule(gait, states[i], 0.01, 7)
+        for k in range(7):
+            assert np.array_equal(sched[k], states[i + 10 * k].mode)
+
+
+def test_event_based_early_and_late_touchdown():
+    gait = gait_fsm.bound(t_stance=0.1, t_swing=0.2, event_based=True)
+    s = FsmState(np.array([0.0, 0.0, 1.0, 1.0]), np.array([0.05, 0.12, 0.0, 0.0]))
+    td = np.array([1.0, 1.0, 0.0, 0.0])
+    nxt = gait_fsm.step(gait, s, DT, td)
+    # FL at s = 0.255 < 0.5: a detection this early is ignored; FR at s = 0.605 lands.
+    assert nxt.mode[0] == 0.0 and nxt.mode[1] == 1.0 and nxt.dwell[1] == 0.0
+    # Late touchdown: the swing is extended past s = 1 without detection ...
+    s = FsmState(np.array([0.0, 1.0, 1.0, 1.0]), np.array([0.199, 0.0, 0.0, 0.0]))
+    for _ in range(50):
+        s = gait_fsm.step(gait, s, DT, np.zeros(4))
+    assert s.mode[0] == 0.0 and gait_fsm.phase(gait, s)[0] == pytest.approx(1.245)
+    s = gait_fsm.step(gait, s, DT, np.array([1.0, 0.0, 0.0, 0.0]))
+    assert s.mode[0] == 1.0
+    # ... up to late_touchdown_phase = 1.5 at most.
+    s = FsmState(np.array([0.0, 1.0, 1.0, 1.0]), np.array([0.2, 0.0, 0.0, 0.0]))
+    n = 0
+    while s.mode[0] == 0.0:
+        s = gait_fsm.step(gait, s, DT, np.zeros(4))
+        n += 1
+    assert n == 100  # 0.2 s x (1.5 - 1.0)
+    # Time-based gaits ignore detections.
+    tb = gait_fsm.bound(event_based=False)
+    s = FsmState(np.array([0.0, 0.0, 1.0, 1.0]), np.array([0.15, 0.15, 0.0, 0.0]))
+    assert np.all(gait_fsm.step(tb, s, DT, np.ones(4)).mode[:2] == 0.0)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"t_stance": [0.1, 0.1, 0.1]}, "t_stance"),
+    ({"t_stance": [0.1, 0.0, 0.1, 0.1]}, "positive"),
+    ({"t_swing": [0.1, -0.1, 0.1, 0.1]}, "t_swing"),
+    ({"offset": [0.0, np.nan, 0.0, 0.0]}, "offset"),
+    ({"early_touchdown_phase": 1.2}, "early_touchdown_phase"),
+])
+def test_bad_gaits_raise(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        GaitParams(**kwargs)
+
+
+def test_bad_inputs_raise():
+    gait = gait_fsm.trot_walk()
+    with pytest.raises(ValueError, match="positive"):
+        gait_fsm.step(gait, gait_fsm.initial_state(gait), 0.0)
+    with pytest.raises(ValueError, match="8 finite"):
+        FsmState.from_vector(np.full(8, np.nan))
+    with pytest.raises(ValueError, match="horizon"):
+        gait_fsm.contact_schedule(gait, gait_fsm.initial_state(gait), 0.01, 0)
+    with pytest.raises(ValueError, match="command"):
+        gait_reference.check_command(np.zeros(6))
+
+
+# --- the system -------------------------------------------------------------------------
+
+
+def standing_inputs(params, height=0.2):
+    x18 = np.r_[0.0, 0.0, height, np.zeros(3), vec(np.eye(3)), np.zeros(3)]
+    q = params.nominal_joint_angles()
+    return x18, np.r_[q, np.zeros(12)]
+
+
+def test_scheduler_ports():
+    sched = GaitScheduler(config=GaitSchedulerConfig(horizon=6))
+    sizes = {sched.get_input_port(i).get_name(): sched.get_input_port(i).size()
+             for i in range(sched.num_input_ports())}
+    assert sizes == {"body_state": 18, "joint_state": 24, "command": 7, "contact_detected": 4}
+    outs = {sched.get_output_port(i).get_name(): sched.get_output_port(i).size()
+            for i in range(sched.num_output_ports())}
+    assert outs == {"contact_schedule": 24, "reference": gait_reference.reference_size(6),
+                    "contact_state": 4, "gait_state": 12}
+    assert gait_reference.reference_size(6) == 18 * 7 + 24 * 6
+
+
+def test_scheduler_runs_the_fsm_and_reference():
+    params = PantherParams()
+    cfg = GaitSchedulerConfig(gait=gait_fsm.trot_walk(), start_time=0.1, horizon=6,
+                              dt_pred=0.08)
+    sched = GaitScheduler(params, cfg)
+    x18, joints = standing_inputs(params)
+    sim = Simulator(sched)
+    ctx = sim.get_mutable_context()
+    sched.GetInputPort("body_state").FixValue(ctx, x18)
+    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    cmd = np.array([0.5, 0.0, 0.3, 0.19, 0.0, 0.05, 0.0])
+    sched.GetInputPort("command").FixValue(ctx, cmd)
+    sim.AdvanceTo(0.05)
+    assert np.all(sched.GetOutputPort("contact_state").Eval(ctx) == 1.0)  # before start_time
+    sim.AdvanceTo(0.1 + 0.35)
+    # The update at t = 0.1 starts the gait; the state at 0.45 holds the updates up to
+    # 0.449: 0.349 s into the trot, FL/HR in swing [0.3, 0.45).
+    expected = run(gait_fsm.trot_walk(), 0.349)[-1]
+    assert np.array_equal(expected.mode, [0.0, 1.0, 1.0, 0.0])
+    assert np.array_equal(sched.GetOutputPort("contact_state").Eval(ctx), expected.mode)
+    g = sched.GetOutputPort("gait_state").Eval(ctx)
+    assert g[4:8] == pytest.approx(gait_fsm.phase(cfg.gait, expected), abs=1e-9)
+    ref = mpc_reference_fields(sched.GetOutputPort("reference").Eval(ctx),
+                               sched.GetOutputPort("contact_schedule").Eval(ctx), 6)
+    assert np.array_equal(ref["contact"][0], expected.mode > 0.5)
+    mpc_ref = MpcReference(**ref)  # the fields of the RF-MPC core's reference
+    assert mpc_ref.horizon == 6
+    assert ref["p"][:, 2] == pytest.approx(np.full(7, 0.19))
+    # U_d: the weight shared by the stance legs (5.5 kg, Table 2.1).
+    assert ref["u"][:, 2::3].sum(axis=1) == pytest.approx(np.full(6, 5.5 * 9.81))
+    assert np.all(ref["u"][~np.repeat(ref["contact"], 3, axis=1)] == 0.0)
+    # Headings advance with the yaw rate; velocity along the heading at 0.5 m/s.
+    yaws = np.array([gait_reference.yaw_of(R) for R in ref["R"]])
+    assert np.diff(yaws) == pytest.approx(np.full(6, 0.3 * 0.08), abs=1e-9)
+    assert np.linalg.norm(ref["v"], axis=1) == pytest.approx(np.full(7, 0.5))
+    assert ref["R"][0] @ ref["w"][0] == pytest.approx([0.0, 0.0, 0.3])
+    pitch = -np.arcsin(ref["R"][0][2, 0])
+    assert pitch == pytest.approx(0.05)
+    # The desired position moved at most max_position_error ahead of the (still) body.
+    assert np.linalg.norm(ref["p"][0, :2]) <= cfg.max_position_error + 1e-9
+    # Stance feet stay where they are; swing legs land on a foothold ahead of the hip.
+    feet = ref["p_feet"]
+    stance = np.where(expected.mode > 0.5)[0]
+    for i in stance:
+        assert feet[0, i, 2] == pytest.approx(params.foot_radius, abs=2e-3)
+    swing = np.where(expected.mode < 0.5)[0]
+    for i in swing:
+        hip_x = params.hip_position(("FL", "FR", "HL", "HR")[i])[0]
+        assert feet[0, i, 0] > hip_x  # forward velocity command: step ahead
+
+
+def test_scheduler_rejects_nan_state():
+    params = PantherParams()
+    sched = GaitScheduler(params)
+    ctx = sched.CreateDefaultContext()
+    x18, joints = standing_inputs(params)
+    x18[3] = np.nan
+    sched.GetInputPort("body_state").FixValue(ctx, x18)
+    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    with pytest.raises(ValueError, match="NaN"):
+        sched.GetOutputPort("reference").Eval(ctx)
+
+
+def test_time_based_fsm_agrees_with_the_srb_runners_schedule():
+    """The FSM stepped in time gives the same contacts as the time-based GaitSchedule of
+    panther_drake.control.gait (used by the SRB-only runner)."""
+    from panther_drake.control.gait import GaitSchedule
+
+    for fsm_gait, schedule in ((gait_fsm.trot_walk(), GaitSchedule.trot(0.3, 0.15)),
+                               (gait_fsm.bound(0.1, 0.16, event_based=False),
+                                GaitSchedule.bound(0.1, 0.16))):
+        states = run(fsm_gait, 0.9)
+        for k in range(0, len(states), 7):
+            t = k * DT
+            assert np.array_equal(states[k].mode > 0.5, schedule.contact(t)), (fsm_gait, t)

@@ -1,0 +1,127 @@
+"""Task fan-out for long sweeps: local processes by default, a Dask cluster on request.
+
+A sweep is a list of tasks and a pure function ``fn(task) -> result`` of
+picklable inputs (a task that needs randomness carries its own seed, see
+:func:`task_seeds`).  :func:`run_tasks` evaluates them with
+
+- ``workers=1``: in this process, in order (no pool; the reference result),
+- ``workers=N``: a ``concurrent.futures.ProcessPoolExecutor`` of N processes,
+- ``scheduler="tcp://host:port"``: ``distributed.Client(address).get_executor()``,
+- ``executor=...``: any ``concurrent.futures.Executor`` the caller owns,
+
+and returns the results in task order, so the output is identical whichever
+executor ran it.  A tqdm progress bar (stderr) shows completed tasks.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from typing import Any
+
+import numpy as np
+
+__all__ = ["default_workers", "run_tasks", "task_seeds"]
+
+
+def default_workers() -> int:
+    """Number of CPU cores available to this process (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def task_seeds(seed: int, n: int) -> list[int]:
+    """``n`` independent 32-bit seeds derived from ``seed`` (numpy SeedSequence)."""
+    if n < 0:
+        raise ValueError(f"n must be >= 0, got {n}")
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(n)]
+
+
+def _context():
+    """``fork`` where the OS has it (no ``if __name__ == "__main__"`` guard needed in
+    user scripts, no re-import of drake per worker); ``spawn`` elsewhere."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm is optional: no bar
+        return None
+    return tqdm(total=total, desc=desc, unit="task", dynamic_ncols=True)
+
+
+def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | None = 1,
+              scheduler: str | None = None, executor: Executor | None = None,
+              progress: bool = False, desc: str = "tasks",
+              on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
+    """Evaluates ``fn`` on every task; returns the results in task order.
+
+    Args:
+        fn: a module-level (picklable) pure function.
+        tasks: picklable inputs.
+        workers: local processes; 1 runs in this process; None uses every core.
+        scheduler: address of a Dask scheduler (``tcp://...``); overrides ``workers``.
+        executor: an executor owned by the caller; overrides both.
+        progress: show a tqdm bar.
+        on_result: called in this process as ``on_result(index, result)`` when each
+            task completes (e.g. to checkpoint a resumable sweep).
+
+    Raises:
+        ValueError: for ``workers < 1``; the first exception a task raised otherwise.
+    """
+    tasks = list(tasks)
+    if workers is None:
+        workers = default_workers()
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    results: list[Any] = [None] * len(tasks)
+    bar = _progress(len(tasks), desc, progress)
+    try:
+        if executor is None and scheduler is None and workers == 1:
+            for i, task in enumerate(tasks):
+                results[i] = fn(task)
+                if on_result is not None:
+                    on_result(i, results[i])
+                if bar is not None:
+                    bar.update(1)
+            return results
+        owned = None
+        client = None
+        if executor is None:
+            if scheduler is not None:
+                try:
+                    from distributed import Client
+                except ImportError as e:
+                    raise ValueError("--scheduler needs the 'distributed' package "
+                                     "(pip install distributed)") from e
+                client = Client(scheduler)
+                executor = client.get_executor()
+            else:
+                owned = ProcessPoolExecutor(max_workers=int(workers), mp_context=_context())
+                executor = owned
+        try:
+            futures = {executor.submit(fn, task): i for i, task in enumerate(tasks)}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                results[i] = fut.result()
+                if on_result is not None:
+                    on_result(i, results[i])
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if owned is not None:
+                owned.shutdown(wait=True, cancel_futures=True)
+            if client is not None:
+                client.close()
+        return results
+    finally:
+        if bar is not None:
+            bar.close()

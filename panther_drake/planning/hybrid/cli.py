@@ -1,0 +1,138 @@
+"""``panther plan hybrid`` and ``panther plan reachability`` (Chapter 5).
+
+::
+
+    panther plan hybrid --terrain stairs_lrl --seed 3 --plot p.png --metrics m.json
+    panther plan hybrid --terrain benchmark:h=0.5,w=0.5 --record plan.html --execute
+    panther plan reachability --build --workers 2 [--scheduler tcp://host:8786]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from panther_drake.planning.hybrid.terrains import TERRAINS
+
+
+def add_parser(plan_subparsers) -> None:
+    hy = plan_subparsers.add_parser("hybrid", help="hybrid sampling/optimization planner (Ch. 5)")
+    hy.add_argument("--terrain", required=True,
+                    help=f"one of {', '.join(TERRAINS)}, benchmark:h=H,w=W, or a YAML file")
+    hy.add_argument("--seed", type=int, default=0, help="RRT seed (default 0)")
+    hy.add_argument("--plot", metavar="FILE.png", help="plot terrain, tree, path and stances")
+    hy.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
+    hy.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
+    hy.add_argument("--execute", action="store_true",
+                    help="execute the plan on R1's Drake plant (sim.r1_execute)")
+    hy.add_argument("--map", metavar="FILE.npz", help="reachability map (default: shipped)")
+    hy.add_argument("--max-time", type=float, default=30.0, help="planning budget (s)")
+    hy.add_argument("--quasi-static", action="store_true",
+                    help="run the quasi-static baseline (Section 5.4.3) instead")
+    hy.set_defaults(handler=_cmd_hybrid)
+
+    re = plan_subparsers.add_parser("reachability",
+                                    help="velocity reachability map (Section 5.2.2)")
+    re.add_argument("--build", action="store_true", help="run the TO^1 grid sweep")
+    re.add_argument("--workers", type=int, default=None,
+                    help="local processes (default: all cores)")
+    re.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://h:8786")
+    re.add_argument("--out", metavar="FILE.npz", help="output map (default: the shipped map)")
+    re.add_argument("--checkpoint", metavar="DIR", help="resumable checkpoint directory")
+    re.add_argument("--plot", metavar="FILE.png", help="draw the map (Fig. 5.3)")
+    re.set_defaults(handler=_cmd_reachability)
+
+
+def _terrain(name: str):
+    from panther_drake.planning.hybrid.terrains import make_terrain
+    from panther_drake.planning.terrain import load_terrain
+
+    if name.endswith((".yaml", ".yml")):
+        return load_terrain(name)
+    return make_terrain(name)
+
+
+def _cmd_hybrid(args) -> int:
+    from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
+    from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
+    from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map
+
+    if not args.max_time > 0:
+        raise ValueError(f"--max-time must be positive, got {args.max_time}")
+    terrain = _terrain(args.terrain)
+    rmap = ReachabilityMap.load(args.map) if args.map else load_default_map()
+    if args.quasi_static:
+        if args.execute or args.record:
+            raise ValueError("the quasi-static baseline returns a kinematic path only; "
+                             "--execute and --record need the hybrid planner")
+        result = plan_quasi_static(terrain, rmap, QuasiStaticConfig(max_time=args.max_time),
+                                   seed=args.seed)
+    else:
+        result = plan_hybrid(terrain, rmap, config=HybridConfig(max_time=args.max_time),
+                             seed=args.seed)
+    metrics = result.metrics()
+    metrics["terrain"] = terrain.name
+    metrics["seed"] = args.seed
+    if args.plot:
+        from panther_drake.planning.hybrid.plots import plot_result
+
+        plot_result(result, terrain, args.plot)
+    if args.record and result.plan is not None and not args.execute:
+        from panther_drake.planning.hybrid.record import record_plan
+
+        record_plan(result.plan, terrain, args.record)
+    if args.execute:
+        if result.plan is None:
+            raise ValueError(f"no plan to execute: {result.message}")
+        try:
+            from panther_drake.sim.r1_execute import execute_plan
+        except ImportError as e:
+            raise ValueError("--execute needs panther_drake.sim.r1_execute, "
+                             "which is not available") from e
+        exec_metrics = execute_plan(result.plan, terrain, record=args.record)
+        metrics["execution"] = exec_metrics
+    if args.metrics:
+        Path(args.metrics).write_text(json.dumps(metrics, indent=2, default=float) + "\n")
+    print(f"{terrain.name}: {'solved' if result.success else 'FAILED: ' + result.message} "
+          f"in {metrics['time_total_s']:.3f} s (RRT {metrics['time_rrt_s']:.3f}, shortcut "
+          f"{metrics['time_shortcut_s']:.3f}, TO {metrics['time_to_s']:.3f}); tree "
+          f"{metrics['tree_nodes']} nodes, {metrics['jumps']} jumps "
+          f"(RRT path {metrics['path_jumps']}), TO^2 uses {metrics['to2_uses']}")
+    for label, path in (("plot", args.plot), ("recording", args.record),
+                        ("metrics", args.metrics)):
+        if path:
+            print(f"{label}: {Path(path).resolve()}")
+    return 0 if result.success else 1
+
+
+def _cmd_reachability(args) -> int:
+    from panther_drake.planning.hybrid.reachability import (
+        DEFAULT_MAP_PATH,
+        ReachabilityMap,
+        build_reachability_map,
+        load_default_map,
+    )
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    out = Path(args.out) if args.out else DEFAULT_MAP_PATH
+    if args.build:
+        rmap = build_reachability_map(workers=args.workers, scheduler=args.scheduler,
+                                      checkpoint_dir=args.checkpoint, progress=True)
+        rmap.save(out)
+        print(f"built {rmap.success.shape[0]} x {rmap.success.shape[1]} TO^1 grid in "
+              f"{rmap.build_time:.1f} s, {int(rmap.success.sum())} successes: {out.resolve()}",
+              file=sys.stdout)
+    else:
+        rmap = ReachabilityMap.load(out) if args.out else load_default_map()
+        n_in = len(rmap.vin)
+        print(f"map {out}: {n_in} touchdown x {len(rmap.vout)} liftoff velocities, "
+              f"{int(rmap.success.sum())} successes, {int((rmap.areas() > 0).sum())} of {n_in} "
+              f"touchdown cells with a non-empty R(v_in)")
+    if args.plot:
+        from panther_drake.planning.hybrid.plots import plot_map
+
+        plot_map(rmap, args.plot)
+        print(f"plot: {Path(args.plot).resolve()}")
+    return 0

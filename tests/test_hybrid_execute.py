@@ -1,0 +1,18 @@
+"""Executing a hybrid plan on R1's Drake plant (Fig. 5.1, Fig. 5.8); slow."""
+
+import pytest
+
+from panther_drake.planning.hybrid.planner import plan_hybrid
+from panther_drake.planning.hybrid.terrains import make_terrain
+
+
+@pytest.mark.slow
+def test_experiment_plan_runs_on_the_plant():
+    execute_plan = pytest.importorskip("panther_drake.sim.r1_execute").execute_plan
+    terrain = make_terrain("experiment")
+    res = plan_hybrid(terrain, seed=0)
+    assert res.success and res.verification["ok"]
+    m = execute_plan(res.plan, terrain)
+    assert not m["fell"]
+    assert m["stances_reached"] == m["n_stances"]  # the contact observer saw every stance
+    assert m["max_abs_torque"] <= m["torque_limit"] + 1e-9  # Fig. 5.8: within 10 N m

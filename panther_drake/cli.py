@@ -113,7 +113,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
                            realtime_rate=1.0 if args.meshcat else 0.0)
     if args.metrics:
         write_metrics(metrics, args.metrics)
-    keys = ("fell", "final_base_height_m", "max_tilt_rad", "realtime_factor")
+    keys = ("fell", "final_base_height_m", "max_tilt_rad", "velocity_rms_error_mps",
+            "max_abs_roll_rad", "max_abs_pitch_rad", "realtime_factor")
     print(", ".join(f"{k}={metrics[k]:.4g}" if isinstance(metrics[k], float) else
                     f"{k}={metrics[k]}" for k in keys if k in metrics))
     for label, path in (("recording", args.record), ("metrics", args.metrics)):

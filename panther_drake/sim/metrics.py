@@ -99,3 +99,84 @@ def torque_metrics(torques: np.ndarray, limits: np.ndarray) -> dict:
         "max_joint_torque_nm": float(np.max(peak)) if peak.size else 0.0,
         "torque_saturation_fraction": float(np.mean(at_limit)) if torques.size else 0.0,
     }
+
+
+def roll_pitch(body_states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch (rad, ``Rz Ry Rx`` convention) of SRB states (T, 18) whose
+    ``vec(R_WB)`` (column-major) is in columns 6:15."""
+    R = np.asarray(body_states, dtype=float)[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
+    return roll, pitch
+
+
+def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.ndarray,
+                       command: np.ndarray, nominal_height: float, tracking_start: float,
+                       fall_height_fraction: float = 0.5, fall_tilt: float = 0.8) -> dict:
+    """Metrics of a locomotion run from logs sampled at the same ``times`` (T,) (s).
+
+    Args:
+        true_body: the plant's true SRB state (T, 18) ``[p_W, v_W, vec(R_WB), w_B]``.
+        estimate: the estimator's ``body_state`` (T, 18), same layout.
+        command: the user command (T, 7) ``[v_x, v_y, yaw_rate, ...]`` (heading frame).
+        nominal_height: commanded CoM height (m), for the fall test.
+        tracking_start: velocity tracking is judged from this time on (s).
+
+    The commanded planar velocity is rotated into W by the true heading; the velocity
+    error is the norm of the planar (x, y, W) error (m/s).  A fall: the base below
+    ``fall_height_fraction`` of the nominal height, a tilt above ``fall_tilt`` (rad), or a
+    non-finite state.
+    """
+    n = min(len(times), len(true_body), len(estimate), len(command))
+    t, x, e, c = times[:n], true_body[:n], estimate[:n], command[:n]
+    roll, pitch = roll_pitch(x)
+    R22 = x[:, 14]  # vec(R) column-major: R[2, 2] is entry 8 of vec
+    tilt = np.arccos(np.clip(R22, -1.0, 1.0))
+    finite = bool(np.all(np.isfinite(x)))
+    fell = bool(not finite or np.any(x[:, 2] < fall_height_fraction * nominal_height)
+                or np.any(tilt > fall_tilt))
+    yaw = np.arctan2(x[:, 7], x[:, 6])  # R[1, 0], R[0, 0]
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    v_cmd = np.stack([cy * c[:, 0] - sy * c[:, 1], sy * c[:, 0] + cy * c[:, 1]], axis=1)
+    v_err = np.linalg.norm(x[:, 3:5] - v_cmd, axis=1)
+    judged = t >= tracking_start
+    if not np.any(judged):
+        judged = np.ones_like(t, dtype=bool)
+    est_err = e[:, 3:6] - x[:, 3:6]
+    return {
+        "fell": fell,
+        "tracking_start_s": float(tracking_start),
+        "velocity_rms_error_mps": float(np.sqrt(np.mean(v_err[judged] ** 2))),
+        "velocity_max_error_mps": float(np.max(v_err[judged])),
+        "mean_velocity_after_ramp_mps": [float(v) for v in np.mean(x[judged, 3:5], axis=0)],
+        "max_abs_roll_rad": float(np.max(np.abs(roll))),
+        "max_abs_pitch_rad": float(np.max(np.abs(pitch))),
+        "estimator_velocity_rms_error_mps": [float(v) for v in
+                                             np.sqrt(np.mean(est_err ** 2, axis=0))],
+        "estimator_horizontal_velocity_rms_error_mps": float(
+            np.sqrt(np.mean(np.sum(est_err[:, :2] ** 2, axis=1)))),
+        "distance_travelled_m": float(np.linalg.norm(x[-1, :2] - x[0, :2])),
+        "final_base_height_m": float(x[-1, 2]),
+    }
+
+
+def mpc_metrics(status: np.ndarray) -> dict:
+    """MPC solve-time statistics from the logged ``status`` port (T, 5) of
+    :class:`panther_drake.systems.rf_mpc_controller.RfMpcController` (one sample per
+    solve; repeated samples of the same solve count are dropped)."""
+    s = np.asarray(status, dtype=float)
+    if s.size == 0:
+        return {"mpc_solves": 0, "mpc_fallbacks": 0}
+    _, first = np.unique(s[:, 4], return_index=True)
+    s = s[np.sort(first)]
+    s = s[s[:, 4] > 0]
+    times = s[:, 0][s[:, 1] > 0.5] if np.any(s[:, 1] > 0.5) else s[:, 0]
+    return {
+        "mpc_solves": int(s[-1, 4]) if len(s) else 0,
+        "mpc_fallbacks": int(s[-1, 2]) if len(s) else 0,
+        "mpc_solve_time_median_s": float(np.median(times)) if len(times) else float("nan"),
+        "mpc_solve_time_p95_s": float(np.percentile(times, 95)) if len(times)
+        else float("nan"),
+        "mpc_solve_time_max_s": float(np.max(times)) if len(times) else float("nan"),
+        "mpc_iterations_median": float(np.median(s[:, 3])) if len(s) else float("nan"),
+    }

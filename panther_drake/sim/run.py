@@ -12,6 +12,11 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
 from panther_drake.sim import metrics as metrics_mod
+from panther_drake.sim.panther_control import (
+    LocomotionDiagram,
+    LocomotionScenario,
+    make_panther_control_diagram,
+)
 from panther_drake.sim.panther_sim import PantherDiagram, make_panther_diagram
 from panther_drake.sim.planar_sim import PlanarDiagram, make_planar_diagram
 from panther_drake.sim.scenario import PantherScenario, PlanarScenario
@@ -44,6 +49,7 @@ def _simulate(handles, meshcat: Meshcat | None, record: str | Path | None,
         meshcat.StopRecording()
         meshcat.PublishRecording()
         write_recording(meshcat, record)
+    handles.last_context = context
     log = handles.state_logger.FindLog(context)
     torques = handles.torque_logger.FindLog(context).data().T
     handles.logs = {"t": log.sample_times(), "state": log.data().T, "torque": torques}
@@ -80,6 +86,43 @@ def simulate_panther(
     out.update(metrics_mod.timing_metrics(handles.scenario.duration, wall))
     out.update(metrics_mod.floating_base_metrics(times, states[:, :nq], handles.nominal_height,
                                                  settle_time=settle))
+    out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
+    return out, handles
+
+
+def simulate_locomotion(
+    scenario: LocomotionScenario | None = None,
+    meshcat: Meshcat | None = None,
+    record: str | Path | None = None,
+    realtime_rate: float = 0.0,
+) -> tuple[dict, LocomotionDiagram]:
+    """Builds and runs Panther on the full control stack with the RF-MPC; returns
+    ``(metrics, handles)`` (see :func:`simulate_panther` for the arguments).
+
+    ``handles.logs`` gains ``"true_body"``, ``"estimate"``, ``"command"``, ``"status"``
+    and ``"forces"`` (arrays, one row per sample) and their times ``"t_status"``.
+    """
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_panther_control_diagram(scenario, meshcat=meshcat)
+    times, _, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
+    context = handles.last_context
+    logs = handles.logs
+    for key, logger in (("true_body", handles.true_body_logger),
+                        ("estimate", handles.estimate_logger),
+                        ("command", handles.command_logger), ("forces", handles.force_logger)):
+        logs[key] = logger.FindLog(context).data().T
+    status_log = handles.status_logger.FindLog(context)
+    logs["status"], logs["t_status"] = status_log.data().T, status_log.sample_times()
+    sc = handles.scenario
+    out = {"scenario": sc.name, "robot": "panther", "gait": sc.gait,
+           "command_velocity": list(sc.command.velocity), "ground_truth": sc.ground_truth,
+           "mpc_rate_hz": sc.mpc.rate}
+    out.update(metrics_mod.timing_metrics(sc.duration, wall))
+    out.update(metrics_mod.locomotion_metrics(
+        times, logs["true_body"], logs["estimate"], logs["command"], handles.nominal_height,
+        sc.command.ramp_end() + sc.metrics_delay))
+    out.update(metrics_mod.mpc_metrics(logs["status"]))
     out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
     return out, handles
 

@@ -31,6 +31,36 @@ def _run_panther(scenario, meshcat, record, realtime_rate):
                             realtime_rate=realtime_rate)
 
 
+def _run_locomotion(scenario, meshcat, record, realtime_rate):
+    from panther_drake.sim.run import simulate_locomotion
+
+    return simulate_locomotion(scenario, meshcat=meshcat, record=record,
+                               realtime_rate=realtime_rate)
+
+
+def _trot_walk(name: str = "trot-walk", velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)
+               ) -> object:
+    """Walking trot of Fig. 3.11 / Section 3.5.2 (Table B.2 timing: 0.3 s stance, 0.15 s
+    swing; Table B.2 Exp. TrotWalk weights, f_MPC 250 Hz) at ``velocity`` (heading frame,
+    m/s, m/s, rad/s), reached by a 0.5 m/s^2 ramp (chosen) from t = 1 s.
+
+    The joint controller's friction compensation uses the load term ``c2 |tau|``
+    (``friction_load_abs``), the form of the plant's friction model: the printed
+    ``c2 tau`` of (2.20) under-compensates a braking joint by ``2 c2 |tau|``, and in
+    sideways walking, where the stance ABAD joints are back-driven, that left a steady
+    0.13 rad roll (measured; 0.03 rad with the matching form).
+    """
+    from panther_drake.control.joint import JointControllerConfig
+    from panther_drake.sim.control_stack import ControlStackConfig
+    from panther_drake.sim.panther_control import LocomotionScenario, VelocityCommandConfig
+
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="trot-walk",
+        command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
+                                      acceleration=0.5),
+        stack=ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True)))
+
+
 def _run_planar(scenario, meshcat, record, realtime_rate):
     from panther_drake.sim.run import simulate_planar
 
@@ -48,6 +78,12 @@ SCENARIOS: dict[str, ScenarioEntry] = {
     "r2-stand": ScenarioEntry(
         "R2 (two legs, torso pitch, on a boom) drops in a crouch and stands",
         lambda: PlanarScenario(name="r2-stand", robot="r2"), _run_planar),
+    "trot-walk": ScenarioEntry(
+        "Panther trots (walking trot, Table B.2) at 0.5 m/s in x on the full control stack "
+        "with the RF-MPC (Fig. 3.11)", _trot_walk, _run_locomotion),
+    "trot-walk-sideways": ScenarioEntry(
+        "Panther trots sideways at 0.3 m/s (walking trot, Table B.2) with the RF-MPC",
+        lambda: _trot_walk("trot-walk-sideways", (0.0, 0.3, 0.0)), _run_locomotion),
 }
 
 

@@ -1,0 +1,195 @@
+"""RfMpcController: the RF-MPC of Section 3.2 as a periodic Drake LeafSystem (Fig. 3.7).
+
+The numpy core :class:`panther_drake.control.rf_mpc.RfMpc` does the work; this system
+only keeps what changes between MPC steps in its discrete state (the previous solution
+``u_op`` of Fig. 3.7, the latched stance forces, the previous plan and the status) and
+turns the GaitScheduler's ports into an :class:`~panther_drake.control.rf_mpc.MpcReference`.
+"""
+
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+
+from panther_drake.control import gait_reference
+from panther_drake.control.qp import QpProblem, QpResult, QpSolver, make_qp_solver
+from panther_drake.control.rf_mpc import MpcReference, MpcSolution, RfMpc, RfMpcConfig
+from panther_drake.dynamics.srb import SrbParams
+from panther_drake.systems.gait import mpc_reference_fields
+
+#: Layout of the ``status`` output port.
+STATUS_FIELDS: tuple[str, ...] = ("solve_time", "success", "fallbacks", "iterations",
+                                  "solves")
+STATUS_SIZE = len(STATUS_FIELDS)
+
+#: f_MPC of Table B.2, Exp. TrotWalk (Hz); Section 3.4.2 gives 160-250 Hz.
+F_MPC_TROT_WALK = 250.0
+
+
+def table_b2_trot_walk(**overrides) -> RfMpcConfig:
+    """RF-MPC weights of Table B.2, column Exp. TrotWalk (terminal weights in parenthesis
+    there; where none is given the stage weight is used).  ``overrides`` replace fields."""
+    cfg = dict(  # Table B.2, Exp. TrotWalk
+        q=(1e5, 1e5, 1.5e5, 1e3, 1e3, 150, 2e3, 2e3, 8e2, 60, 40, 10),
+        q_terminal=(1e5, 1.5e5, 2.2e5, 1.5e3, 1e3, 150, 2e3, 2e3, 8e2, 100, 45, 10),
+        r=(0.1, 0.18, 0.08), horizon=6, gamma=1.0, dt=0.08,
+    )
+    cfg.update(overrides)
+    return RfMpcConfig(**cfg)
+
+
+@dataclass
+class RfMpcControllerConfig:
+    """Settings of :class:`RfMpcController` (plain data).
+
+    Attributes:
+        rate: f_MPC (Hz): 250, Table B.2 Exp. TrotWalk (Section 3.4.2: 160-250 Hz).
+        table: weights: ``"b2-trot-walk"`` (Table B.2, Exp. TrotWalk) or a Table B.1 column
+            name (``"pose"``, ``"trot"``, ``"bound"``, ``"acro"``).
+        mu: friction pyramid coefficient of (3.40): 0.6 (DESIGN.md, RfMpcConfig default).
+        solver: QP back end (:data:`panther_drake.control.qp.QP_SOLVERS`).
+        scheme: ``"operating_point"`` (scheme 2, Section 3.3.4) or ``"reference"``.
+    """
+
+    rate: float = F_MPC_TROT_WALK  # Table B.2
+    table: str = "b2-trot-walk"
+    mu: float = 0.6  # DESIGN.md
+    solver: str = "daqp"
+    scheme: str = "operating_point"
+
+    def validate(self) -> "RfMpcControllerConfig":
+        if not (np.isfinite(self.rate) and self.rate > 0.0):
+            raise ValueError(f"RfMpcControllerConfig.rate must be positive (Hz), got {self.rate}")
+        self.mpc_config()
+        return self
+
+    def mpc_config(self) -> RfMpcConfig:
+        """The core's :class:`RfMpcConfig` for these settings."""
+        extra = dict(mu=self.mu, solver=self.solver, scheme=self.scheme)
+        if self.table == "b2-trot-walk":
+            return table_b2_trot_walk(**extra)
+        from panther_drake.control.rf_mpc import table_b1
+
+        return table_b1(self.table, **extra)
+
+
+class _CountingSolver(QpSolver):
+    """Delegates to a QP back end and remembers the last result (for the iteration count,
+    which :class:`MpcSolution` does not carry).  ``solve`` is overridden whole; ``_solve``
+    is only the base class's required hook."""
+
+    def __init__(self, inner: QpSolver) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.last: QpResult | None = None
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        self.last = self.inner.solve(problem)
+        return self.last
+
+    def _solve(self, problem: QpProblem) -> tuple[np.ndarray, bool, str, int]:
+        res = self.inner.solve(problem)
+        return res.z, res.success, res.status, res.iterations
+
+
+class RfMpcController(LeafSystem):
+    """The RF-MPC block of Fig. 3.7, periodic at f_MPC.
+
+    Input ports:
+        ``body_state`` (18): estimate ``[p_W, v_W, vec(R_WB) column-major, w_B]``
+            (m, m/s, -, rad/s).
+        ``contact_schedule`` (4 N): contact flags of step ``k``, row-major ``(N, 4)``.
+        ``reference`` (18 (N+1) + 24 N): ``X_d``, ``U_d``, foot positions (W), see
+            :mod:`panther_drake.control.gait_reference`.
+    Output ports (from the discrete state: no direct feedthrough):
+        ``stance_forces`` (12): the latched GRFs ``u_op`` (N, W), legs FL, FR, HL, HR.
+        ``status`` (5): ``[solve_time (s, whole MPC step), success (1/0), fallbacks
+            (cumulative count), QP iterations, solves (count)]``.
+
+    Discrete state: ``u_op`` (12), the previous plan ``U`` (12 N) with a valid flag (1),
+    and the status (5).  At each update the QP (3.41) is linearized about the estimate and
+    ``u_op`` (scheme 2) and its first force latched.  A failed QP never raises: the core
+    returns the previous plan shifted (Fig. 3.7), counted as a fallback.  Non-finite or
+    malformed inputs keep the previous forces and count a fallback too.  Before the first
+    update ``stance_forces`` is the weight shared by the four feet.
+    """
+
+    def __init__(self, config: RfMpcControllerConfig | None = None,
+                 params: SrbParams | None = None, solver: QpSolver | None = None) -> None:
+        """Args:
+            config: rate, weights and QP back end (default :class:`RfMpcControllerConfig`).
+            params: the SRB model (default ``SrbParams.panther()``, Table 2.1).
+            solver: a QP back end overriding ``config.solver`` (e.g. for tests).
+        """
+        super().__init__()
+        self._config = (config or RfMpcControllerConfig()).validate()
+        self._params = params or SrbParams.panther()
+        mpc_cfg = self._config.mpc_config()
+        self._solver = _CountingSolver(solver or make_qp_solver(mpc_cfg.solver))
+        self._mpc = RfMpc(mpc_cfg, self._params, self._solver)
+        n = mpc_cfg.horizon
+        self._n = n
+        self._body = self.DeclareVectorInputPort("body_state", 18)
+        self._schedule = self.DeclareVectorInputPort("contact_schedule", 4 * n)
+        self._reference = self.DeclareVectorInputPort("reference",
+                                                      gait_reference.reference_size(n))
+        weight = np.tile([0.0, 0.0, self._params.mass * self._params.gravity / 4.0], 4)
+        self._forces = self.DeclareDiscreteState(weight)
+        self._plan = self.DeclareDiscreteState(np.zeros(12 * n + 1))
+        self._status = self.DeclareDiscreteState(np.zeros(STATUS_SIZE))
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / self._config.rate, 0.0, self._update)
+        self.DeclareStateOutputPort("stance_forces", self._forces)
+        self.DeclareStateOutputPort("status", self._status)
+
+    @property
+    def config(self) -> RfMpcControllerConfig:
+        return self._config
+
+    @property
+    def mpc(self) -> RfMpc:
+        return self._mpc
+
+    @property
+    def horizon(self) -> int:
+        return self._n
+
+    def _previous(self, context: Context) -> MpcSolution | None:
+        """The previous plan from the state (``None`` before the first solve)."""
+        plan = context.get_discrete_state(self._plan).get_value()
+        if plan[-1] < 0.5:
+            return None
+        N = self._n
+        return MpcSolution(u=plan[:12].copy(), u_plan=plan[:-1].reshape(N, 12).copy(),
+                           x_pred=np.zeros((N + 1, 12)), R_pred=np.zeros((N + 1, 3, 3)),
+                           success=True, status="previous", solver=self._solver.name)
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        u_op = context.get_discrete_state(self._forces).get_value().copy()
+        status = context.get_discrete_state(self._status).get_value().copy()
+        status[4] += 1.0
+        self._solver.last = None
+        try:
+            x18 = np.asarray(self._body.Eval(context), dtype=float)
+            fields = mpc_reference_fields(self._reference.Eval(context),
+                                          self._schedule.Eval(context), self._n)
+            ref = MpcReference(**fields)
+            sol = self._mpc.solve(x18, u_op, ref, self._previous(context))
+        except ValueError:  # NaN/inf or malformed inputs: keep the previous forces
+            status[0:4] = [0.0, 0.0, status[2] + 1.0, 0.0]
+            discrete_state.set_value(self._status, status)
+            return
+        iters = float(self._solver.last.iterations) if self._solver.last is not None else 0.0
+        status[0] = sol.step_time
+        status[1] = 1.0 if sol.success else 0.0
+        status[2] += 0.0 if sol.success else 1.0
+        status[3] = iters
+        discrete_state.set_value(self._forces, sol.u)
+        discrete_state.set_value(self._plan, np.r_[sol.u_plan.ravel(), 1.0])
+        discrete_state.set_value(self._status, status)
+
+    def status_dict(self, context: Context) -> dict[str, float]:
+        """The ``status`` port of ``context`` as a dict of :data:`STATUS_FIELDS`."""
+        port = self.GetOutputPort("status")
+        values = port.Eval(context)
+        return dict(zip(STATUS_FIELDS, (float(v) for v in values), strict=True))

@@ -13,6 +13,11 @@ def test_experiment_plan_runs_on_the_plant():
     res = plan_hybrid(terrain, seed=0)
     assert res.success and res.verification["ok"]
     m = execute_plan(res.plan, terrain)
+    print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque",
+                             "saturated_fraction", "final_com")})
     assert not m["fell"]
+    assert m["reached_goal"]  # on the 0.9 m platform, via the 0.4 m one
+    assert m["com_rms_deviation_m"] < 0.06  # ~3 cm (was 0.64 m)
+    assert m["com_max_deviation_m"] < 0.2
     assert m["stances_reached"] == m["n_stances"]  # the contact observer saw every stance
     assert m["max_abs_torque"] <= m["torque_limit"] + 1e-9  # Fig. 5.8: within 10 N m

@@ -11,6 +11,7 @@ from panther_drake.planning.micp.terrains import get_terrain
 from panther_drake.planning.plan import JumpPlan
 from panther_drake.robots.hopper_r1 import HopperR1Params
 from panther_drake.sim.r1_execute import execute_plan
+from panther_drake.systems.r1_jump_controller import R1JumpController, R1JumpControllerConfig
 
 
 @pytest.fixture(scope="module")
@@ -27,13 +28,46 @@ def step_plan():
 def test_step_up_executes_to_goal(step_plan):
     terrain, plan = step_plan
     m = execute_plan(plan, terrain)
+    print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque")})
     assert m["reached_goal"] and not m["fell"]
     assert m["stances_reached"] == 2
     assert m["max_abs_torque"] <= m["torque_limit"] + 1e-9
-    assert m["com_rms_deviation_m"] < 0.08
+    # Inverse-dynamics stance and retracting swing: ~5 mm RMS, ~1 cm max (was 3.7 / 8.6 cm).
+    assert m["com_rms_deviation_m"] < 0.015
+    assert m["com_max_deviation_m"] < 0.03
     # The knee observer (2.18) detected the landing near the planned touchdown.
     (td,) = m["touchdown_times"]
-    assert td is not None and abs(td - plan.stances[1].t_touchdown) < 0.15
+    assert td is not None and abs(td - plan.stances[1].t_touchdown) < 0.02
+
+
+def test_massless_leg_map_tracks_worse(step_plan):
+    """The thesis' ``tau = -J^T u`` ignores the legs' and rotors' inertia: the same plan,
+    same swing, tracks worse than with the plant-side inverse dynamics."""
+    terrain, plan = step_plan
+    foot_r = HopperR1Params().foot_radius
+    m_id = execute_plan(plan, terrain)
+    m_jt = execute_plan(plan, terrain, controller=R1JumpControllerConfig(
+        com_offset=foot_r, inverse_dynamics=False))
+    assert m_jt["reached_goal"]
+    assert m_id["com_rms_deviation_m"] < m_jt["com_rms_deviation_m"]
+
+
+def test_swing_target_retracts_from_liftoff_to_touchdown(step_plan):
+    _, plan = step_plan
+    n = [np.array([0.0, 1.0])] * len(plan.stances)
+    cfg = R1JumpControllerConfig()
+    ctrl = R1JumpController(plan, HopperR1Params(total_mass=plan.mass), n, [1.0] * len(n), cfg)
+    a, b = plan.stances
+    p_lo = a.foot - a.liftoff_state(plan.mass)[0]
+    p_td = b.foot - b.com_touchdown
+    T = plan.flight_times()[0]
+    p0, v0 = ctrl.swing_target(0, 0.0)
+    np.testing.assert_allclose(p0, p_lo, atol=1e-12)
+    assert v0[1] > 0  # the foot leaves the ground upwards
+    np.testing.assert_allclose(ctrl.swing_target(0, T)[0], p_td, atol=1e-12)
+    np.testing.assert_allclose(ctrl.swing_target(0, 2 * T)[0], p_td, atol=1e-12)
+    mid = ctrl.swing_target(0, T / 2)[0]
+    assert mid[1] == pytest.approx((p_lo[1] + p_td[1]) / 2 + cfg.swing_clearance)
 
 
 def test_execute_rejects_bad_plans(step_plan):
@@ -46,3 +80,25 @@ def test_execute_rejects_bad_plans(step_plan):
         execute_plan(JumpPlan(plan.mass, [plan.stances[0], off]), terrain)
     with pytest.raises(ValueError):
         execute_plan(JumpPlan(plan.mass, []), terrain)
+
+
+@pytest.mark.slow
+def test_parkour_executes_to_goal():
+    """Fig. 4.5/4.6 at test size (two jumps, off the slope; SCIP ~1-2 min): the executed
+    CoM follows the plan (~1 cm RMS) and the robot ends on the goal platform."""
+    terrain = get_terrain("parkour")
+    cfg = R1PlanConfig(n_jumps=2, formulation="hull", n_nodes=4, bezier_order=3,
+                       t_air_step=0.1, objective="goal_l1", torque_polygon=12,
+                       cspace=CSpaceConfig(n_angle=3, n_radius=1))
+    plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=300)
+    assert plan is not None
+    m = execute_plan(plan, terrain)
+    print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque",
+                             "touchdown_times", "planned_touchdown_times")})
+    assert m["reached_goal"] and not m["fell"]
+    assert m["stances_reached"] == 3
+    assert m["max_abs_torque"] <= m["torque_limit"] + 1e-9
+    assert m["com_rms_deviation_m"] < 0.03
+    assert m["com_max_deviation_m"] < 0.06
+    for td, tp in zip(m["touchdown_times"], m["planned_touchdown_times"], strict=True):
+        assert td is not None and abs(td - tp) < 0.05

@@ -4,6 +4,7 @@
 
     panther sim stand --duration 3 --record stand.html --metrics stand.json
     panther sim r1-stand --record r1.html
+    panther sim trot-run --metrics run.json --plot run.png
     panther design gearbox --ratio 23.36 --json gearbox.json
     panther bench stand --runs 5
 
@@ -72,6 +73,8 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=_positive_float, help="simulated time (s)")
     sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
     sim.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
+    sim.add_argument("--plot", metavar="FILE.png",
+                     help="write a figure of the run's signals (locomotion scenarios)")
     sim.add_argument("--meshcat", action="store_true",
                      help="serve the scene live in Meshcat and run in real time")
     sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
@@ -110,14 +113,15 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
                            record=args.record, meshcat=meshcat,
-                           realtime_rate=1.0 if args.meshcat else 0.0)
+                           realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot)
     if args.metrics:
         write_metrics(metrics, args.metrics)
     keys = ("fell", "final_base_height_m", "max_tilt_rad", "velocity_rms_error_mps",
             "max_abs_roll_rad", "max_abs_pitch_rad", "realtime_factor")
     print(", ".join(f"{k}={metrics[k]:.4g}" if isinstance(metrics[k], float) else
                     f"{k}={metrics[k]}" for k in keys if k in metrics))
-    for label, path in (("recording", args.record), ("metrics", args.metrics)):
+    for label, path in (("recording", args.record), ("metrics", args.metrics),
+                        ("plot", args.plot)):
         if path:
             print(f"{label}: {Path(path).resolve()}")
     if meshcat is not None and sys.stdin.isatty():

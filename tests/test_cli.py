@@ -40,6 +40,7 @@ def test_sim_stand_writes_metrics_and_recording(tmp_path):
     (("sim", "stand", "--duration", "-1"), "--duration"),
     (("sim", "stand", "--duration", "nan"), "--duration"),
     (("sim", "stand", "--config", "missing.yaml"), "not found"),
+    (("sim", "stand", "--plot", "x.png"), "only available for the locomotion"),
     (("bench", "nosuch"), "unknown benchmark"),
     (("design", "gearbox", "--ratio", "0"), "--ratio"),
 ])

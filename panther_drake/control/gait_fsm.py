@@ -119,6 +119,14 @@ def bound(t_stance: float = 0.1, t_swing: float = 0.2, event_based: bool = True)
                       offset=[0.0, 0.0, half, half], event_based=event_based)
 
 
+def bound_short_swing() -> "GaitParams":
+    """The bound with T_sw = 0.16 s of Table B.1, Sim. Bound (stance 0.1 s, Table B.1 and
+    B.2); the ``bound`` scenario's gait (see :func:`panther_drake.sim.scenarios._bound`)."""
+    g = bound(t_stance=0.1, t_swing=0.16)
+    g.name = "bound-short-swing"
+    return g
+
+
 def custom(t_stance: list[float], t_swing: list[float], offset: list[float],
            name: str = "custom", event_based: bool = False) -> "GaitParams":
     """Any gait given as per-leg stance/swing times and offsets (s)."""
@@ -126,7 +134,8 @@ def custom(t_stance: list[float], t_swing: list[float], offset: list[float],
                       offset=list(offset), event_based=event_based)
 
 
-GAITS = {"stand": stand, "trot-walk": trot_walk, "trot-run": trot_run, "bound": bound}
+GAITS = {"stand": stand, "trot-walk": trot_walk, "trot-run": trot_run, "bound": bound,
+         "bound-short-swing": bound_short_swing}
 
 
 @dataclass(frozen=True)

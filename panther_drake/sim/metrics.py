@@ -180,3 +180,109 @@ def mpc_metrics(status: np.ndarray) -> dict:
         "mpc_solve_time_max_s": float(np.max(times)) if len(times) else float("nan"),
         "mpc_iterations_median": float(np.median(s[:, 3])) if len(s) else float("nan"),
     }
+
+
+def aerial_phase_metrics(times: np.ndarray, in_contact: np.ndarray, period: float,
+                         start: float) -> dict:
+    """Flight phases (all four feet out of contact) per gait cycle.
+
+    Args:
+        times: sample times (T,) (s), uniformly spaced.
+        in_contact: true contact flags (T, 4) of FL, FR, HL, HR.
+        period: gait period (s); cycles are the windows ``[start + k period, start +
+            (k + 1) period)`` that lie wholly inside the run.
+        start: the first judged cycle starts here (s).
+
+    ``aerial_phase_ms`` lists the total flight time of each cycle (ms, sample-counted, so
+    resolved to the sample period); ``aerial_phase_min_ms`` is its minimum (0 without a
+    full cycle); ``aerial_time_fraction`` is the flight fraction of the judged time.
+    """
+    t = np.asarray(times, dtype=float)
+    flying = ~np.any(np.asarray(in_contact, dtype=bool), axis=1)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    per_cycle = []
+    k = 0
+    while start + (k + 1) * period <= t[-1] + 1e-12:
+        window = (t >= start + k * period) & (t < start + (k + 1) * period)
+        per_cycle.append(1e3 * dt * float(np.count_nonzero(flying[window])))
+        k += 1
+    judged = t >= start
+    return {
+        "aerial_phase_ms": per_cycle,
+        "aerial_phase_min_ms": float(min(per_cycle)) if per_cycle else 0.0,
+        "aerial_phase_median_ms": float(np.median(per_cycle)) if per_cycle else 0.0,
+        "aerial_time_fraction": float(np.mean(flying[judged])) if np.any(judged) else 0.0,
+    }
+
+
+def pose_metrics(times: np.ndarray, true_body: np.ndarray, command: np.ndarray,
+                 start: float, settle: float = 0.4) -> dict:
+    """Tracking of a pose command (height, roll, pitch, yaw offset) by a standing robot.
+
+    Args:
+        times: sample times (T,) (s); true_body: the true SRB state (T, 18); command: the
+            command (T, 7) ``[v_x, v_y, yaw_rate, height, roll, pitch, yaw_offset]``.
+        start: tracking is judged from this time on (s).
+        settle: a sample is at steady state when the pose command has not changed in the
+            ``settle`` seconds before it (chosen 0.4 s).
+
+    The yaw error is the true yaw minus (the initial yaw + the commanded offset).  Reports
+    the RMS error of each from ``start`` on (``*_rms_error``) and the RMS and max error
+    over the steady-state samples (``*_steady_rms_error``, ``*_steady_max_error``) (m or
+    rad).
+    """
+    n = min(len(times), len(true_body), len(command))
+    t, x, c = np.asarray(times[:n], dtype=float), true_body[:n], command[:n]
+    roll, pitch = roll_pitch(x)
+    yaw = np.arctan2(x[:, 7], x[:, 6])
+    errors = {
+        "height": x[:, 2] - c[:, 3],
+        "roll": roll - c[:, 4],
+        "pitch": pitch - c[:, 5],
+        "yaw": np.angle(np.exp(1j * (yaw - yaw[0] - c[:, 6]))),
+    }
+    judged = t >= start
+    if not np.any(judged):
+        judged = np.ones_like(t, dtype=bool)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    lag = max(1, round(settle / dt)) if dt > 0 else 1
+    pose = c[:, 3:7]
+    steady = np.zeros(n, dtype=bool)
+    for k in range(lag, n):
+        steady[k] = np.all(np.abs(pose[k - lag:k + 1] - pose[k]) < 1e-12)
+    steady &= judged
+    out = {}
+    for name, e in errors.items():
+        out[f"pose_{name}_rms_error"] = float(np.sqrt(np.mean(e[judged] ** 2)))
+        es = e[steady] if np.any(steady) else e[judged]
+        out[f"pose_{name}_steady_rms_error"] = float(np.sqrt(np.mean(es ** 2)))
+        out[f"pose_{name}_steady_max_error"] = float(np.max(np.abs(es)))
+    out["pose_steady_samples"] = int(np.count_nonzero(steady))
+    return out
+
+
+def touchdown_metrics(times: np.ndarray, schedule: np.ndarray, detected: np.ndarray,
+                      tolerance: float = 5e-3) -> dict:
+    """How the FSM's touchdowns (swing -> stance switches of ``schedule`` (T, 4)) line up with
+    the contact observer's detections (``detected`` (T, 4), rising edges), per leg.
+
+    ``touchdowns``: FSM touchdowns after the first sample; ``touchdowns_on_detection``: the
+    fraction of them within ``tolerance`` (s, chosen 5 ms: the log period and the FSM's
+    1 ms update) after or before a detection's rising edge of the same leg (1 when the
+    event-based FSM switched on the observer's touchdowns).
+    """
+    t = np.asarray(times, dtype=float)
+    n = min(len(t), len(schedule), len(detected))
+    t = t[:n]
+    sched = np.asarray(schedule[:n]) > 0.5
+    det = np.asarray(detected[:n]) > 0.5
+    total, matched = 0, 0
+    for i in range(sched.shape[1]):
+        td = t[1:][sched[1:, i] & ~sched[:-1, i]]
+        rise = t[1:][det[1:, i] & ~det[:-1, i]]
+        total += td.size
+        if rise.size:
+            matched += int(np.sum(np.min(np.abs(td[:, None] - rise[None, :]), axis=1)
+                                  <= tolerance + 1e-12))
+    return {"touchdowns": int(total),
+            "touchdowns_on_detection": float(matched / total) if total else 0.0}

@@ -41,12 +41,23 @@ class VelocityCommandConfig:
         acceleration: the commanded speed grows at this rate (m/s^2) (the yaw rate scales
             with it), so the ramp lasts ``|v| / acceleration``.
         height: commanded CoM height (m); ``None`` uses the gait's nominal height.
+        pose_waypoints: a pose command sequence, rows ``[t (s), height offset (m), roll,
+            pitch, yaw_offset (rad)]`` with increasing times, linearly interpolated and held
+            before the first and after the last row (empty: no pose command).
     """
 
     velocity: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.0])
     start_time: float = 1.0
     acceleration: float = 0.5
     height: float | None = None
+    pose_waypoints: list[list[float]] = field(default_factory=list)
+
+    def pose(self, t: float) -> np.ndarray:
+        """``[height offset, roll, pitch, yaw_offset]`` commanded at ``t`` (s)."""
+        if not self.pose_waypoints:
+            return np.zeros(4)
+        w = np.asarray(self.pose_waypoints, dtype=float)
+        return np.array([np.interp(t, w[:, 0], w[:, j]) for j in range(1, 5)])
 
     def ramp_duration(self) -> float:
         """Duration of the ramp (s) (0 for a zero command)."""
@@ -78,7 +89,8 @@ class VelocityCommand(LeafSystem):
             s = 1.0 if t >= cfg.start_time else 0.0
         else:
             s = float(np.clip((t - cfg.start_time) / self._ramp, 0.0, 1.0))
-        return np.r_[s * self._target, self._height, 0.0, 0.0, 0.0]
+        pose = cfg.pose(t)
+        return np.r_[s * self._target, self._height + pose[0], pose[1:]]
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.value(context.get_time()))
@@ -138,6 +150,13 @@ class LocomotionScenario:
             fail(f"command.start_time must be >= 0, got {cmd.start_time}")
         if cmd.height is not None and not cmd.height > 0:
             fail(f"command.height must be positive, got {cmd.height}")
+        if cmd.pose_waypoints:
+            w = np.asarray(cmd.pose_waypoints, dtype=float)
+            if w.ndim != 2 or w.shape[1] != 5 or not np.all(np.isfinite(w)):
+                fail("command.pose_waypoints must be rows of 5 finite numbers "
+                     "[t, height offset, roll, pitch, yaw_offset]")
+            if np.any(np.diff(w[:, 0]) <= 0):
+                fail("command.pose_waypoints times must increase")
         if not self.log_period > 0 or not self.plant.time_step > 0:
             fail("log_period and plant.time_step must be positive")
         if len(self.initial_xy) != 2:
@@ -175,7 +194,8 @@ class LocomotionDiagram:
     mpc: RfMpcController
     command: VelocityCommand
     #: Loggers: true plant model state (37), joint torques (12), true body state (18),
-    #: estimator body state (18), command (7), MPC status (5), stance forces (12).
+    #: estimator body state (18), command (7), MPC status (5), stance forces (12),
+    #: scheduled contact (4) and the contact observer's touchdown detections (4).
     state_logger: VectorLogSink
     torque_logger: VectorLogSink
     true_body_logger: VectorLogSink
@@ -183,6 +203,8 @@ class LocomotionDiagram:
     command_logger: VectorLogSink
     status_logger: VectorLogSink
     force_logger: VectorLogSink
+    schedule_logger: VectorLogSink
+    detected_logger: VectorLogSink
     meshcat: Meshcat | None
     nominal_height: float
     #: After a run: the logs (see :func:`panther_drake.sim.run.simulate_locomotion`) and
@@ -246,6 +268,10 @@ def make_panther_control_diagram(scenario: LocomotionScenario | None = None,
         status_logger=log(builder, mpc.GetOutputPort("status"), 1.0 / scenario.mpc.rate,
                           "mpc_status_log"),
         force_logger=log(builder, mpc.GetOutputPort("stance_forces"), period, "force_log"),
+        schedule_logger=log(builder, stack.gait.GetOutputPort("contact_state"), period,
+                            "contact_schedule_log"),
+        detected_logger=log(builder, stack.observer.GetOutputPort("contact_detected"), period,
+                            "contact_detected_log"),
     )
     if meshcat is not None:
         plant_util.add_meshcat(builder, plant, scene_graph, meshcat)

@@ -99,8 +99,11 @@ def simulate_locomotion(
     """Builds and runs Panther on the full control stack with the RF-MPC; returns
     ``(metrics, handles)`` (see :func:`simulate_panther` for the arguments).
 
-    ``handles.logs`` gains ``"true_body"``, ``"estimate"``, ``"command"``, ``"status"``
-    and ``"forces"`` (arrays, one row per sample) and their times ``"t_status"``.
+    ``handles.logs`` gains ``"true_body"``, ``"estimate"``, ``"command"``, ``"status"``,
+    ``"forces"``, ``"schedule"`` (the FSM's stance flags), ``"detected"`` (the contact
+    observer's), ``"foot_height"`` (sphere bottom above the ground, m) and ``"in_contact"``
+    (true contact, from the foot heights) (arrays, one row per sample) and the times
+    ``"t_status"`` of the status samples.
     """
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
@@ -110,8 +113,12 @@ def simulate_locomotion(
     logs = handles.logs
     for key, logger in (("true_body", handles.true_body_logger),
                         ("estimate", handles.estimate_logger),
-                        ("command", handles.command_logger), ("forces", handles.force_logger)):
+                        ("command", handles.command_logger), ("forces", handles.force_logger),
+                        ("schedule", handles.schedule_logger),
+                        ("detected", handles.detected_logger)):
         logs[key] = logger.FindLog(context).data().T
+    logs["foot_height"] = foot_heights(handles, logs["state"])
+    logs["in_contact"] = logs["foot_height"] < 0.0
     status_log = handles.status_logger.FindLog(context)
     logs["status"], logs["t_status"] = status_log.data().T, status_log.sample_times()
     sc = handles.scenario
@@ -122,9 +129,34 @@ def simulate_locomotion(
     out.update(metrics_mod.locomotion_metrics(
         times, logs["true_body"], logs["estimate"], logs["command"], handles.nominal_height,
         sc.command.ramp_end() + sc.metrics_delay))
+    gait = sc.stack_config().gait.gait
+    if sc.command.pose_waypoints:
+        out.update(metrics_mod.pose_metrics(times, logs["true_body"], logs["command"],
+                                            sc.command.start_time))
+    if not gait.is_stand:
+        out.update(metrics_mod.touchdown_metrics(times, logs["schedule"], logs["detected"]))
+        out.update(metrics_mod.aerial_phase_metrics(
+            times, logs["in_contact"], float(np.max(gait.period)),
+            sc.gait_start + float(np.max(gait.period))))
     out.update(metrics_mod.mpc_metrics(logs["status"]))
     out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
     return out, handles
+
+
+def foot_heights(handles, states: np.ndarray) -> np.ndarray:
+    """Height (m) of the bottom of each foot sphere (FL, FR, HL, HR) above the flat ground
+    at z = 0, per logged plant state (T, nq + nv); negative means penetration, which for
+    the plant's point contact is exactly when the foot carries a contact force."""
+    plant, model = handles.plant, handles.model
+    context = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(f"{leg}_foot", model) for leg in ("FL", "FR", "HL", "HR")]
+    radius = handles.params.foot_radius
+    out = np.empty((len(states), 4))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, model, x)
+        for i, frame in enumerate(frames):
+            out[k, i] = frame.CalcPoseInWorld(context).translation()[2] - radius
+    return out
 
 
 def simulate_planar(

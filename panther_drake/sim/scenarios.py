@@ -61,6 +61,120 @@ def _trot_walk(name: str = "trot-walk", velocity: tuple[float, float, float] = (
         stack=ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True)))
 
 
+def _trot_run(name: str = "trot-run", velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)
+              ) -> object:
+    """Running trot of Fig. 3.12 / Section 3.5.3: Table B.2 timing 0.12 s stance, 0.2 s
+    swing (a 40 ms flight twice per 0.32 s cycle), Table B.2 Exp. TrotRun weights
+    (``T_pred`` 0.05 s, ``N_hor`` 6, f_MPC 250 Hz), at ``velocity`` (chosen 0.5 m/s, the
+    walking trot's) reached by the walking trot's ramp.  The reference forces are
+    impulse-scaled (their average over a cycle is the weight; chosen: with 37 % stance the
+    weight shared by the stance legs cannot hold the body up).
+    """
+    from panther_drake.control.joint import JointControllerConfig
+    from panther_drake.sim.control_stack import ControlStackConfig
+    from panther_drake.sim.panther_control import LocomotionScenario, VelocityCommandConfig
+    from panther_drake.systems.gait import GaitSchedulerConfig
+    from panther_drake.systems.rf_mpc_controller import F_MPC_TABLE_B2, RfMpcControllerConfig
+
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="trot-run",
+        command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
+                                      acceleration=0.5),
+        stack=ControlStackConfig(
+            joint=JointControllerConfig(friction_load_abs=True),
+            gait=GaitSchedulerConfig(dt_pred=0.05, horizon=6,  # Table B.2, Exp. TrotRun
+                                     impulse_scaling=True)),
+        mpc=RfMpcControllerConfig(table="b2-trot-run",
+                                  rate=F_MPC_TABLE_B2["b2-trot-run"]),
+        log_period=2e-3)
+
+
+BOUND_T_PRED = 0.025  # s, chosen (see _bound)
+
+
+def _bound(name: str = "bound", velocity: tuple[float, float, float] = (0.6, 0.0, 0.0)
+           ) -> object:
+    """Bound of Fig. 3.13 / Section 3.5.3: front and hind pairs half a cycle apart,
+    event-based FSM (touchdowns from the contact observer end or extend the swings), Table
+    B.2 Exp. Bound weights (``N_hor`` 7, gamma 0.8, f_MPC 160 Hz), at ``velocity`` reached
+    by a 0.5 m/s^2 ramp (chosen) from t = 1 s; impulse-scaled reference forces as in the
+    running trot (chosen).
+
+    Speed chosen 0.6 m/s, the fastest measured to bound 10 s without falling: at 0.8 and
+    1.0 m/s (the issue's target) the hind feet start to miss their touchdowns about 1 s
+    after the ramp and the body sinks and falls (measured, also with a 0.25 m/s^2 ramp,
+    ``T_pred`` 0.03 s or a 0.12 s stance).
+
+    Timing: stance 0.1 s (Table B.2, Exp. Bound) and swing 0.16 s (Table B.1, Sim. Bound):
+    with the experiment's 0.2 s swing the body sank to 5 cm and fell within 2.5 s
+    (measured).  ``T_pred`` chosen 0.025 s instead of the table's 0.01 s: a 7-step horizon
+    of 0.01 s (70 ms) does not reach past the flight phase; with it the robot fell in 3 s
+    (measured).
+    """
+    from panther_drake.control.joint import JointControllerConfig
+    from panther_drake.sim.control_stack import ControlStackConfig
+    from panther_drake.sim.panther_control import LocomotionScenario, VelocityCommandConfig
+    from panther_drake.systems.gait import GaitSchedulerConfig
+    from panther_drake.systems.rf_mpc_controller import F_MPC_TABLE_B2, RfMpcControllerConfig
+
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="bound-short-swing",
+        command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
+                                      acceleration=0.5),
+        stack=ControlStackConfig(
+            joint=JointControllerConfig(friction_load_abs=True),
+            gait=GaitSchedulerConfig(dt_pred=BOUND_T_PRED, horizon=7,  # Table B.2, Exp. Bound
+                                     impulse_scaling=True)),
+        mpc=RfMpcControllerConfig(table="b2-bound", rate=F_MPC_TABLE_B2["b2-bound"],
+                                  dt=BOUND_T_PRED),
+        log_period=2e-3)
+
+
+#: The pose sequence of ``pose`` (chosen, in the manner of Fig. 3.9): ``(channel, value)``
+#: steps of the command ``[height offset (m), roll, pitch, yaw_offset (rad)]``, each reached
+#: by a 0.3 s linear ramp and held 0.7 s (chosen).  The yaw offsets stay within the
+#: GaitScheduler's ``max_yaw_error`` (0.2 rad).
+POSE_STEPS: tuple[tuple[int, float], ...] = (
+    (0, 0.025), (0, -0.025), (0, 0.0), (2, 0.15), (2, -0.15), (2, 0.0),
+    (3, 0.15), (3, -0.15), (3, 0.0))
+POSE_RAMP, POSE_HOLD = 0.3, 0.7  # s, chosen
+
+
+def pose_waypoints(start: float = 1.0, steps=POSE_STEPS, ramp: float = POSE_RAMP,
+                   hold: float = POSE_HOLD) -> list[list[float]]:
+    """Waypoints ``[t, height offset, roll, pitch, yaw_offset]`` of ``steps`` from ``start``."""
+    pose = [0.0, 0.0, 0.0, 0.0]
+    rows, t = [[start, *pose]], start
+    for channel, value in steps:
+        pose[channel] = value
+        t += ramp
+        rows.append([t, *pose])
+        t += hold
+        rows.append([t, *pose])
+    return rows
+
+
+def _pose(name: str = "pose") -> object:
+    """Pose control of Fig. 3.9 / Section 3.5.1: standing on four feet, tracking commanded
+    height, pitch and yaw steps (:data:`POSE_STEPS`), Table B.2 Exp. Pose/Balance weights
+    (``T_pred`` 0.02 s, ``N_hor`` 6, f_MPC 250 Hz)."""
+    from panther_drake.control.joint import JointControllerConfig
+    from panther_drake.sim.control_stack import ControlStackConfig
+    from panther_drake.sim.panther_control import LocomotionScenario, VelocityCommandConfig
+    from panther_drake.systems.gait import GaitSchedulerConfig
+    from panther_drake.systems.rf_mpc_controller import F_MPC_TABLE_B2, RfMpcControllerConfig
+
+    waypoints = pose_waypoints()
+    return LocomotionScenario(
+        name=name, duration=waypoints[-1][0] + 0.5, gait="stand",
+        command=VelocityCommandConfig(velocity=[0.0, 0.0, 0.0], start_time=1.0,
+                                      pose_waypoints=waypoints),
+        stack=ControlStackConfig(
+            joint=JointControllerConfig(friction_load_abs=True),
+            gait=GaitSchedulerConfig(dt_pred=0.02, horizon=6)),  # Table B.2, Exp. Pose
+        mpc=RfMpcControllerConfig(table="b2-pose", rate=F_MPC_TABLE_B2["b2-pose"]))
+
+
 def _run_planar(scenario, meshcat, record, realtime_rate):
     from panther_drake.sim.run import simulate_planar
 
@@ -84,17 +198,28 @@ SCENARIOS: dict[str, ScenarioEntry] = {
     "trot-walk-sideways": ScenarioEntry(
         "Panther trots sideways at 0.3 m/s (walking trot, Table B.2) with the RF-MPC",
         lambda: _trot_walk("trot-walk-sideways", (0.0, 0.3, 0.0)), _run_locomotion),
+    "trot-run": ScenarioEntry(
+        "Panther runs a trot with a full aerial phase (Table B.2, Exp. TrotRun) at 0.5 m/s "
+        "(Fig. 3.12)", _trot_run, _run_locomotion),
+    "bound": ScenarioEntry(
+        "Panther bounds at 0.6 m/s (Table B.2, Exp. Bound) with touchdowns from the contact "
+        "observer (Fig. 3.13)", _bound, _run_locomotion),
+    "pose": ScenarioEntry(
+        "Panther stands and tracks commanded height, pitch and yaw steps (Table B.2, "
+        "Exp. Pose) (Fig. 3.9)", _pose, _run_locomotion),
 }
 
 
 def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
                  record: str | Path | None = None, meshcat=None,
-                 realtime_rate: float = 0.0) -> dict:
+                 realtime_rate: float = 0.0, plot: str | Path | None = None) -> dict:
     """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns metrics.
 
     Args:
         meshcat: a live Meshcat to draw in (a recording makes its own when None).
         realtime_rate: 0 runs as fast as possible; 1 paces the run to the wall clock.
+        plot: write the figure of the run's signals to this PNG (locomotion scenarios,
+            :func:`panther_drake.viz.locomotion_plots.plot_locomotion`).
 
     Raises:
         ScenarioError: unknown name, bad config file or bad values.
@@ -102,9 +227,16 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
     entry = SCENARIOS[name]
+    if plot is not None and entry.run is not _run_locomotion:
+        raise ScenarioError(f"--plot is only available for the locomotion scenarios, not "
+                            f"{name!r}")
     scenario = load_scenario(type(entry.defaults()), config, defaults=entry.defaults())
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration).validate()
-    metrics, _ = entry.run(scenario, meshcat=meshcat, record=record,
-                           realtime_rate=realtime_rate)
+    metrics, handles = entry.run(scenario, meshcat=meshcat, record=record,
+                                 realtime_rate=realtime_rate)
+    if plot is not None:
+        from panther_drake.viz.locomotion_plots import plot_locomotion
+
+        plot_locomotion(handles.logs, plot, title=f"panther sim {name}")
     return metrics

@@ -39,17 +39,43 @@ def table_b2_trot_walk(**overrides) -> RfMpcConfig:
     return RfMpcConfig(**cfg)
 
 
+#: Table B.2 columns other than Exp. TrotWalk (terminal weights in parenthesis there; where
+#: none is given the stage weight is used) and their f_MPC (Hz).
+TABLE_B2: dict[str, dict] = {
+    "b2-pose": dict(  # Table B.2, Exp. Pose/Balance
+        q=(3e5, 5e5, 2e5, 10, 8, 10, 5e2, 2e3, 1e3, 2, 4, 3),
+        q_terminal=(1e5, 1e5, 1e5, 30, 30, 30, 5e2, 3e3, 1e3, 2, 4, 3),
+        r=(0.1, 0.1, 0.1), horizon=6, gamma=1.0, dt=0.02,
+    ),
+    "b2-trot-run": dict(  # Table B.2, Exp. TrotRun
+        q=(1e5, 1e5, 2e4, 1e3, 1e3, 100, 1e3, 2e3, 8e2, 60, 40, 10),
+        q_terminal=(1e5, 1.5e5, 2e4, 1.5e3, 1e3, 100, 2e3, 2e3, 8e2, 100, 45, 10),
+        r=(0.1, 0.18, 0.08), horizon=6, gamma=1.0, dt=0.05,
+    ),
+    "b2-bound": dict(  # Table B.2, Exp. Bound
+        q=(2e5, 4e5, 1.5e5, 50, 200, 30, 3e3, 4e3, 1e3, 3, 6, 5),
+        q_terminal=(1.2e5, 4e5, 2e5, 50, 150, 30, 1e3, 8e3, 3e3, 2, 2, 8),
+        r=(0.1, 0.18, 0.2), horizon=7, gamma=0.8, dt=0.01,
+    ),
+}
+#: f_MPC of Table B.2 per column (Hz).
+F_MPC_TABLE_B2 = {"b2-trot-walk": F_MPC_TROT_WALK, "b2-pose": 250.0, "b2-trot-run": 250.0,
+                  "b2-bound": 160.0}  # Table B.2
+
+
 @dataclass
 class RfMpcControllerConfig:
     """Settings of :class:`RfMpcController` (plain data).
 
     Attributes:
         rate: f_MPC (Hz): 250, Table B.2 Exp. TrotWalk (Section 3.4.2: 160-250 Hz).
-        table: weights: ``"b2-trot-walk"`` (Table B.2, Exp. TrotWalk) or a Table B.1 column
-            name (``"pose"``, ``"trot"``, ``"bound"``, ``"acro"``).
+        table: weights: ``"b2-trot-walk"`` (Table B.2, Exp. TrotWalk), another Table B.2
+            column (:data:`TABLE_B2`: ``"b2-pose"``, ``"b2-trot-run"``, ``"b2-bound"``) or a
+            Table B.1 column name (``"pose"``, ``"trot"``, ``"bound"``, ``"acro"``).
         mu: friction pyramid coefficient of (3.40): 0.6 (DESIGN.md, RfMpcConfig default).
         solver: QP back end (:data:`panther_drake.control.qp.QP_SOLVERS`).
         scheme: ``"operating_point"`` (scheme 2, Section 3.3.4) or ``"reference"``.
+        dt: prediction step ``T_pred`` (s) replacing the table's; ``None`` keeps it.
     """
 
     rate: float = F_MPC_TROT_WALK  # Table B.2
@@ -57,6 +83,7 @@ class RfMpcControllerConfig:
     mu: float = 0.6  # DESIGN.md
     solver: str = "daqp"
     scheme: str = "operating_point"
+    dt: float | None = None
 
     def validate(self) -> "RfMpcControllerConfig":
         if not (np.isfinite(self.rate) and self.rate > 0.0):
@@ -67,8 +94,12 @@ class RfMpcControllerConfig:
     def mpc_config(self) -> RfMpcConfig:
         """The core's :class:`RfMpcConfig` for these settings."""
         extra = dict(mu=self.mu, solver=self.solver, scheme=self.scheme)
+        if self.dt is not None:
+            extra["dt"] = self.dt
         if self.table == "b2-trot-walk":
             return table_b2_trot_walk(**extra)
+        if self.table in TABLE_B2:
+            return RfMpcConfig(**{**TABLE_B2[self.table], **extra})
         from panther_drake.control.rf_mpc import table_b1
 
         return table_b1(self.table, **extra)

@@ -1,0 +1,125 @@
+"""The figure of a locomotion run's signals, like the thesis' Figs. 3.9 and 3.11-3.13.
+
+Panels (top to bottom): planar velocity in the heading frame (commanded, true, estimated),
+vertical CoM velocity (true, estimated), CoM height (commanded, true), roll / pitch / yaw
+deviation (true, with the commanded offsets), and the vertical GRFs the MPC commands for the
+four legs, each leg's scheduled stance shaded and its true contact drawn as a bar.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from panther_drake.sim.metrics import roll_pitch
+
+LEGS = ("FL", "FR", "HL", "HR")
+
+
+def _yaw(body: np.ndarray) -> np.ndarray:
+    return np.arctan2(body[:, 7], body[:, 6])
+
+
+def _heading_velocity(body: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Planar velocity of ``body`` (T, 18) rotated into the heading frame of ``yaw``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    vx, vy = body[:, 3], body[:, 4]
+    return np.stack([c * vx + s * vy, -s * vx + c * vy], axis=1)
+
+
+def _shade(ax, t: np.ndarray, flags: np.ndarray, color: str, alpha: float, y0: float = 0.0,
+           y1: float = 1.0) -> None:
+    """Shades the intervals where ``flags`` is true (in axes-fraction height y0..y1)."""
+    on = np.asarray(flags, dtype=bool)
+    if not on.any():
+        return
+    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        ax.axvspan(t[a], t[b - 1] + dt, ymin=y0, ymax=y1, color=color, alpha=alpha, lw=0)
+
+
+def plot_locomotion(logs: dict, path: str | Path, title: str = "",
+                    window: tuple[float, float] | None = None) -> Path:
+    """Writes the figure of a run's ``logs`` (see
+    :func:`panther_drake.sim.run.simulate_locomotion`) as a PNG at ``path``.
+
+    Args:
+        window: plot only this time span (s); the whole run when None.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(logs["t"], dtype=float)
+    n = min(len(t), *(len(logs[k]) for k in ("true_body", "estimate", "command", "forces",
+                                              "schedule")))
+    sel = np.arange(n)
+    if window is not None:
+        sel = sel[(t[:n] >= window[0]) & (t[:n] <= window[1])]
+    t = t[sel]
+    true, est = logs["true_body"][sel], logs["estimate"][sel]
+    cmd, forces, sched = logs["command"][sel], logs["forces"][sel], logs["schedule"][sel]
+    contact = logs["in_contact"][sel] if "in_contact" in logs else None
+    yaw_true = _yaw(true)
+    v_true = _heading_velocity(true, yaw_true)
+    v_est = _heading_velocity(est, yaw_true)
+    roll, pitch = roll_pitch(true)
+
+    fig, axes = plt.subplots(5 + len(LEGS), 1, figsize=(10, 15), sharex=True,
+                             gridspec_kw={"height_ratios": [2, 2, 1.5, 1.5, 2] + [1] * 4})
+    ax = axes[0]
+    for j, (label, color) in enumerate((("x", "tab:blue"), ("y", "tab:orange"))):
+        ax.plot(t, cmd[:, j], "--", color=color, lw=1.2, label=f"v_{label} commanded")
+        ax.plot(t, v_true[:, j], color=color, lw=1.0, label=f"v_{label} true")
+        ax.plot(t, v_est[:, j], ":", color=color, lw=1.0, label=f"v_{label} estimated")
+    ax.set_ylabel("planar velocity\n(heading, m/s)")
+    ax.legend(loc="upper left", fontsize=7, ncol=3)
+
+    ax = axes[1]
+    ax.plot(t, true[:, 5], color="tab:green", lw=1.0, label="v_z true")
+    ax.plot(t, est[:, 5], ":", color="k", lw=1.0, label="v_z estimated")
+    ax.set_ylabel("v_z (m/s)")
+    ax.legend(loc="upper left", fontsize=7, ncol=2)
+
+    ax = axes[2]
+    ax.plot(t, cmd[:, 3], "--", color="tab:purple", lw=1.2, label="height commanded")
+    ax.plot(t, true[:, 2], color="tab:purple", lw=1.0, label="height true")
+    ax.set_ylabel("p_z (m)")
+    ax.legend(loc="upper left", fontsize=7, ncol=2)
+
+    ax = axes[3]
+    ax.plot(t, roll, color="tab:blue", lw=1.0, label="roll")
+    ax.plot(t, pitch, color="tab:red", lw=1.0, label="pitch")
+    ax.plot(t, cmd[:, 5], "--", color="tab:red", lw=1.0, label="pitch commanded")
+    if np.any(cmd[:, 6] != 0.0):
+        ax.plot(t, np.angle(np.exp(1j * (yaw_true - yaw_true[0]))), color="tab:green",
+                lw=1.0, label="yaw - initial yaw")
+        ax.plot(t, cmd[:, 6], "--", color="tab:green", lw=1.0, label="yaw offset commanded")
+    ax.set_ylabel("orientation\n(rad)")
+    ax.legend(loc="upper left", fontsize=7, ncol=4)
+
+    ax = axes[4]
+    for i, leg in enumerate(LEGS):
+        ax.plot(t, forces[:, 3 * i + 2], lw=0.9, label=f"{leg} u_z")
+    ax.set_ylabel("vertical GRF\n(MPC, N)")
+    ax.legend(loc="upper left", fontsize=7, ncol=4)
+
+    for i, leg in enumerate(LEGS):
+        ax = axes[5 + i]
+        _shade(ax, t, sched[:, i] > 0.5, "tab:gray", 0.25)
+        if contact is not None:
+            _shade(ax, t, contact[:, i], "tab:green", 0.8, 0.0, 0.12)
+        ax.plot(t, forces[:, 3 * i + 2], color="k", lw=0.9)
+        ax.set_ylabel(f"{leg} u_z (N)")
+    axes[-1].set_xlabel("time (s)  [gray: scheduled stance, green bar: true contact]")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -235,3 +235,27 @@ def test_time_based_fsm_agrees_with_the_srb_runners_schedule():
         for k in range(0, len(states), 7):
             t = k * DT
             assert np.array_equal(states[k].mode > 0.5, schedule.contact(t)), (fsm_gait, t)
+
+
+def test_heading_keeps_a_commanded_yaw_offset():
+    """With the body already turned by the commanded yaw offset, the desired heading
+    stays put (it excludes the offset) instead of being dragged toward the body yaw."""
+    from pydrake.systems.analysis import Simulator
+
+    from panther_drake.math.so3 import rotation_from_euler_zyx
+    from panther_drake.systems.gait import _YAW
+
+    params = PantherParams()
+    sched = GaitScheduler(params)
+    sim = Simulator(sched)
+    ctx = sim.get_mutable_context()
+    x18, joints = standing_inputs(params)
+    offset = 0.5  # rad, beyond max_yaw_error
+    x18[6:15] = rotation_from_euler_zyx(0.0, 0.0, offset).ravel(order="F")
+    sched.GetInputPort("body_state").FixValue(ctx, x18)
+    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    sched.GetInputPort("command").FixValue(ctx, [0, 0, 0, 0.2, 0, 0, offset])
+    sim.AdvanceTo(0.05)
+    heading = ctx.get_discrete_state(0).get_value()[_YAW]
+    # The body's yaw is entirely the commanded offset: the heading is zero.
+    assert abs(heading) < 1e-9

@@ -159,7 +159,7 @@ class GaitScheduler(LeafSystem):
         R = x18[6:15].reshape(3, 3, order="F")
         if x[_INIT] < 0.5:
             x[_PXY] = x18[:2]
-            x[_YAW] = gait_reference.yaw_of(R)
+            x[_YAW] = gait_reference.yaw_of(R) - cmd[6]  # heading without the yaw offset
             x[_INIT] = 1.0
         else:  # integrate the commanded velocity, kept near the estimate
             v_W = gait_reference.rot_z(x[_YAW]) @ np.array([cmd[0], cmd[1], 0.0])
@@ -169,7 +169,9 @@ class GaitScheduler(LeafSystem):
             if norm > cfg.max_position_error:
                 p_d = x18[:2] + err * (cfg.max_position_error / norm)
             x[_PXY] = p_d
-            yaw = gait_reference.yaw_of(R)
+            # The heading state excludes the commanded yaw offset (the reference adds
+            # it back), so compare it with the estimated yaw less that offset.
+            yaw = gait_reference.yaw_of(R) - cmd[6]
             yaw_err = np.angle(np.exp(1j * (x[_YAW] + cmd[2] * self._dt - yaw)))
             x[_YAW] = yaw + np.clip(yaw_err, -cfg.max_yaw_error, cfg.max_yaw_error)
         t = context.get_time()

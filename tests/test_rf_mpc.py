@@ -240,7 +240,9 @@ def test_back_ends_agree_with_active_friction_constraints():
         plans[name] = sol.u_plan
     f = plans["daqp"].reshape(-1, 4, 3)
     stance = ref.contact
-    ratio = np.abs(f[..., :2]).max(axis=-1)[stance] / f[..., 2][stance]
+    # Legs with (numerically) zero normal force have a round-off tangential/normal ratio.
+    loaded = stance & (f[..., 2] > 1e-6)
+    ratio = np.abs(f[..., :2]).max(axis=-1)[loaded] / f[..., 2][loaded]
     assert np.isclose(ratio.max(), 0.6, atol=1e-9), "pyramid should be active"
     for name in QP_SOLVERS:
         np.testing.assert_allclose(plans[name], plans["daqp"], atol=1e-6, err_msg=name)
@@ -370,3 +372,117 @@ def test_closed_loop_stand_recovers_from_a_perturbation():
     assert np.linalg.norm(x[0:3] - [0, 0, 0.2]) < 2e-3
     assert np.linalg.norm(log_so3(R)) < 5e-3
     np.testing.assert_allclose(u.reshape(4, 3)[:, 2].sum(), WEIGHT, rtol=1e-2)
+
+
+# --------------------------------------------------------------------------
+# The optimized step against the previous, loop-based implementation
+# --------------------------------------------------------------------------
+def _reference_linearize(p, R, w, u, feet, dt, R_next=None):
+    """The previous :func:`linearize_srb` for one foot configuration, (3.9)-(3.30)."""
+    u = u.reshape(4, 3)
+    if R_next is None:
+        A_xixi, A_xiw, d_xi = np.eye(3) - 0.5 * dt * hat(w), dt * np.eye(3), np.zeros(3)
+    else:
+        A_xixi, A_xiw, d_xi = rf_mpc._xi_rows_kron(R, w, dt, R_next)
+    r_hat = hat(feet - p)
+    tau_B = np.einsum("lij,lj->i", r_hat, u) @ R
+    I_B, I_inv = PARAMS.inertia_B, PARAMS.inertia_B_inv
+    C_w_w = hat(I_B @ w) - hat(w) @ I_B
+    C_w_p = R.T @ hat(u.sum(axis=0))
+    C_w_c = -hat(w) @ I_B @ w - C_w_w @ w - C_w_p @ p + tau_B
+    A, B, d = np.eye(12), np.zeros((12, 12)), np.zeros(12)
+    A[0:3, 3:6] = dt * np.eye(3)
+    B[3:6, :] = dt / PARAMS.mass * np.tile(np.eye(3), (1, 4))
+    d[3:6] = dt * (u.sum(axis=0) / PARAMS.mass + PARAMS.a_g)
+    A[6:9, 6:9], A[6:9, 9:12], d[6:9] = A_xixi, A_xiw, d_xi
+    A[9:12, 0:3] = dt * I_inv @ C_w_p
+    A[9:12, 6:9] = dt * I_inv @ hat(tau_B)
+    A[9:12, 9:12] = np.eye(3) + dt * I_inv @ C_w_w
+    B[9:12, :] = dt * I_inv @ R.T @ np.hstack(list(r_hat))
+    d[9:12] = dt * I_inv @ C_w_c
+    return A, B, d
+
+
+def _reference_step(cfg, x18, u_op, ref):
+    """The previous RF-MPC step, step by step with loops: linearize each step (3.30),
+    cost (3.31)-(3.38), condense with the prediction matrices built row by row, and
+    solve with daqp; returns the planned forces (N, 12)."""
+    N, dt = cfg.horizon, cfg.dt
+    p, v, w = x18[0:3], x18[3:6], x18[15:18]
+    R = x18[6:15].reshape(3, 3, order="F")
+    lti = cfg.scheme == "operating_point"
+    A, B, d = np.empty((N, 12, 12)), np.empty((N, 12, 12)), np.empty((N, 12))
+    for k in range(N):
+        if lti:
+            A[k], B[k], d[k] = _reference_linearize(p, R, w, u_op, ref.p_feet[k], dt)
+        else:
+            A[k], B[k], d[k] = _reference_linearize(ref.p[k], ref.R[k], ref.w[k], ref.u[k],
+                                                    ref.p_feet[k], dt, R_next=ref.R[k + 1])
+    R_lin = np.array([R] * (N + 1)) if lti else ref.R
+    u_lin = np.array([u_op] * N) if lti else ref.u
+    xi0 = np.zeros(3) if lti else log_so3(ref.R[0].T @ R)
+    x = np.concatenate([p, v, xi0, w])
+    # x_k = s_k + G_k du, with du the full N*12 force vector.
+    G, s, row = np.zeros((N, 12, 12 * N)), np.zeros((N, 12)), np.zeros((12, 12 * N))
+    for k in range(N):
+        row = A[k] @ row
+        row[:, 12 * k:12 * k + 12] = B[k]
+        x = A[k] @ x + d[k]
+        G[k], s[k] = row, x
+    mask = np.repeat(ref.contact, 3, axis=1).reshape(-1)
+    du_fixed = np.where(mask, 0.0, -u_lin.reshape(-1))
+    s = s + G @ du_fixed
+    H = np.diag(2.0 * np.tile(cfg.r, 4 * N)[mask])  # gamma = 1 (trot)
+    f = -2.0 * np.tile(cfg.r, 4 * N)[mask] * (ref.u - u_lin).reshape(-1)[mask]
+    for k in range(N):
+        RdtRl = ref.R[k + 1].T @ R_lin[k + 1]
+        b = RdtRl.T @ ref.w[k + 1]
+        E = np.eye(12)
+        E[9:12, 6:9] = -hat(b)
+        target = np.concatenate([ref.p[k + 1], ref.v[k + 1], -log_so3(RdtRl), b])
+        q = np.asarray(cfg.q if k < N - 1 else cfg.q_final)
+        EG = E @ G[k][:, mask]
+        H += 2.0 * EG.T @ (q[:, None] * EG)
+        f += 2.0 * EG.T @ (q * (E @ s[k] - target))
+    rows, lo, hi = [], [], []
+    fz_max = cfg.fz_max_factor * WEIGHT / np.maximum(ref.contact.sum(axis=1), 1)
+    stance = list(zip(*np.nonzero(ref.contact), strict=True))
+    for block, (k, leg) in enumerate(stance):  # (3.40), about u_lin
+        t1, t2, nn = ref.frames[k, leg]
+        ul = u_lin[k, 3 * leg:3 * leg + 3]
+        for a in (t1 - cfg.mu * nn, -t1 - cfg.mu * nn, t2 - cfg.mu * nn, -t2 - cfg.mu * nn):
+            rows.append(np.zeros(3 * len(stance)))
+            rows[-1][3 * block:3 * block + 3] = a
+            lo.append(-np.inf)
+            hi.append(-a @ ul)
+        rows.append(np.zeros(3 * len(stance)))
+        rows[-1][3 * block:3 * block + 3] = nn
+        lo.append(cfg.fz_min - nn @ ul)
+        hi.append(fz_max[k] - nn @ ul)
+    qp = QpProblem(0.5 * (H + H.T), f, np.array(rows), np.array(lo), np.array(hi))
+    res = make_qp_solver("daqp").solve(qp)
+    assert res.success
+    du = du_fixed.copy()
+    du[mask] = res.z
+    plan = u_lin + du.reshape(N, 12)
+    plan[~np.repeat(ref.contact, 3, axis=1)] = 0.0
+    return plan
+
+
+@pytest.mark.parametrize("scheme", ["operating_point", "reference"])
+def test_optimized_step_matches_loop_reference(scheme):
+    """The vectorized, cached step gives the forces of the loop-based reference to
+    1e-9 N on random states, with footholds that change within the horizon."""
+    cfg = table_b1("trot", scheme=scheme)
+    mpc = RfMpc(cfg, PARAMS)
+    for seed in range(4):
+        rng = np.random.default_rng(10 + seed)
+        ref = _reference(w=rng.normal(0, 0.3, 3), tilt=rng.normal(0, 0.1))
+        ref.p_feet[3:] += [0.05, 0.0, 0.0]  # touchdown at new footholds
+        x = _state(dp=rng.normal(0, 0.02, 3), xi=rng.normal(0, 0.1, 3),
+                   w=rng.normal(0, 0.5, 3))
+        u_op = ref.u[0] + rng.normal(0, 2.0, 12) * np.repeat(ref.contact[0], 3)
+        sol = mpc.solve(x, u_op, ref)
+        assert sol.success
+        np.testing.assert_allclose(sol.u_plan, _reference_step(cfg, x, u_op, ref), rtol=0,
+                                   atol=1e-9)

@@ -101,62 +101,111 @@ class CondensedQp:
         return self.s + self.G @ z
 
 
-def condense(h: HorizonProblem) -> CondensedQp:
+@dataclass
+class _Structure:
+    """What the condensed QP's shape depends on: the contact schedule, the
+    contact frames and ``mu`` (a periodic gait revisits the same few).
+
+    Attributes:
+        mask: (N * 12,) stance force entries (read-only); nz: their count.
+        ks, legs: the stance leg-steps, step-major.
+        rows: (nb, 5, 3) constraint rows (3.40) per stance leg-step: the pyramid
+            faces ``+-t_j - mu n`` and the normal ``n``; None without constraints.
+        A_in: (5 nb, 3 nb) block-diagonal constraint matrix of the QP.
+        lb0: (nb, 5) lower-bound template (``-inf`` on the pyramid faces).
+    """
+
+    mask: np.ndarray
+    nz: int
+    ks: np.ndarray
+    legs: np.ndarray
+    rows: np.ndarray | None
+    A_in: np.ndarray
+    lb0: np.ndarray
+
+
+def _structure(h: HorizonProblem) -> _Structure:
+    mask = np.repeat(h.contact.astype(bool), 3, axis=1).reshape(-1)
+    mask.setflags(write=False)
+    nz = int(np.count_nonzero(mask))
+    ks, legs = np.nonzero(h.contact)
+    if h.mu is None or nz == 0:
+        return _Structure(mask, nz, ks, legs, None, np.zeros((0, nz)), np.zeros((0, 5)))
+    nb = ks.size
+    mu = float(h.mu)
+    F = h.frames[ks, legs]  # (nb, 3, 3), rows t1, t2, n
+    t1, t2, nrm = F[:, 0], F[:, 1], F[:, 2]
+    rows = np.stack([t1 - mu * nrm, -t1 - mu * nrm, t2 - mu * nrm, -t2 - mu * nrm, nrm],
+                    axis=1)  # (nb, 5, 3)
+    A_in = np.zeros((nb, 5, nb, 3))
+    A_in[np.arange(nb), :, np.arange(nb), :] = rows
+    A_in = A_in.reshape(nb * 5, nz)
+    lb0 = np.full((nb, 5), -np.inf)
+    return _Structure(mask, nz, ks, legs, rows, A_in, lb0)
+
+
+#: Bound on the number of structures a cache keeps.
+_CACHE_SIZE = 64
+
+
+def condense(h: HorizonProblem, cache: dict | None = None) -> CondensedQp:
     """Eliminate states and swing forces from (3.41); returns the dense QP (3.43).
 
     This is the condensed counterpart of the sparse form (3.42)-(3.43): the
     equality constraints ``A_eq z = b_eq`` are solved for the states, leaving
     only the stance forces as variables.
+
+    ``cache`` (optional, a dict owned by the caller, e.g. one per MPC) keeps
+    the structure per contact schedule, frames and ``mu`` (:class:`_Structure`);
+    only the numbers that depend on the state are recomputed.  The QP's
+    ``A`` is then shared between calls: back ends must not modify it.
     """
+    if cache is None:
+        st = _structure(h)
+    else:
+        key = (h.mu, h.contact.tobytes(), h.frames.tobytes())
+        st = cache.get(key)
+        if st is None:
+            if len(cache) >= _CACHE_SIZE:
+                cache.clear()
+            st = cache[key] = _structure(h)
     N = h.A.shape[0]
-    # Prediction matrices: x_k = s_k + G_k @ du (du the full N*12 force vector).
+    mask, nz = st.mask, st.nz
+    # Prediction matrices: x_k = s_k + G_k @ du (du the full N*12 force vector),
+    # by the recursion x_{k+1} = A_k x_k + B_k du_k + d_k (3.41b).
     G = np.zeros((N, NX, N * NU))
-    s = np.zeros((N, NX))
-    row = np.zeros((NX, N * NU))
-    x = h.x0
-    for k in range(N):
-        row = h.A[k] @ row
-        row[:, k * NU : (k + 1) * NU] = h.B[k]
-        x = h.A[k] @ x + h.d[k]
-        G[k] = row
-        s[k] = x
-    mask = np.repeat(h.contact.astype(bool), 3, axis=1).reshape(-1)
+    steps = np.arange(N)
+    G.reshape(N, NX, N, NU)[steps, :, steps, :] = h.B  # x_{k+1} <- B_k du_k
+    s = np.empty((N, NX))
+    x = s[0] = h.A[0] @ h.x0 + h.d[0]
+    for k in range(1, N):
+        G[k, :, : k * NU] = h.A[k] @ G[k - 1, :, : k * NU]  # earlier inputs, propagated
+        x = s[k] = h.A[k] @ x + h.d[k]
     du_fixed = np.where(mask, 0.0, -h.u_lin.reshape(-1))  # swing legs: zero force
-    s = s + G @ du_fixed
+    s += G @ du_fixed
     Gz = G[:, :, mask]  # (N, 12, nz)
-    nz = int(mask.sum())
 
     # Cost (3.41a): residuals r_k = E_k s_k - f_k, Jacobians E_k Gz_k.
-    EG = h.E @ Gz
-    r = (h.E @ s[:, :, None])[:, :, 0] - h.f
-    WEG = h.W[:, :, None] * EG
-    ru = h.Ru.reshape(-1)[mask]
-    H = 2.0 * (EG.reshape(N * NX, nz).T @ WEG.reshape(N * NX, nz))
-    H[np.diag_indices(nz)] += 2.0 * ru
-    H = 0.5 * (H + H.T)
-    f = 2.0 * (WEG.reshape(N * NX, nz).T @ r.reshape(-1)) - 2.0 * ru * h.g.reshape(-1)[mask]
+    EG = (h.E @ Gz).reshape(N * NX, nz)
+    r = (h.E @ s[:, :, None]).reshape(N * NX) - h.f.reshape(-1)
+    WEG = h.W.reshape(N * NX, 1) * EG
+    ru2 = 2.0 * h.Ru.reshape(-1)[mask]
+    H = EG.T @ WEG
+    H += H.T  # 2 EG^T W EG, exactly symmetric
+    H.flat[:: nz + 1] += ru2  # + 2 Ru on the diagonal
+    f = 2.0 * (WEG.T @ r) - ru2 * h.g.reshape(-1)[mask]
 
-    # Force constraints (3.40) on each stance leg-step (variables in blocks of 3).
-    if h.mu is None or nz == 0:
-        A_in = np.zeros((0, nz))
-        lb = np.zeros(0)
-        ub = np.zeros(0)
+    # Force constraints (3.40) on each stance leg-step (variables in blocks of 3):
+    # rows . (u_lin + du) within the bounds.
+    if st.rows is None:
+        lb = ub = np.zeros(0)
     else:
-        ks, legs = np.nonzero(h.contact)
-        nb = ks.size
-        F = h.frames[ks, legs]  # (nb, 3, 3)
-        t1, t2, nrm = F[:, 0], F[:, 1], F[:, 2]
-        mu = float(h.mu)
-        rows = np.stack([t1 - mu * nrm, -t1 - mu * nrm, t2 - mu * nrm, -t2 - mu * nrm, nrm],
-                        axis=1)  # (nb, 5, 3)
-        ul = h.u_lin[ks].reshape(nb, 4, 3)[np.arange(nb), legs]  # (nb, 3)
-        offset = (rows @ ul[:, :, None])[:, :, 0]  # row . u_lin
-        A_in = np.zeros((nb, 5, nb, 3))
-        A_in[np.arange(nb), :, np.arange(nb), :] = rows
-        A_in = A_in.reshape(nb * 5, nz)
-        lb = np.full((nb, 5), -np.inf)
-        ub = -offset.copy()
+        ks, legs = st.ks, st.legs
+        ul = h.u_lin.reshape(N, 4, 3)[ks, legs]  # (nb, 3)
+        offset = (st.rows @ ul[:, :, None])[:, :, 0]  # row . u_lin
+        lb = st.lb0.copy()
+        ub = -offset
         lb[:, 4] = h.fz_min[ks, legs] - offset[:, 4]
         ub[:, 4] = h.fz_max[ks, legs] - offset[:, 4]
         lb, ub = lb.reshape(-1), ub.reshape(-1)
-    return CondensedQp(QpProblem(H, f, A_in, lb, ub), mask, du_fixed, s, Gz)
+    return CondensedQp(QpProblem(H, f, st.A_in, lb, ub), mask, du_fixed, s, Gz)

@@ -49,6 +49,7 @@ shifted by one step with ``success=False`` (Fig. 3.7: ``u_op`` in the state).
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -73,6 +74,38 @@ __all__ = [
 SCHEMES: tuple[str, ...] = ("operating_point", "reference")
 _I3 = np.eye(3)
 _I3x4 = np.tile(_I3, (1, 4))  # [I I I I]
+#: Bound on the entries of the per-contact-pattern caches of :class:`RfMpc`.
+_CACHE_SIZE = 64
+
+
+#: hat(e_i) flattened, so that ``hat(v) = (v @ _HAT_BASIS).reshape(3, 3)``.
+_HAT_BASIS = hat(_I3).reshape(3, 9)
+
+
+def _hat(v: np.ndarray) -> np.ndarray:
+    """:func:`~panther_drake.math.so3.hat` for the hot path: one product with a
+    constant basis (exact: each entry is +-one component), no validation.
+    ``v`` (..., 3) gives (..., 3, 3)."""
+    return (v @ _HAT_BASIS).reshape((*v.shape[:-1], 3, 3))
+
+
+@functools.lru_cache(maxsize=16)
+def _world_frames(n: int) -> np.ndarray:
+    """Default contact frames of an n-step reference: world axes, read-only (n, 4, 3, 3)."""
+    return np.broadcast_to(_I3, (n, 4, 3, 3))
+
+
+@functools.lru_cache(maxsize=16)
+def _constant_blocks(dt: float, mass: float) -> tuple[np.ndarray, np.ndarray]:
+    """The state-independent blocks of (3.30): ``A`` with ``p+ = p + dt v``
+    (identity elsewhere) and ``B`` with ``v+ = v + dt F / M``; read-only."""
+    A = np.eye(12)
+    B = np.zeros((12, 12))
+    A[0:3, 3:6] = dt * _I3  # p+ = p + dt v
+    B[3:6, :] = (dt / mass) * _I3x4  # v+ = v + dt (F/M + a_g)
+    A.setflags(write=False)
+    B.setflags(write=False)
+    return A, B
 
 
 # --------------------------------------------------------------------------
@@ -246,7 +279,7 @@ def linearize_srb(
     batched = feet_in.ndim == 3
     feet = feet_in.reshape(-1, 4, 3)
     K = feet.shape[0]
-    w_hat = hat(w)
+    w_hat = _hat(w)
 
     # Rotation rows (3.15)-(3.25).
     if R_next is None:
@@ -264,41 +297,40 @@ def linearize_srb(
     # Wrench at the operating point (3.7), per foot configuration.
     r = feet - p_op  # (K, 4, 3)
     F_op = u.sum(axis=0)
-    r_hat = hat(r)  # (K, 4, 3, 3)
+    r_hat = _hat(r)  # (K, 4, 3, 3)
+    r_hat_row = r_hat.transpose(0, 2, 1, 3).reshape(K, 3, 12)  # [hat(r_1) .. hat(r_4)]
     tau_op = np.einsum("klij,lj->ki", r_hat, u)  # (K, 3)
     # Angular-velocity dynamics (3.16)-(3.17), (3.26)-(3.28), erratum fixed.
     I_B = params.inertia_B
-    C_w_w = hat(I_B @ w) - w_hat @ I_B
+    C_w_w = _hat(I_B @ w) - w_hat @ I_B
     tau_B = tau_op @ R  # rows R^T tau_op
     tau_term = tau_B if torque_in_body_frame else tau_op
     # (I x b^T) N xi = hat(xi)^T b = b x xi, so (I x b^T) N = hat(b).  The
     # printed (3.28) also has "- C_w^w hat(w_op)" here; it is wrong (module
     # docstring): the gyroscopic term depends on w only.
-    C_w_xi = hat(tau_term)  # (K, 3, 3)
-    sum_u_hat = hat(F_op)  # sum_i hat(u_i) = hat(sum_i u_i)
+    C_w_xi = _hat(tau_term)  # (K, 3, 3)
+    sum_u_hat = _hat(F_op)  # sum_i hat(u_i) = hat(sum_i u_i)
     C_w_p = R.T @ sum_u_hat
     C_w_c = (-w_hat @ I_B @ w - C_w_w @ w - C_w_p @ p_op) + tau_B  # (K, 3)
     # R^T [hat(r_1) .. hat(r_4)] (K, 3, 12):
-    C_w_du = R.T @ r_hat.transpose(0, 2, 1, 3).reshape(K, 3, 12)
+    C_w_du = R.T @ r_hat_row
     I_inv = params.inertia_B_inv
 
     # Discrete affine dynamics (3.29)-(3.30).
-    A = np.eye(12)
-    B = np.zeros((12, 12))
-    d = np.zeros(12)
-    A[0:3, 3:6] = dt * _I3  # p+ = p + dt v
-    B[3:6, :] = (dt / params.mass) * _I3x4  # v+ = v + dt (F/M + a_g)
-    d[3:6] = dt * (F_op / params.mass + params.a_g)
-    A[6:9, 6:9] = A_xixi  # (3.25)
-    A[6:9, 9:12] = A_xiw
-    d[6:9] = d_xi
-    A[9:12, 0:3] = dt * I_inv @ C_w_p  # w+ = w + dt I^-1 (3.27)
-    A[9:12, 9:12] = _I3 + dt * I_inv @ C_w_w
-    A = np.repeat(A[None], K, axis=0)
-    B = np.repeat(B[None], K, axis=0)
-    d = np.repeat(d[None], K, axis=0)
-    A[:, 9:12, 6:9] = dt * I_inv @ C_w_xi
-    B[:, 9:12, :] = dt * I_inv @ C_w_du
+    A0, B0 = _constant_blocks(dt, params.mass)
+    dtI_inv = dt * I_inv
+    A = np.repeat(A0[None], K, axis=0)
+    B = np.repeat(B0[None], K, axis=0)
+    d = np.empty((K, 12))
+    d[:, 0:3] = 0.0
+    d[:, 3:6] = dt * (F_op / params.mass + params.a_g)
+    A[:, 6:9, 6:9] = A_xixi  # (3.25)
+    A[:, 6:9, 9:12] = A_xiw
+    d[:, 6:9] = d_xi
+    A[:, 9:12, 0:3] = dtI_inv @ C_w_p  # w+ = w + dt I^-1 (3.27)
+    A[:, 9:12, 9:12] = _I3 + dtI_inv @ C_w_w
+    A[:, 9:12, 6:9] = dtI_inv @ C_w_xi
+    B[:, 9:12, :] = dtI_inv @ C_w_du
     d[:, 9:12] = dt * C_w_c @ I_inv.T
     if batched:
         return A, B, d
@@ -350,7 +382,7 @@ class MpcReference:
         if not np.all(np.isfinite(self.u)):
             raise ValueError("reference u contains NaN or inf")
         if self.frames is None:
-            self.frames = np.broadcast_to(_I3, (n, 4, 3, 3))
+            self.frames = _world_frames(n)
         else:
             self.frames = np.asarray(self.frames, dtype=float)
             if self.frames.shape != (n, 4, 3, 3):
@@ -403,7 +435,12 @@ def check_state18(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     if not np.all(np.isfinite(x)):
         raise ValueError("MPC state contains NaN or inf")
     R = x[6:15].reshape(3, 3, order="F")
-    if np.max(np.abs(R.T @ R - _I3)) > 1e-6 or np.linalg.det(R) <= 0:
+    # det R by cofactors along the first row (np.linalg.det is slow on a 3x3
+    # and only the sign matters here).
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[2, 1] * R[1, 2])
+           - R[0, 1] * (R[1, 0] * R[2, 2] - R[2, 0] * R[1, 2])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[2, 0] * R[1, 1]))
+    if np.max(np.abs(R.T @ R - _I3)) > 1e-6 or det <= 0:
         raise ValueError("MPC state: R is not a rotation matrix (R^T R != I to 1e-6 or det<0)")
     return x[0:3].copy(), x[3:6].copy(), R.copy(), x[15:18].copy()
 
@@ -471,12 +508,49 @@ class RfMpc:
         self.config = config or RfMpcConfig()
         self.params = params or SrbParams.panther()
         self.qp_solver = solver or make_qp_solver(self.config.solver)
+        # What is constant across steps (the config is frozen): the cost weights
+        # with decay and terminal weights (3.41a), (3.38), the identity part of
+        # the error maps E_k, and caches per contact pattern (a periodic gait
+        # revisits the same few) of the force bounds (3.40) and the constraint
+        # structure of the condensed QP.
+        cfg = self.config
+        N = cfg.horizon
+        gam = cfg.gamma ** np.arange(N + 1)
+        W = np.outer(gam[1:], np.asarray(cfg.q, dtype=float))
+        W[-1] = gam[N] * cfg.q_final  # terminal cost gamma^N l_T (3.41a)
+        Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))  # (3.38)
+        E0 = np.zeros((N, 12, 12))
+        E0[:, np.arange(12), np.arange(12)] = 1.0
+        for arr in (W, Ru, E0):
+            arr.setflags(write=False)
+        self._W, self._Ru, self._E0 = W, Ru, E0
+        self._bounds_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._qp_cache: dict = {}
+
+    def _force_bounds(self, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`force_bounds` (3.40), cached per contact pattern."""
+        key = contact.tobytes()
+        bounds = self._bounds_cache.get(key)
+        if bounds is None:
+            prm = self.params
+            bounds = force_bounds(self.config, contact, prm.mass * prm.gravity)
+            for arr in bounds:
+                arr.setflags(write=False)
+            if len(self._bounds_cache) >= _CACHE_SIZE:
+                self._bounds_cache.clear()
+            self._bounds_cache[key] = bounds
+        return bounds
 
     # -- assembly ------------------------------------------------------------
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple[
             HorizonProblem, np.ndarray, np.ndarray]:
         """The horizon problem (3.41) for this state; returns it with the
-        tangent-space rotations ``R_lin`` (N+1, 3, 3) and forces ``u_lin`` (N, 12)."""
+        tangent-space rotations ``R_lin`` (N+1, 3, 3) and forces ``u_lin`` (N, 12).
+
+        The inputs are validated here (the API boundary); ``ref`` was validated
+        when it was constructed.  ``W``, ``Ru``, ``fz_min`` and ``fz_max`` of the
+        result are shared, read-only arrays.
+        """
         cfg = self.config
         p, v, R, w = check_state18(x18)
         u_op = check_forces(u_op)
@@ -484,21 +558,21 @@ class RfMpc:
             raise ValueError(f"reference horizon {ref.horizon} != config horizon {cfg.horizon}")
         N, dt, prm = cfg.horizon, cfg.dt, self.params
 
-        A = np.empty((N, 12, 12))
-        B = np.empty((N, 12, 12))
-        d = np.empty((N, 12))
         if cfg.scheme == "operating_point":  # scheme 2: LTI about (x_op, u_op)
-            R_lin = np.broadcast_to(R, (N + 1, 3, 3))
-            u_lin = np.broadcast_to(u_op, (N, 12))
-            # One linearization per distinct foot configuration in the horizon.
+            R_lin = np.repeat(R[None], N + 1, axis=0)
+            u_lin = np.repeat(u_op[None], N, axis=0)
+            # One linearization per distinct foot configuration in the horizon
+            # (3.30), batched; step k uses configuration inverse[k].
             keys: dict[bytes, int] = {}
-            inverse = np.array([keys.setdefault(ref.p_feet[k].tobytes(), len(keys))
-                                for k in range(N)])
-            first = [inverse.tolist().index(j) for j in range(len(keys))]
+            inverse = [keys.setdefault(ref.p_feet[k].tobytes(), len(keys)) for k in range(N)]
+            first = [inverse.index(j) for j in range(len(keys))]
             Ab, Bb, db = linearize_srb(p, R, w, u_op, ref.p_feet[first], prm, dt)
-            A[:], B[:], d[:] = Ab[inverse], Bb[inverse], db[inverse]
+            A, B, d = Ab[inverse], Bb[inverse], db[inverse]
             x0 = np.concatenate([p, v, np.zeros(3), w])  # (3.41d): xi_0 = 0
         else:  # scheme 1: LTV about the reference (x_d,k, u_d,k)
+            A = np.empty((N, 12, 12))
+            B = np.empty((N, 12, 12))
+            d = np.empty((N, 12))
             R_lin = ref.R
             u_lin = ref.u
             for k in range(N):
@@ -523,19 +597,14 @@ class RfMpc:
         # order: R^T R_d w_d = b - hat(xi) b = b + hat(b) xi, b = R_lin^T R_d w_d.
         b = np.einsum("kji,kj->ki", RdtRl, ref.w[1:])
         f[:, 9:12] = b
-        E = np.zeros((N, 12, 12))
-        E[:, np.arange(12), np.arange(12)] = 1.0
-        E[:, 9:12, 6:9] = -hat(b)
-        gam = cfg.gamma ** np.arange(N + 1)
-        W = np.outer(gam[1:], np.asarray(cfg.q, dtype=float))
-        W[-1] = gam[N] * cfg.q_final  # terminal cost gamma^N l_T (3.41a)
-        Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))  # (3.38)
+        E = self._E0.copy()
+        E[:, 9:12, 6:9] = -_hat(b)
         g = ref.u - u_lin  # (3.38): u_lin + du - u_d
-        fz_min, fz_max = force_bounds(cfg, ref.contact, prm.mass * prm.gravity)
-        h = HorizonProblem(A=A, B=B, d=d, x0=x0, E=E, f=f, W=W, Ru=Ru, g=g,
-                           u_lin=np.asarray(u_lin), contact=ref.contact, frames=ref.frames,
+        fz_min, fz_max = self._force_bounds(ref.contact)  # (3.40)
+        h = HorizonProblem(A=A, B=B, d=d, x0=x0, E=E, f=f, W=self._W, Ru=self._Ru, g=g,
+                           u_lin=u_lin, contact=ref.contact, frames=ref.frames,
                            mu=cfg.mu, fz_min=fz_min, fz_max=fz_max)
-        return h, np.asarray(R_lin), np.asarray(u_lin)
+        return h, R_lin, u_lin
 
     # -- one step ------------------------------------------------------------
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
@@ -547,7 +616,7 @@ class RfMpc:
         """
         t0 = time.perf_counter()
         h, R_lin, u_lin = self.build(x18, u_op, ref)
-        cq = condense(h)
+        cq = condense(h, self._qp_cache)
         res = self.qp_solver.solve(cq.qp)
         if not res.success:
             sol = fallback_solution(previous, ref, f"qp failed: {res.status}", res.solver)
@@ -555,9 +624,9 @@ class RfMpc:
             return sol
         du = cq.forces(res.z)
         u_plan = u_lin + du
-        u_plan[~np.repeat(ref.contact, 3, axis=1)] = 0.0  # swing legs exactly zero
+        u_plan.reshape(-1)[~cq.mask] = 0.0  # swing legs exactly zero
         X = np.vstack([h.x0, cq.states(res.z)])
-        R_pred = R_lin @ (np.eye(3) + hat(X[:, 6:9]))  # (3.9), R-bar_k of (3.45)
+        R_pred = R_lin @ (_I3 + _hat(X[:, 6:9]))  # (3.9), R-bar_k of (3.45)
         return MpcSolution(
             u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
             status=res.status, solver=res.solver, qp_time=res.solve_time,

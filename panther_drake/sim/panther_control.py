@@ -274,7 +274,15 @@ def make_panther_control_diagram(scenario: LocomotionScenario | None = None,
                             "contact_detected_log"),
     )
     if meshcat is not None:
-        plant_util.add_meshcat(builder, plant, scene_graph, meshcat)
+        # A fixed camera that sees the whole commanded path: from the side of its
+        # middle, back far enough for its length.
+        v = np.asarray(scenario.command.velocity[:2], dtype=float)
+        travel = v * max(scenario.duration - scenario.command.start_time, 0.0)
+        middle = np.array([travel[0] / 2, travel[1] / 2, 0.15])
+        distance = max(1.2, 0.8 * float(np.linalg.norm(travel)))
+        plant_util.add_meshcat(builder, plant, scene_graph, meshcat,
+                               camera=middle + np.array([0.4, -1.0, 0.4]) * distance,
+                               target=middle)
     diagram = builder.Build()
     diagram.set_name(f"panther_{scenario.name}")
     return LocomotionDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,

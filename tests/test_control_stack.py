@@ -74,6 +74,18 @@ def build(config=None, mpc=None):
     return builder, plant, model, stack, params
 
 
+
+def _standing_simulator(builder, plant, model, params):
+    """Builds the diagram and a simulator whose robot starts in the nominal stance."""
+    sim = Simulator(builder.Build())
+    ctx = sim.get_mutable_context()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    plant.SetFreeBodyPose(pctx, plant.GetBodyByName("base", model),
+                          RigidTransform([0.0, 0.0, params.nominal_height + 0.002]))
+    for name, q in zip(JOINT_NAMES, params.nominal_joint_angles(), strict=True):
+        plant.GetJointByName(name, model).set_angle(pctx, q)
+    return sim, ctx
+
 def test_structure_and_port_checks():
     builder, _, _, stack, _ = build(mpc=EqualShareStance())
     names = {s.get_name() for s in builder.GetSystems()}
@@ -107,14 +119,7 @@ def test_stands_on_the_full_stack_with_the_estimator_in_the_loop():
     true_log = plant_util.add_logger(builder, truth.GetOutputPort("body_state"), 1e-2, "t")
     est_log = plant_util.add_logger(builder, stack.body_state, 1e-2, "e")
     q_log = plant_util.add_logger(builder, plant.get_state_output_port(model), 1e-2, "q")
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    ctx = sim.get_mutable_context()
-    pctx = plant.GetMyMutableContextFromRoot(ctx)
-    plant.SetFreeBodyPose(pctx, plant.GetBodyByName("base", model),
-                          RigidTransform([0.0, 0.0, params.nominal_height + 0.002]))
-    for name, q in zip(JOINT_NAMES, params.nominal_joint_angles(), strict=True):
-        plant.GetJointByName(name, model).set_angle(pctx, q)
+    sim, ctx = _standing_simulator(builder, plant, model, params)
     sim.AdvanceTo(2.0)
     true_x = true_log.FindLog(ctx).data().T
     est_x = est_log.FindLog(ctx).data().T
@@ -164,14 +169,7 @@ def test_trots_in_place_on_the_full_stack():
     est_log = plant_util.add_logger(builder, stack.body_state, 1e-2, "e")
     c_log = plant_util.add_logger(builder, stack.gait.GetOutputPort("contact_state"), 1e-2,
                                   "c")
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    ctx = sim.get_mutable_context()
-    pctx = plant.GetMyMutableContextFromRoot(ctx)
-    plant.SetFreeBodyPose(pctx, plant.GetBodyByName("base", model),
-                          RigidTransform([0.0, 0.0, params.nominal_height + 0.002]))
-    for name, q in zip(JOINT_NAMES, params.nominal_joint_angles(), strict=True):
-        plant.GetJointByName(name, model).set_angle(pctx, q)
+    sim, ctx = _standing_simulator(builder, plant, model, params)
     sim.AdvanceTo(1.5)
     true_x = true_log.FindLog(ctx).data().T
     est_x = est_log.FindLog(ctx).data().T

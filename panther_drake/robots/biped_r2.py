@@ -30,7 +30,6 @@ thesis does not give are marked ``chosen`` with their reason, here only.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +42,7 @@ from panther_drake.robots import leg as leg_kinematics
 from panther_drake.robots.actuator import GEAR_RATIO, J_OUT
 from panther_drake.robots.hopper_r1 import (
     DEFAULT_FOOT_CONTACT,
+    PlanarLegParams,
     check_leg_params,
     write_materials,
     write_planar_leg,
@@ -67,7 +67,7 @@ _R2_MASS = 2.56  # Section 4.4.5
 
 
 @dataclass(frozen=True)
-class BipedR2Params:
+class BipedR2Params(PlanarLegParams):
     """Physical parameters of R2.  SI units: kg, m, N m, rad/s, kg m^2."""
 
     # --- thesis -----------------------------------------------------------
@@ -126,29 +126,11 @@ class BipedR2Params:
                 f"triangle inequality"
             )
 
-    def replace(self, **changes) -> BipedR2Params:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
-
     # --- derived quantities -------------------------------------------------
-    @property
-    def leg_mass(self) -> float:
-        """Thigh plus shank of one leg (kg)."""
-        return self.thigh_mass + self.shank_mass
-
     @property
     def body_mass(self) -> float:
         """Mass of the torso link ``base`` (kg)."""
         return self.total_mass - 2.0 * self.leg_mass
-
-    @property
-    def reach(self) -> float:
-        return self.thigh_length + self.shank_length
-
-    def reflected_inertia(self, joint: str) -> float:
-        """``gear_ratio^2 * rotor_inertia`` of a ``*hip`` or ``*knee`` joint (kg m^2)."""
-        rotor = self.hip_rotor_inertia if joint.endswith("hip") else self.knee_rotor_inertia
-        return self.gear_ratio**2 * rotor
 
     def hip_offset(self, leg_name: str | int) -> np.ndarray:
         """Hip position in the torso frame, ``[x, z]`` (m): ``(+-L/2, 0)``."""

@@ -103,8 +103,39 @@ def check_leg_params(p, cls_name: str) -> None:
         raise ValueError(f"{cls_name}.contact: need 0 <= mu_dynamic <= mu_static, got {c}")
 
 
+class PlanarLegParams:
+    """Methods shared by the parameter dataclasses of the planar robots R1 and R2,
+    whose legs are the same two-link module (fields ``thigh_*``, ``shank_*``,
+    ``gear_ratio``, ``hip_rotor_inertia``, ``knee_rotor_inertia``)."""
+
+    def replace(self, **changes):
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def leg_mass(self) -> float:
+        """Thigh plus shank of one leg (kg)."""
+        return self.thigh_mass + self.shank_mass
+
+    @property
+    def reach(self) -> float:
+        """Fully extended leg: hip to foot centre (m)."""
+        return self.thigh_length + self.shank_length
+
+    def reflected_inertia(self, joint: str) -> float:
+        """``gear_ratio^2 * rotor_inertia`` of a hip or knee joint (``hip``,
+        ``front_knee``, ...), kg m^2."""
+        if joint.endswith("hip"):
+            rotor = self.hip_rotor_inertia
+        elif joint.endswith("knee"):
+            rotor = self.knee_rotor_inertia
+        else:
+            raise ValueError(f"no rotor on joint {joint!r}: expected a hip or knee joint")
+        return self.gear_ratio**2 * rotor
+
+
 @dataclass(frozen=True)
-class HopperR1Params:
+class HopperR1Params(PlanarLegParams):
     """Physical parameters of R1.  SI units: kg, m, N m, rad/s, kg m^2."""
 
     # --- thesis -----------------------------------------------------------
@@ -150,30 +181,11 @@ class HopperR1Params:
         """R1 as used in Chapter 5: "the total moving mass is 1.1 kg" (Section 5.4.4)."""
         return cls(**{"total_mass": 1.1, **overrides})
 
-    def replace(self, **changes) -> HopperR1Params:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
-
     # --- derived quantities -------------------------------------------------
-    @property
-    def leg_mass(self) -> float:
-        """Thigh plus shank (kg)."""
-        return self.thigh_mass + self.shank_mass
-
     @property
     def body_mass(self) -> float:
         """Mass of ``base``: everything that is not the leg links (kg)."""
         return self.total_mass - self.leg_mass
-
-    @property
-    def reach(self) -> float:
-        """Fully extended leg: hip to foot centre (m)."""
-        return self.thigh_length + self.shank_length
-
-    def reflected_inertia(self, joint: str) -> float:
-        """``gear_ratio^2 * rotor_inertia`` of ``hip`` or ``knee`` (kg m^2)."""
-        rotor = {"hip": self.hip_rotor_inertia, "knee": self.knee_rotor_inertia}[joint]
-        return self.gear_ratio**2 * rotor
 
 
 # --- URDF ------------------------------------------------------------------

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import math
 import time
 from pathlib import Path
 
@@ -11,6 +9,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
+from panther_drake.outputs import write_metrics  # noqa: F401  (re-exported for callers)
 from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim.panther_control import (
     LocomotionDiagram,
@@ -195,21 +194,4 @@ def write_recording(meshcat: Meshcat, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
-    return path
-
-
-def write_metrics(metrics: dict, path: str | Path) -> Path:
-    """Writes ``metrics`` as JSON (NaN and inf become null, so the file is valid JSON)."""
-    def clean(x):
-        if isinstance(x, float) and not math.isfinite(x):
-            return None
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, list | tuple):
-            return [clean(v) for v in x]
-        return x
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(clean(metrics), indent=2) + "\n")
     return path

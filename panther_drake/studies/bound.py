@@ -23,7 +23,7 @@ from panther_drake.dynamics.srb import SrbParams
 from panther_drake.math.so3 import log_so3
 from panther_drake.reference.bounding import BoundingReference
 from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, nominal_feet, run_srb
-from panther_drake.studies.common import pyplot, rest_state
+from panther_drake.studies.common import pyplot, rest_state, save_figure
 
 __all__ = ["plot", "poincare_section", "run", "simulate"]
 
@@ -107,8 +107,4 @@ def plot(log: SrbLog, path: str | Path) -> Path:
         a.grid(True, alpha=0.3)
     ax_a.set_title("Bounding, RF-MPC on the SRB model (Fig. 3.4)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -29,7 +29,7 @@ from panther_drake.sim.srb_runner import (
     nominal_feet,
     run_srb,
 )
-from panther_drake.studies.common import pyplot
+from panther_drake.studies.common import pyplot, save_figure
 
 __all__ = ["SCHEME_LABELS", "plot", "psi_series", "run", "simulate"]
 
@@ -115,8 +115,4 @@ def plot(logs: dict[str, SrbLog], path: str | Path) -> Path:
         a.grid(True, alpha=0.3)
     axes[0].set_title("Linearization schemes under a 27 N push (Fig. 3.6)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -27,7 +27,7 @@ from panther_drake.dynamics.srb import SrbParams, state_from
 from panther_drake.math.so3 import euler_zyx_from_rotation, exp_so3, kappa_inv
 from panther_drake.reference.trot import PoseReference
 from panther_drake.sim.srb_runner import SrbRunConfig, nominal_feet, run_srb
-from panther_drake.studies.common import pyplot
+from panther_drake.studies.common import pyplot, save_figure
 
 __all__ = ["plot", "run"]
 
@@ -103,8 +103,4 @@ def plot(m: dict, path: str | Path) -> Path:
     ax.legend(h1 + h2, l1 + l2, loc="upper right")
     ax.set_title("Pose control near the Euler-angle singularity (Fig. 3.1)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

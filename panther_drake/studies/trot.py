@@ -19,7 +19,7 @@ from panther_drake.dynamics.srb import SrbParams
 from panther_drake.reference.trot import TrotReference
 from panther_drake.robots.panther import LEG_NAMES
 from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, nominal_feet, run_srb
-from panther_drake.studies.common import pyplot, rest_state
+from panther_drake.studies.common import pyplot, rest_state, save_figure
 
 __all__ = ["plot", "run", "simulate"]
 
@@ -91,8 +91,4 @@ def plot(log: SrbLog, path: str | Path) -> Path:
         a.grid(True, alpha=0.3)
     axes[0].set_title("Walking trot, RF-MPC on the SRB model (Fig. 3.3)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

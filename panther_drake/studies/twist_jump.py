@@ -27,7 +27,7 @@ from panther_drake.reference.twist_jump import (
     optimize_twist_jump,
 )
 from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, run_srb
-from panther_drake.studies.common import pyplot
+from panther_drake.studies.common import pyplot, save_figure
 
 __all__ = ["OpenLoop", "plan", "plot", "run"]
 
@@ -121,8 +121,4 @@ def plot(data: dict, path: str | Path) -> Path:
     axes[2].set_xlabel("time (s)")
     axes[0].set_title("Twisting jump off a slope (Fig. 3.5)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from panther_drake.outputs import save_figure
 from panther_drake.sim.metrics import roll_pitch
 
 LEGS = ("FL", "FR", "HL", "HR")
@@ -118,8 +119,4 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)

@@ -9,10 +9,10 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
+from panther_drake.outputs import write_metrics
 from panther_drake.planning.hybrid.terrains import TERRAINS
 
 
@@ -93,7 +93,7 @@ def _cmd_hybrid(args) -> int:
         exec_metrics = execute_plan(result.plan, terrain, record=args.record)
         metrics["execution"] = exec_metrics
     if args.metrics:
-        Path(args.metrics).write_text(json.dumps(metrics, indent=2, default=float) + "\n")
+        write_metrics(metrics, args.metrics)
     print(f"{terrain.name}: {'solved' if result.success else 'FAILED: ' + result.message} "
           f"in {metrics['time_total_s']:.3f} s (RRT {metrics['time_rrt_s']:.3f}, shortcut "
           f"{metrics['time_shortcut_s']:.3f}, TO {metrics['time_to_s']:.3f}); tree "

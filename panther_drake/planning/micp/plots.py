@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from panther_drake.outputs import save_figure
 from panther_drake.planning.micp.cspace import joint_torques
 from panther_drake.planning.plan import JumpPlan
 from panther_drake.planning.terrain import Terrain
@@ -62,8 +63,4 @@ def plot_plan(plan: JumpPlan, terrain: Terrain, config, filename: str | Path,
     axes[2].set_xlabel("t (s)")
     axes[2].legend()
     fig.tight_layout()
-    path = Path(filename)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, filename, dpi=90)

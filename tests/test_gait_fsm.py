@@ -131,7 +131,7 @@ def test_bad_inputs_raise():
     gait = gait_fsm.trot_walk()
     with pytest.raises(ValueError, match="positive"):
         gait_fsm.step(gait, gait_fsm.initial_state(gait), 0.0)
-    with pytest.raises(ValueError, match="8 finite"):
+    with pytest.raises(ValueError, match=r"12 \(or 8\) finite"):
         FsmState.from_vector(np.full(8, np.nan))
     with pytest.raises(ValueError, match="horizon"):
         gait_fsm.contact_schedule(gait, gait_fsm.initial_state(gait), 0.01, 0)
@@ -259,3 +259,159 @@ def test_heading_keeps_a_commanded_yaw_offset():
     heading = ctx.get_discrete_state(0).get_value()[_YAW]
     # The body's yaw is entirely the commanded offset: the heading is zero.
     assert abs(heading) < 1e-9
+
+
+# --- phase lock and the bounding reference (Section 3.3.5) ------------------------------
+
+
+def run_with_detections(gait, t_end, early_legs, early_phase, clock=True):
+    """The event-based FSM where ``early_legs`` detect touchdown as soon as their swing
+    phase reaches ``early_phase`` and the others at the nominal end of the swing;
+    returns the touchdown times (s) per leg."""
+    state = gait_fsm.initial_state(gait)
+    touchdowns = [[] for _ in range(4)]
+    for k in range(round(t_end / DT)):
+        s = gait_fsm.phase(gait, state)
+        swing = state.mode < 0.5
+        td = swing & np.where(np.isin(np.arange(4), early_legs), s >= early_phase - 1e-9,
+                              s >= 1.0 - 1e-9)
+        nxt = gait_fsm.step(gait, state, DT, td.astype(float),
+                            clock=(k + 1) * DT if clock else None)
+        for i in np.flatnonzero((nxt.mode > 0.5) & swing):
+            touchdowns[i].append((k + 1) * DT)
+        state = nxt
+    return [np.array(t) for t in touchdowns]
+
+
+def test_phase_lock_keeps_the_bounding_pairs_half_a_period_apart():
+    """Hind legs that always land at 80 % of their swing (16 ms early each cycle): without
+    the phase lock the hind pair walks into the front pair's stance; with it the
+    hind-to-front touchdown lag stays at the nominal half period (Table B.1 timing)."""
+    gait = gait_fsm.bound_short_swing()
+    assert gait.phase_lock == 1.0 and gait.event_based
+    T = float(gait.period[0])
+
+    def lag(touchdowns):
+        front, hind = touchdowns[0], touchdowns[2]
+        return np.array([np.min(np.mod(h - front[front <= h], T)) for h in hind[3:]])
+
+    free = run_with_detections(gait, 3.0, early_legs=[2, 3], early_phase=0.8, clock=False)
+    locked = run_with_detections(gait, 3.0, early_legs=[2, 3], early_phase=0.8)
+    # Free: the lag shrinks by 0.2 * T_sw = 32 ms per cycle (mod T).
+    assert np.ptp(lag(free)) > 0.1
+    # Locked: a touchdown e early stretches the next swing to T_sw - e, landing at 80 % of
+    # it, so e' = 0.2 e - 0.2 T_sw: a fixed point e = -0.04 s, not a drift.
+    assert np.all(np.abs(lag(locked) - (0.5 * T - 0.04)) < 2e-3)
+    # The front legs, landing on time, keep the nominal period.
+    assert np.diff(locked[0]) == pytest.approx(np.full(len(locked[0]) - 1, T), abs=1.5e-3)
+
+
+def test_phase_lock_stretch_is_the_clock_error_and_bounded():
+    gait = gait_fsm.bound_short_swing()  # T_st 0.1, T_sw 0.16, phase_lock 1
+    # FL at the end of its stance, 12 ms late against the clock (clock 0.112 at lift-off).
+    s = FsmState(np.array([1.0, 0.0, 0.0, 1.0]), np.array([0.1 - DT, 0.0, 0.0, 0.0]))
+    nxt = gait_fsm.step(gait, s, DT, np.zeros(4), clock=0.112)
+    assert nxt.mode[0] == 0.0 and nxt.stretch[0] == pytest.approx(-0.012)
+    assert gait_fsm.mode_duration(gait, nxt.mode, nxt.stretch)[0] == pytest.approx(0.148)
+    # A lift-off 0.1 s late is clipped to max_swing_stretch (0.5) x 0.16 s.
+    nxt = gait_fsm.step(gait, s, DT, np.zeros(4), clock=0.2)
+    assert nxt.stretch[0] == pytest.approx(-0.08)
+    # No clock: no stretch; the vector form round-trips.
+    assert gait_fsm.step(gait, s, DT, np.zeros(4)).stretch[0] == 0.0
+    v = nxt.to_vector()
+    assert v.shape == (FsmState.SIZE,)
+    assert np.array_equal(FsmState.from_vector(v).to_vector(), v)
+    with pytest.raises(ValueError, match="phase_lock"):
+        GaitParams(phase_lock=1.5)
+
+
+def test_timeline_cycle_positions_follow_the_fsm():
+    """The predicted cycle positions over the horizon equal those of the FSM stepped
+    forward (time-based bound), and the stance phase is position / T_st."""
+    gait = gait_fsm.bound(0.1, 0.16, event_based=False)
+    states = run(gait, 0.6)
+    for i in (0, 37, 123, 250, 480):
+        contact, cycle = gait_fsm.timeline(gait, states[i], 0.01, 7)
+        for k in range(7):
+            later = states[i + 10 * k]
+            expected = np.where(later.mode > 0.5, later.dwell, 0.1 + later.dwell)
+            assert cycle[k] == pytest.approx(expected, abs=1e-6)
+            assert np.array_equal(contact[k], later.mode)
+
+
+def bound_reference_at(gait, bref, state, dt=0.025, n=7, command=None):
+    params = PantherParams()
+    x18, _ = standing_inputs(params)
+    feet = np.array([params.hip_position(leg) - [0, 0, 0.19] for leg in
+                     ("FL", "FR", "HL", "HR")])
+    sched = gait_fsm.contact_schedule(gait, state, dt, n)
+    cmd = command if command is not None else np.array([1.0, 0, 0, 0.2, 0, 0, 0])
+    ref = gait_reference.build_reference(x18, cmd, np.zeros(2), 0.0, sched, state, gait,
+                                         feet, dt, 5.5, params, bounding=bref)
+    return mpc_reference_fields(ref, sched.ravel(), n)
+
+
+def test_bounding_reference_in_the_fsm_reference():
+    """X_d follows the planar orbit of Section 3.3.5 phased by the FSM; U_d is the Bezier
+    force of each pair split between its legs, impulse-scaled (a period's average is the
+    weight); w_B is the derivative of the reference pitch."""
+    from panther_drake.math.so3 import log_so3
+    from panther_drake.reference.bounding import BoundingReference
+
+    gait = gait_fsm.bound_short_swing()
+    bref = BoundingReference(t_stance=0.1, t_swing=0.16)
+    states = run(gait, 0.26)
+    # Front stance, 40 ms in: the cycle time is 0.04 s.
+    st = states[40]
+    assert gait_reference.bound_cycle_time(gait, st) == pytest.approx(0.04, abs=1e-9)
+    ref = bound_reference_at(gait, bref, st)
+    orbit = bref.orbit(0.04 + 0.025 * np.arange(8))
+    pitch = np.array([log_so3(R)[1] for R in ref["R"]])
+    assert pitch == pytest.approx(orbit[:, 2], abs=1e-9)
+    assert ref["p"][:, 2] == pytest.approx(0.2 + orbit[:, 0] - bref.height, abs=1e-12)
+    assert ref["v"][:, 2] == pytest.approx(orbit[:, 1])
+    assert ref["w"][:, 1] == pytest.approx(orbit[:, 3])
+    # theta_dot is the derivative of theta (central differences on a fine grid).
+    tc = np.linspace(0.0, 0.26, 521)
+    o = bref.orbit(tc)
+    assert np.gradient(o[:, 2], tc)[5:-5] == pytest.approx(o[5:-5, 3], abs=0.05)
+    # U_d now: FL and FR at stance phase 0.4 carry half of the pair's force each.
+    half = 0.5 * bref.stance_force(np.array([0.4]))[0]
+    assert ref["u"][0, [2, 5]] == pytest.approx([half, half])
+    assert np.all(ref["u"][0, [8, 11]] == 0.0)
+    assert np.all(ref["u"][~np.repeat(ref["contact"], 3, axis=1)] == 0.0)
+    # Impulse scaling: U_d[0] averaged over one period (FSM stepped in time) is M g.
+    total = [bound_reference_at(gait, bref, s, n=1)["u"][0, 2::3].sum() for s in states[:-1]]
+    assert np.mean(total) == pytest.approx(5.5 * 9.81, rel=0.01)
+
+
+def test_scheduler_bounding_reference_requires_a_bound():
+    with pytest.raises(ValueError, match="bounding_reference needs a bound"):
+        GaitScheduler(config=GaitSchedulerConfig(gait=gait_fsm.trot_run(),
+                                                 bounding_reference=True))
+    sched = GaitScheduler(config=GaitSchedulerConfig(gait=gait_fsm.bound_short_swing(),
+                                                     bounding_reference=True, horizon=7,
+                                                     dt_pred=0.025))
+    assert sched.GetOutputPort("reference").size() == gait_reference.reference_size(7)
+
+
+def test_scheduler_reports_the_phase_locked_swing_time():
+    """Detections always on: each swing ends at phase 0.5 (early_touchdown_phase), 80 ms
+    early; the next lift-off is then 80 ms early against the gait clock and that swing is
+    stretched by the clipped 0.5 x 0.16 s = 80 ms, which gait_state reports (the swing
+    controller's timing)."""
+    params = PantherParams()
+    cfg = GaitSchedulerConfig(gait=gait_fsm.bound_short_swing(), start_time=0.0, horizon=7,
+                              dt_pred=0.025)
+    sched = GaitScheduler(params, cfg)
+    x18, joints = standing_inputs(params)
+    sim = Simulator(sched)
+    ctx = sim.get_mutable_context()
+    sched.GetInputPort("body_state").FixValue(ctx, x18)
+    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    sched.GetInputPort("contact_detected").FixValue(ctx, np.ones(4))
+    sim.AdvanceTo(0.30)  # FL: stance [0, 0.1), swing to 0.18, stance to 0.28, then swing
+    g = sched.GetOutputPort("gait_state").Eval(ctx)
+    assert g[0] == 0.0  # FL in swing
+    assert g[8] == pytest.approx(0.16 + 0.08, abs=1e-9)
+    assert g[4] == pytest.approx(0.02 / 0.24, abs=0.01)

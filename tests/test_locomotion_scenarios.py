@@ -189,29 +189,71 @@ def test_touchdown_metrics_closed_form():
 def test_bound_scenario_data():
     sc = SCENARIOS["bound"].defaults().validate()
     gait = sc.stack_config().gait.gait
-    assert gait.event_based
+    assert gait.event_based and gait.phase_lock == 1.0
     assert gait.t_stance == [0.1] * 4 and gait.t_swing == [0.16] * 4  # Tables B.2 / B.1
     assert gait.offset == [0.0, 0.0, 0.13, 0.13]
     assert sc.mpc.rate == 160.0 and sc.mpc.mpc_config().horizon == 7  # Table B.2, Exp. Bound
-    assert sc.command.velocity == [0.6, 0.0, 0.0]
+    assert sc.command.velocity == [1.0, 0.0, 0.0]  # issue 4: >= 1 m/s
+    assert sc.command.acceleration == 1.0  # Section 3.3.2
+    assert sc.stack.gait.bounding_reference  # Section 3.3.5
 
 
-def test_bound_short_touchdowns_from_observer():
-    """2 s of bounding: every FSM touchdown coincides with an observer detection."""
-    m = run_scenario("bound", duration=2.0)
+def bound_run(duration: float):
+    """The ``bound`` scenario for ``duration`` s: metrics, and from the logs the pitch
+    range after the ramp (rad), the fraction of the FSM's touchdowns at which the foot
+    is truly on the ground within 10 ms, and the lags (s) from each front (FL) touchdown
+    to the next hind (HL) one (half a period, 0.13 s, in a bound; 0 in a pronk)."""
+    import dataclasses
+
+    from panther_drake.math.so3 import log_so3
+    from panther_drake.sim.run import simulate_locomotion
+
+    sc = dataclasses.replace(SCENARIOS["bound"].defaults(), duration=duration)
+    m, handles = simulate_locomotion(sc)
+    logs = handles.logs
+    t, sched, contact = logs["t"], logs["schedule"] > 0.5, logs["in_contact"]
+    after = t >= sc.command.ramp_end()
+    pitch = np.array([log_so3(x[6:15].reshape(3, 3, order="F"))[1]
+                      for x in logs["true_body"][after]])
+    real, total = 0, 0
+    for i in range(4):
+        for k in np.flatnonzero(sched[1:, i] & ~sched[:-1, i]) + 1:
+            near = np.abs(t - t[k]) <= 0.01
+            total += 1
+            real += bool(np.any(contact[near, i]))
+    front, hind = (t[1:][sched[1:, i] & ~sched[:-1, i]] for i in (0, 2))
+    lags = np.array([np.min(h - front[front < h]) for h in hind if np.any(front < h)])
+    return m, float(np.ptp(pitch)), real / max(total, 1), lags
+
+
+def test_bound_short_at_1mps_from_observer_touchdowns():
+    """3 s of the bound (the 1 m/s command is reached at 2 s): it bounds at the
+    commanded speed with the pitch oscillation of a bound, flight phases, every FSM
+    touchdown from an observer detection and at a real foot contact."""
+    m, pitch_range, real, lags = bound_run(3.0)
     assert m["fell"] is False
-    assert m["touchdowns"] >= 16
-    assert m["touchdowns_on_detection"] >= 0.9
-    assert m["final_base_height_m"] > 0.12
-    assert m["aerial_phase_min_ms"] > 0.0
+    assert m["final_base_height_m"] > 0.14
+    assert m["mean_velocity_after_ramp_mps"][0] > 0.9
+    assert abs(m["mean_velocity_after_ramp_mps"][1]) < 0.1
+    assert m["touchdowns"] >= 34  # 2.5 s of a 0.26 s cycle, 4 legs
+    assert m["touchdowns_on_detection"] >= 0.97
+    assert real >= 0.97
+    assert m["aerial_phase_min_ms"] >= 30.0
+    assert pitch_range > 0.2  # the reference orbit's is 0.47 rad (Section 3.3.5)
+    assert np.all(np.abs(lags - 0.13) < 0.02)  # still a bound, the pairs half a cycle apart
 
 
 @pytest.mark.slow
-def test_bound_10s_no_fall():
-    """10 s of bounding at 0.6 m/s (the issue's 1 m/s falls, see ``_bound``), touchdowns
-    from the contact observer."""
-    m = run_scenario("bound")
+def test_bound_10s_at_1mps_acceptance():
+    """Issue 4: bound 10 s at 1 m/s without falling, touchdowns from the observer."""
+    m, pitch_range, real, lags = bound_run(10.0)
     assert m["fell"] is False
-    assert m["mean_velocity_after_ramp_mps"][0] > 0.5
-    assert m["touchdowns_on_detection"] >= 0.95
+    assert m["mean_velocity_after_ramp_mps"][0] >= 0.95
+    assert m["velocity_rms_error_mps"] < 0.15
+    assert m["touchdowns"] >= 130
+    assert m["touchdowns_on_detection"] == 1.0
+    assert real == 1.0
     assert m["aerial_phase_min_ms"] >= 30.0
+    assert m["max_abs_roll_rad"] < 0.05
+    assert pitch_range > 0.2
+    assert np.all(np.abs(lags - 0.13) < 0.02)  # a bound to the end, not a pronk

@@ -12,6 +12,17 @@ touchdown detected by the contact observer ends a swing early once its phase is 
 ``early_touchdown_phase``; a swing whose time is up without a detection is extended until
 one arrives or its phase reaches ``late_touchdown_phase``.
 
+Phase locking (chosen; ``phase_lock`` > 0): without it, the event-based swings let each
+leg's period drift (a pair that lands 4 ms early every cycle walks half a period in 30
+cycles), so the pairs of a bound slide into each other (measured at 1 m/s: with the
+generic reference the hind pair landed during the front pair's stance after 2.3 s; with
+the bounding reference the hind-after-front touchdown lag shrank from 0.12 s to 4 ms in
+4 s, a pronk; phase-locked it stays at 0.126-0.128 s).  The gait clock (time since the
+gait started) gives every leg its nominal cycle position ``c_i = (clock + offset_i) mod
+T_i``; when a leg lifts off ``e`` seconds late against the clock (``e < 0``: early), its
+swing is stretched by ``-phase_lock * e`` (clipped to ``+-max_swing_stretch T_sw``), so
+its next touchdown is aimed at the nominal time again.  The stance keeps ``T_st``.
+
 Everything here is a pure function of numpy arrays: :class:`FsmState` is the value the
 :class:`~panther_drake.systems.gait.GaitScheduler` keeps in its discrete state.
 """
@@ -46,6 +57,9 @@ class GaitParams:
         late_touchdown_phase: largest swing phase a swing is extended to when no touchdown
             is detected (chosen 1.5: the foot keeps moving down for half a swing time more,
             then the leg is put in stance anyway).
+        phase_lock: gain (0..1) of the swing-time correction towards the gait clock (module
+            docstring); 0 (default) lets the event-based legs drift freely.
+        max_swing_stretch: bound of that correction as a fraction of ``T_sw`` (chosen 0.5).
     """
 
     name: str = "stand"
@@ -55,6 +69,8 @@ class GaitParams:
     event_based: bool = False
     early_touchdown_phase: float = 0.5  # chosen, see docstring
     late_touchdown_phase: float = 1.5  # chosen, see docstring
+    phase_lock: float = 0.0  # chosen, see docstring
+    max_swing_stretch: float = 0.5  # chosen, see docstring
 
     def __post_init__(self) -> None:
         self.validate()
@@ -71,6 +87,11 @@ class GaitParams:
         if not 0.0 <= self.early_touchdown_phase <= 1.0 <= self.late_touchdown_phase:
             raise ValueError("GaitParams: need 0 <= early_touchdown_phase <= 1 <= "
                              "late_touchdown_phase")
+        if not 0.0 <= self.phase_lock <= 1.0:
+            raise ValueError(f"GaitParams.phase_lock must be in [0, 1], got {self.phase_lock}")
+        if not 0.0 <= self.max_swing_stretch < 1.0:
+            raise ValueError(f"GaitParams.max_swing_stretch must be in [0, 1), got "
+                             f"{self.max_swing_stretch}")
         return self
 
     @property
@@ -121,9 +142,12 @@ def bound(t_stance: float = 0.1, t_swing: float = 0.2, event_based: bool = True)
 
 def bound_short_swing() -> "GaitParams":
     """The bound with T_sw = 0.16 s of Table B.1, Sim. Bound (stance 0.1 s, Table B.1 and
-    B.2); the ``bound`` scenario's gait (see :func:`panther_drake.sim.scenarios._bound`)."""
+    B.2), event-based and phase-locked to the gait clock (``phase_lock`` 1, chosen: see
+    the module docstring); the ``bound`` scenario's gait (see
+    :func:`panther_drake.sim.scenarios._bound`)."""
     g = bound(t_stance=0.1, t_swing=0.16)
     g.name = "bound-short-swing"
+    g.phase_lock = 1.0
     return g
 
 
@@ -140,20 +164,28 @@ GAITS = {"stand": stand, "trot-walk": trot_walk, "trot-run": trot_run, "bound": 
 
 @dataclass(frozen=True)
 class FsmState:
-    """State of the FSM: ``mode`` (4, 1 stance / 0 swing) and ``dwell`` ``t_bar`` (4, s)."""
+    """State of the FSM: ``mode`` (4, 1 stance / 0 swing), ``dwell`` ``t_bar`` (4, s) and
+    ``stretch`` (4, s), the phase-lock correction of the current mode's duration (the mode
+    lasts ``T_j + stretch``; zero unless :attr:`GaitParams.phase_lock` is set)."""
 
     mode: np.ndarray
     dwell: np.ndarray
+    stretch: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+    #: Length of :meth:`to_vector`.
+    SIZE = 12
 
     def to_vector(self) -> np.ndarray:
-        return np.concatenate([self.mode, self.dwell])
+        return np.concatenate([self.mode, self.dwell, self.stretch])
 
     @staticmethod
     def from_vector(x: np.ndarray) -> "FsmState":
+        """From 12 numbers (mode, dwell, stretch) or 8 (mode, dwell; no stretch)."""
         x = np.asarray(x, dtype=float)
-        if x.shape != (8,) or not np.isfinite(x).all():
-            raise ValueError(f"FSM state must be 8 finite numbers, got {x}")
-        return FsmState(x[:4].copy(), x[4:].copy())
+        if x.shape not in ((8,), (12,)) or not np.isfinite(x).all():
+            raise ValueError(f"FSM state must be 12 (or 8) finite numbers, got {x}")
+        stretch = x[8:12].copy() if x.size == 12 else np.zeros(4)
+        return FsmState(x[:4].copy(), x[4:8].copy(), stretch)
 
 
 def standing_state() -> "FsmState":
@@ -173,20 +205,32 @@ def initial_state(gait: GaitParams) -> "FsmState":
     return FsmState(mode, np.maximum(dwell, 0.0))
 
 
-def mode_duration(gait: GaitParams, mode: np.ndarray) -> np.ndarray:
-    """Nominal duration ``T_j`` (s) of each leg's current mode."""
-    return np.where(np.asarray(mode) > 0.5, gait.t_stance, gait.t_swing).astype(float)
+def mode_duration(gait: GaitParams, mode: np.ndarray,
+                  stretch: np.ndarray | None = None) -> np.ndarray:
+    """Duration ``T_j`` (s) of each leg's current mode: nominal, plus ``stretch`` (s, the
+    phase-lock correction of :class:`FsmState`) when given."""
+    T = np.where(np.asarray(mode) > 0.5, gait.t_stance, gait.t_swing).astype(float)
+    return T if stretch is None else T + np.asarray(stretch, dtype=float)
 
 
 def phase(gait: GaitParams, state: FsmState) -> np.ndarray:
-    """Phase variables ``s_i = t_bar_i / T_j`` (Section 3.4.1); 0 for the stand.  In the
-    event-based mode a late swing has ``s > 1``."""
-    T = mode_duration(gait, state.mode)
+    """Phase variables ``s_i = t_bar_i / T_j`` (Section 3.4.1, ``T_j`` with the state's
+    stretch); 0 for the stand.  In the event-based mode a late swing has ``s > 1``."""
+    T = mode_duration(gait, state.mode, state.stretch)
     return np.where(T > 0.0, state.dwell / np.where(T > 0.0, T, 1.0), 0.0)
 
 
+def clock_error(gait: GaitParams, clock: float, at_cycle: np.ndarray) -> np.ndarray:
+    """Per leg, how late (s, > 0; early < 0) the gait clock says ``clock`` is against the
+    cycle positions ``at_cycle`` (4, s): ``(clock + offset - at_cycle)`` wrapped into
+    ``[-T/2, T/2)``."""
+    T = gait.period
+    d = np.mod(clock + np.asarray(gait.offset, dtype=float) - at_cycle, T)
+    return np.where(d >= 0.5 * T, d - T, d)
+
+
 def step(gait: GaitParams, state: FsmState, dt: float,
-         touchdown: np.ndarray | None = None) -> "FsmState":
+         touchdown: np.ndarray | None = None, clock: float | None = None) -> "FsmState":
     """Advances the FSM by ``dt`` (s): dwell grows, guards fire, resets apply.
 
     Args:
@@ -195,20 +239,23 @@ def step(gait: GaitParams, state: FsmState, dt: float,
         dt: time step (s), > 0.
         touchdown: per-leg contact detections (4, truthy = contact) for the event-based
             mode; ignored when ``gait.event_based`` is false or ``None``.
+        clock: the gait clock after this step (s since the gait started), for the phase
+            lock (module docstring); ``None`` or ``gait.phase_lock == 0``: no correction.
 
     Returns:
         The next state.  Time-based guard: ``t_bar >= T_j`` switches the mode and resets
         ``t_bar`` to 0 (``Delta_j``).  Event-based swings: a detection with
         ``s >= early_touchdown_phase`` ends the swing; without one the swing continues
-        past ``s = 1`` until ``s >= late_touchdown_phase``.
+        past ``s = 1`` until ``s >= late_touchdown_phase``.  A leg entering swing gets the
+        phase-lock stretch of its swing time; entering stance, none.
     """
     if not (np.isfinite(dt) and dt > 0.0):
         raise ValueError(f"FSM time step must be positive, got {dt}")
     if gait.is_stand:
-        return FsmState(np.ones(4), state.dwell + dt)
+        return FsmState(np.ones(4), state.dwell + dt, np.zeros(4))
     mode = state.mode.copy()
     dwell = state.dwell + dt
-    T = mode_duration(gait, mode)
+    T = mode_duration(gait, mode, state.stretch)
     stance = mode > 0.5
     done = dwell >= T - _EPS
     if gait.event_based and touchdown is not None:
@@ -220,32 +267,61 @@ def step(gait: GaitParams, state: FsmState, dt: float,
         late_limit = s >= gait.late_touchdown_phase - _EPS
         done = np.where(stance, done, early | late_limit)
     switch = done
+    stretch = np.where(switch, 0.0, state.stretch)
+    if clock is not None and gait.phase_lock > 0.0:
+        lift_off = switch & stance
+        if np.any(lift_off):
+            late = clock_error(gait, float(clock), np.asarray(gait.t_stance, dtype=float))
+            bound_ = gait.max_swing_stretch * np.asarray(gait.t_swing, dtype=float)
+            stretch = np.where(lift_off, np.clip(-gait.phase_lock * late, -bound_, bound_),
+                               stretch)
     mode = np.where(switch, 1.0 - mode, mode)
     dwell = np.where(switch, 0.0, dwell)
-    return FsmState(mode, dwell)
+    return FsmState(mode, dwell, stretch)
 
 
-def contact_schedule(gait: GaitParams, state: FsmState, dt_pred: float,
-                     horizon: int) -> np.ndarray:
-    """Predicted contact flags over the MPC horizon, shape ``(horizon, 4)``.
+def cycle_position(gait: GaitParams, state: FsmState) -> np.ndarray:
+    """Each leg's position (s) in its predicted cycle now, stance ``[0, T_st)`` and swing
+    ``[T_st, T)``, placed so that the current mode ends when it is due (its stretch
+    included); a late (extended) swing is put just before its touchdown."""
+    t_st = np.asarray(gait.t_stance, dtype=float)
+    period = gait.period
+    remaining = mode_duration(gait, state.mode, state.stretch) - state.dwell
+    stance = state.mode > 0.5
+    c_stance = t_st - np.clip(remaining, _EPS, t_st)
+    c_swing = period - np.clip(remaining, _EPS, period - t_st)
+    return np.where(stance, c_stance, c_swing)
 
-    Row ``k`` is the contact of each leg at ``t + k dt_pred`` (the force ``u_k`` of the MPC
-    acts over ``[t + k dt, t + (k+1) dt)``), predicted with the time-based schedule from the
-    current state: a late (extended) swing is predicted to touch down at once.  The
-    prediction may span several phases (Section 3.4.1).
+
+def timeline(gait: GaitParams, state: FsmState, dt_pred: float,
+             horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted contact flags and cycle positions over the MPC horizon, both
+    ``(horizon, 4)``.
+
+    Row ``k`` is at ``t + k dt_pred`` (the force ``u_k`` of the MPC acts over
+    ``[t + k dt, t + (k+1) dt)``): the current mode runs to its end (stretch included), the
+    following ones take the nominal times; a late (extended) swing is predicted to touch
+    down at once.  The prediction may span several phases (Section 3.4.1).  Cycle
+    positions (s) are those of :func:`cycle_position` advanced by ``k dt_pred`` (mod
+    ``T``); in stance, ``position / T_st`` is the stance phase.  For the stand: all
+    contact, positions 0.
     """
     if horizon < 1 or not (np.isfinite(dt_pred) and dt_pred > 0.0):
         raise ValueError(f"need horizon >= 1 and dt_pred > 0, got {horizon}, {dt_pred}")
     if gait.is_stand:
-        return np.ones((horizon, 4))
-    out = np.zeros((horizon, 4))
+        return np.ones((horizon, 4)), np.zeros((horizon, 4))
     t_st = np.asarray(gait.t_stance, dtype=float)
-    period = gait.period
-    # Cycle time of each leg now: stance is [0, T_st), swing [T_st, T).
-    c0 = np.where(state.mode > 0.5, state.dwell, t_st + np.minimum(state.dwell,
-                                                                    period - t_st - _EPS))
-    for k in range(horizon):
-        c = np.mod(c0 + k * dt_pred + _EPS, period)
-        out[k] = (c < t_st).astype(float)
-    out[0] = (state.mode > 0.5).astype(float)  # now: the current mode, whatever the timing
-    return out
+    c0 = cycle_position(gait, state)
+    k = np.arange(horizon)[:, None] * dt_pred
+    c = np.mod(c0[None, :] + k + _EPS, gait.period[None, :])
+    contact = (c < t_st[None, :]).astype(float)
+    c = np.maximum(c - _EPS, 0.0)
+    contact[0] = (state.mode > 0.5).astype(float)  # now: the current mode, whatever timing
+    return contact, c
+
+
+def contact_schedule(gait: GaitParams, state: FsmState, dt_pred: float,
+                     horizon: int) -> np.ndarray:
+    """Predicted contact flags over the MPC horizon, shape ``(horizon, 4)`` (the first
+    output of :func:`timeline`)."""
+    return timeline(gait, state, dt_pred, horizon)[0]

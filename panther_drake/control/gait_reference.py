@@ -26,6 +26,7 @@ from panther_drake.control import gait_fsm
 from panther_drake.control.leg_kinematics import cross
 from panther_drake.control.swing import foot_placement
 from panther_drake.math.so3 import vec
+from panther_drake.reference.bounding import BoundingReference
 from panther_drake.robots.panther import LEG_NAMES, PantherParams
 
 COMMAND_SIZE = 7
@@ -119,11 +120,21 @@ def footholds(x18: np.ndarray, command: np.ndarray, heading: float, t_remaining:
     return out
 
 
+def bound_cycle_time(gait: gait_fsm.GaitParams, state: gait_fsm.FsmState) -> float:
+    """Where the FSM is in a bounding cycle (s, 0 = front touchdown, in ``[0, T)``): the
+    circular mean over the legs of their cycle positions less their offsets."""
+    T = float(gait.period[0])
+    c = gait_fsm.cycle_position(gait, state) - np.asarray(gait.offset, dtype=float)
+    angle = np.angle(np.mean(np.exp(2j * np.pi * c / T)))
+    return float(np.mod(angle * T / (2 * np.pi), T))
+
+
 def build_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray, yaw_d: float,
                     schedule: np.ndarray, state: gait_fsm.FsmState, gait: gait_fsm.GaitParams,
                     feet_W: np.ndarray, dt_pred: float, mass: float, params: PantherParams,
                     clip: float = 0.15, ground_z: float = 0.0,
-                    impulse_scaling: bool = False) -> np.ndarray:
+                    impulse_scaling: bool = False,
+                    bounding: BoundingReference | None = None) -> np.ndarray:
     """The flattened reference (module docstring) for the horizon of ``schedule``.
 
     Args:
@@ -139,36 +150,56 @@ def build_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray, ya
         impulse_scaling: scale the stance forces so that their time average over a gait
             period equals the weight (for gaits with aerial phases); otherwise the weight
             is shared by the legs in stance at each step.
+        bounding: the planar bounding reference of Section 3.3.5; when given (a bound
+            gait), its periodic orbit, phased by :func:`bound_cycle_time`, adds the height
+            oscillation, the pitch ``theta`` and their rates to ``X_d``, and each stance
+            leg's force in ``U_d`` is half its pair's Bezier force at the leg's stance
+            phase (impulse-scaled; ``impulse_scaling`` is then ignored).
 
     Desired states: ``p = [p_d_xy + v_d t_k, height]``, ``v = v_d`` (W, from the heading
     frame), ``R = Rz(yaw_d + yaw_rate t_k + yaw_offset) Ry(pitch) Rx(roll)``,
-    ``w_B = R^T [0, 0, yaw_rate]``.
+    ``w_B = R^T [0, 0, yaw_rate]``; with ``bounding``, the height gains the orbit's
+    ``z - height``, the pitch its ``theta``, ``v_z`` its ``z_dot`` and ``w_B`` the term
+    ``Rx(roll)^T [0, theta_dot, 0]``.
     """
     c = check_command(command)
     schedule = np.asarray(schedule, dtype=float)
     N = schedule.shape[0]
+    if bounding is not None and not gait.is_stand:
+        orbit = bounding.orbit(bound_cycle_time(gait, state) + dt_pred * np.arange(N + 1))
+        orbit[:, 0] -= bounding.height
+    else:
+        orbit, bounding = np.zeros((N + 1, 4)), None
     X = np.zeros((N + 1, 18))
     for k in range(N + 1):
         t = k * dt_pred
         heading = yaw_d + c[2] * t
-        v_W = rot_z(heading) @ np.array([c[0], c[1], 0.0])
-        R = rpy_matrix(c[4], c[5], heading + c[6])
-        X[k, :3] = [p_d_xy[0] + v_W[0] * t, p_d_xy[1] + v_W[1] * t, c[3]]
+        v_W = rot_z(heading) @ np.array([c[0], c[1], orbit[k, 1]])
+        R = rpy_matrix(c[4], c[5] + orbit[k, 2], heading + c[6])
+        X[k, :3] = [p_d_xy[0] + v_W[0] * t, p_d_xy[1] + v_W[1] * t, c[3] + orbit[k, 0]]
         X[k, 3:6] = v_W
         X[k, 6:15] = vec(R)
         X[k, 15:] = R.T @ np.array([0.0, 0.0, c[2]])
+        if bounding is not None:
+            X[k, 15:] += rpy_matrix(c[4], 0.0, 0.0).T @ np.array([0.0, orbit[k, 3], 0.0])
     weight = mass * GRAVITY
     U = np.zeros((N, 12))
-    if impulse_scaling and not gait.is_stand:
-        duty = np.asarray(gait.t_stance) / gait.period
-        fz = np.full(4, weight / np.sum(duty))
+    if bounding is not None:
+        _, cycle = gait_fsm.timeline(gait, state, dt_pred, N)
+        s = cycle / np.asarray(gait.t_stance, dtype=float)[None, :]  # stance phase
+        half_pair = 0.5 * bounding.stance_force(s.ravel()).reshape(N, 4)
+        U[:, 2::3] = np.where(schedule > 0.5, half_pair, 0.0)
     else:
-        fz = None
-    for k in range(N):
-        stance = schedule[k] > 0.5
-        if np.any(stance):
-            share = fz if fz is not None else np.full(4, weight / np.sum(stance))
-            U[k, 2::3] = np.where(stance, share, 0.0)
+        if impulse_scaling and not gait.is_stand:
+            duty = np.asarray(gait.t_stance) / gait.period
+            fz = np.full(4, weight / np.sum(duty))
+        else:
+            fz = None
+        for k in range(N):
+            stance = schedule[k] > 0.5
+            if np.any(stance):
+                share = fz if fz is not None else np.full(4, weight / np.sum(stance))
+                U[k, 2::3] = np.where(stance, share, 0.0)
     # Feet: stance legs stay where they are; a leg that lands within the horizon lands
     # on its foothold (2.17).
     t_st = np.asarray(gait.t_stance, dtype=float)
@@ -177,8 +208,9 @@ def build_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray, ya
     if gait.is_stand:
         holds = np.asarray(feet_W, dtype=float)
     else:
-        t_touch = np.where(in_stance, np.maximum(t_st - state.dwell, 0.0) + T_sw,
-                           np.maximum(T_sw - state.dwell, 0.0))
+        T_now = gait_fsm.mode_duration(gait, state.mode, state.stretch)
+        t_touch = np.where(in_stance, np.maximum(T_now - state.dwell, 0.0) + T_sw,
+                           np.maximum(T_now - state.dwell, 0.0))
         holds = footholds(x18, c, yaw_d, t_touch, t_st, params, clip, ground_z)
     feet = np.zeros((N, 4, 3))
     for k in range(N):

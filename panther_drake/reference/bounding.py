@@ -103,6 +103,24 @@ class BoundingReference:
             out.append(f)
         return out[0], out[1]
 
+    def stance_force(self, s: np.ndarray) -> np.ndarray:
+        """Total vertical force (N) of a leg pair at stance phases ``s`` (0 at touchdown,
+        1 at lift-off): ``alpha * sum_j c_j b_j(s)``; zero outside ``[0, 1]``."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        out = np.zeros_like(s)
+        inside = (s >= 0.0) & (s <= 1.0)
+        if np.any(inside):
+            out[inside] = self.alpha * bezier_eval(np.asarray(self.shape, float), s[inside],
+                                                   1.0)
+        return out
+
+    def orbit(self, tc: np.ndarray) -> np.ndarray:
+        """The periodic orbit ``(z, z_dot, theta, theta_dot)`` (m, m/s, rad, rad/s), shape
+        ``(len(tc), 4)``, at cycle times ``tc`` (s; 0 = front touchdown, taken mod the
+        period)."""
+        tc = np.mod(np.atleast_1d(np.asarray(tc, dtype=float)), self.period)
+        return np.stack([np.interp(tc, self._grid, row) for row in self._orbit], axis=1)
+
     def _cycle(self, t: float) -> np.ndarray:
         tc = np.mod(t - self.t_start, self.period)
         return np.array([np.interp(tc, self._grid, row) for row in self._orbit])

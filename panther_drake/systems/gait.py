@@ -13,10 +13,11 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from panther_drake.control import gait_fsm, gait_reference
 from panther_drake.control.gait_fsm import FsmState, GaitParams
 from panther_drake.estimation.complementary import leg_kinematics
+from panther_drake.reference.bounding import BoundingReference
 from panther_drake.robots.panther import PantherParams
 
-_FSM, _STARTED, _INIT, _PXY, _YAW = slice(0, 8), 8, 9, slice(10, 12), 12
-_STATE_SIZE = 13
+_FSM, _STARTED, _INIT, _PXY, _YAW = slice(0, 12), 12, 13, slice(14, 16), 16
+_STATE_SIZE = 17
 
 
 @dataclass
@@ -39,6 +40,13 @@ class GaitSchedulerConfig:
         impulse_scaling: reference forces whose average over a period is the weight
             (see :func:`~panther_drake.control.gait_reference.build_reference`); chosen
             False (the weight shared by the stance legs).
+        bounding_reference: take ``X_d`` (height, pitch and their rates) and ``U_d`` from
+            the planar bounding reference of Section 3.3.5
+            (:class:`~panther_drake.reference.bounding.BoundingReference`: Bezier force
+            profiles, impulse scaling) phased by the FSM; for bounds only (front and
+            hind pairs half a period apart).  Default False.
+        bounding_shape: Bezier coefficients of that reference's force profile (its
+            default, chosen: zero at touchdown and lift-off).
         step_clip: foot-placement clip (m): 0.15 (DESIGN.md).
         ground_height: height of the flat ground for the footholds (m): chosen 0.0.
     """
@@ -53,6 +61,9 @@ class GaitSchedulerConfig:
     max_position_error: float = 0.05  # chosen
     max_yaw_error: float = 0.2  # chosen
     impulse_scaling: bool = False  # chosen
+    bounding_reference: bool = False  # Section 3.3.5
+    bounding_shape: list[float] = field(
+        default_factory=lambda: list(BoundingReference.shape))  # chosen
     step_clip: float = 0.15  # DESIGN.md
     ground_height: float = 0.0  # chosen
 
@@ -71,7 +82,27 @@ class GaitSchedulerConfig:
                 raise ValueError(f"GaitSchedulerConfig.{name} must be positive, got {value}")
         if not (np.isfinite(self.start_time) and self.start_time >= 0.0):
             raise ValueError("GaitSchedulerConfig.start_time must be >= 0")
+        shape = np.asarray(self.bounding_shape, dtype=float)
+        if shape.ndim != 1 or shape.size < 2 or not np.isfinite(shape).all() or \
+                shape.mean() <= 0.0:
+            raise ValueError("GaitSchedulerConfig.bounding_shape must be >= 2 finite Bezier "
+                             f"coefficients with a positive mean, got {self.bounding_shape}")
         return self
+
+    def check_bound(self) -> None:
+        """With ``bounding_reference``, the gait must be a bound: equal stance and swing
+        times (``T_sw >= T_st``), the front and hind pairs half a period apart."""
+        if not self.bounding_reference:
+            return
+        g = self.gait
+        front, hind = np.asarray(g.offset[:2]), np.asarray(g.offset[2:])
+        T = float(g.period[0])
+        if g.is_stand or np.ptp(g.t_stance) > 0 or np.ptp(g.t_swing) > 0 or \
+                np.ptp(front) > 0 or np.ptp(hind) > 0 or g.t_swing[0] < g.t_stance[0] or \
+                abs(np.mod(hind[0] - front[0], T) - 0.5 * T) > 1e-9:
+            raise ValueError("GaitSchedulerConfig.bounding_reference needs a bound: equal "
+                             "stance and swing times (T_sw >= T_st), front and hind pairs "
+                             f"half a period apart; got {g}")
 
 
 class GaitScheduler(LeafSystem):
@@ -94,10 +125,12 @@ class GaitScheduler(LeafSystem):
             ``body_state``, ``joint_state``, ``command``).
         ``contact_state`` (4): current stance (1) / swing (0) per leg (from the state).
         ``gait_state`` (12): ``[mode (4), phase s (4), mode duration T_j (4, s)]`` (state;
-            while standing: phase 0 and duration 1 s).
+            ``T_j`` includes the phase-lock stretch; while standing: phase 0 and duration
+            1 s).
 
-    Discrete state (13): FSM mode (4) and dwell (4), started flag, initialized flag,
-    desired x, y (2) and heading (1).  Periodic update at ``config.rate``.
+    Discrete state (17): FSM mode (4), dwell (4) and stretch (4) (:class:`FsmState`),
+    started flag, initialized flag, desired x, y (2) and heading (1).  Periodic update at
+    ``config.rate``; the gait clock of the phase lock is ``t - start_time``.
     """
 
     def __init__(self, params: PantherParams | None = None,
@@ -117,6 +150,14 @@ class GaitScheduler(LeafSystem):
         self._detected = self.DeclareVectorInputPort("contact_detected", 4)
         x0 = np.zeros(_STATE_SIZE)
         x0[_FSM] = gait_fsm.standing_state().to_vector()
+        self._bounding = None
+        cfg.check_bound()
+        if cfg.bounding_reference:
+            g = cfg.gait
+            self._bounding = BoundingReference(
+                t_stance=float(g.t_stance[0]), t_swing=float(g.t_swing[0]),
+                height=cfg.nominal_height, shape=tuple(cfg.bounding_shape), mass=cfg.mass,
+                half_length=float(self._params.hip_position("FL")[0]))
         self._state = self.DeclareDiscreteState(x0)
         self._dt = 1.0 / cfg.rate
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
@@ -137,7 +178,7 @@ class GaitScheduler(LeafSystem):
 
     def _fsm(self, context: Context) -> tuple[np.ndarray, FsmState, GaitParams]:
         x = context.get_discrete_state(self._state).get_value()
-        return x, FsmState(x[0:4].copy(), x[4:8].copy()), self._gait(x)
+        return x, FsmState.from_vector(x[_FSM]), self._gait(x)
 
     def _command_value(self, context: Context) -> np.ndarray:
         if self._command.HasValue(context):
@@ -175,7 +216,7 @@ class GaitScheduler(LeafSystem):
             yaw_err = np.angle(np.exp(1j * (x[_YAW] + cmd[2] * self._dt - yaw)))
             x[_YAW] = yaw + np.clip(yaw_err, -cfg.max_yaw_error, cfg.max_yaw_error)
         t = context.get_time()
-        state = FsmState(x[0:4].copy(), x[4:8].copy())
+        state = FsmState.from_vector(x[_FSM])
         if x[_STARTED] < 0.5:
             if t >= cfg.start_time - 1e-9:
                 state = gait_fsm.initial_state(cfg.gait)
@@ -183,7 +224,8 @@ class GaitScheduler(LeafSystem):
         else:
             touchdown = (self._detected.Eval(context) if self._detected.HasValue(context)
                          else None)
-            state = gait_fsm.step(cfg.gait, state, self._dt, touchdown)
+            state = gait_fsm.step(cfg.gait, state, self._dt, touchdown,
+                                  clock=t - cfg.start_time)
         x[_FSM] = state.to_vector()
         discrete_state.set_value(self._state, x)
 
@@ -199,9 +241,9 @@ class GaitScheduler(LeafSystem):
 
     def _calc_gait_state(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        mode, dwell = x[0:4], x[4:8]
+        mode, dwell, stretch = x[0:4], x[4:8], x[8:12]
         if x[_STARTED] > 0.5 and not self._config.gait.is_stand:
-            T = np.where(mode > 0.5, self._t_stance, self._t_swing)
+            T = np.where(mode > 0.5, self._t_stance, self._t_swing) + stretch
             s = np.where(T > 0.0, dwell / np.where(T > 0.0, T, 1.0), 0.0)
         else:  # the stand: T_st of the stand gait, phase 0
             T, s = np.ones(4), np.zeros(4)
@@ -223,7 +265,8 @@ class GaitScheduler(LeafSystem):
         output.SetFromVector(gait_reference.build_reference(
             x18, self._command_value(context), p_d_xy, yaw_d, schedule, state, gait, feet_W,
             cfg.dt_pred, cfg.mass, self._params, cfg.step_clip,
-            cfg.ground_height + self._params.foot_radius, cfg.impulse_scaling))
+            cfg.ground_height + self._params.foot_radius, cfg.impulse_scaling,
+            self._bounding if x[_STARTED] > 0.5 else None))
 
 
 def mpc_reference_fields(reference: np.ndarray, contact_schedule: np.ndarray,

@@ -140,3 +140,33 @@ def test_closed_loop_stand_recovers():
             x = srb_step(x, u, FEET, PARAMS, 1e-3)
     assert np.linalg.norm(x[0:3] - [0, 0, 0.2]) < 2e-3
     assert np.linalg.norm(log_so3(x[6:15].reshape(3, 3, order="F"))) < 5e-3
+
+
+def test_frozen_rate_matrix_variant_drops_only_the_theta_derivative():
+    th = np.array([0.2, 1.3, 0.6])  # near the singularity: T^-1 entries ~ 3.7
+    wW = np.array([0.5, -0.8, 1.1])
+    u = np.tile([0, 0, WEIGHT / 4], 4)
+    A1, B1, d1 = linearize_srb_euler(np.zeros(3), th, wW, u, FEET, PARAMS, 0.01)
+    A0, B0, d0 = linearize_srb_euler(np.zeros(3), th, wW, u, FEET, PARAMS, 0.01,
+                                     rate_jacobian=False)
+    np.testing.assert_array_equal(A0[6:9, 6:9], np.eye(3))
+    np.testing.assert_allclose(A0[6:9, 9:12], 0.01 * euler_rate_matrix_inverse(th))
+    assert np.all(d0[6:9] == 0.0)
+    rows = np.r_[0:6, 9:12]
+    np.testing.assert_array_equal(A0[rows], A1[rows])
+    np.testing.assert_array_equal(B0, B1)
+    # Both predict the same Euler step at the operating point itself.
+    x = np.concatenate([np.zeros(6), th, wW])
+    np.testing.assert_allclose((A0 @ x + d0)[6:9], (A1 @ x + d1)[6:9], atol=1e-12)
+
+
+def test_euler_error_uses_the_nearest_representative():
+    """Reference roll -pi + 0.01, measured roll pi - 0.01: the cost target is 0.02
+    rad away (a 2 pi shift), not 2 pi - 0.02."""
+    cfg = table_b1("trot")
+    R_meas = rotation_from_euler_zyx(np.pi - 0.01, 0.3, 0.1)
+    R_ref = rotation_from_euler_zyx(-np.pi + 0.01, 0.3, 0.1)
+    ref = _stand_reference(cfg.horizon, R_ref)
+    x = state_from(np.array([0, 0, 0.2]), np.zeros(3), R_meas, np.zeros(3))
+    h = EaMpc(cfg, PARAMS).build(x, ref.u[0], ref)
+    np.testing.assert_allclose(h.f[:, 6] - h.x0[6], 0.02, atol=1e-9)

@@ -11,16 +11,32 @@ from panther_drake.cli import main
 from panther_drake.studies import STUDIES, run_study, singularity
 
 
-def test_singularity_fast_rf_mpc_holds_every_pose(tmp_path):
-    m = singularity.run(fast=True)
+@pytest.fixture(scope="module")
+def singularity_fast():
+    return singularity.run(fast=True)
+
+
+def test_singularity_fast_rf_mpc_holds_every_pose(singularity_fast, tmp_path):
+    m = singularity_fast
     singularity.plot(m, tmp_path / "sing.png")
     assert (tmp_path / "sing.png").stat().st_size > 10_000
     assert not m["rf_any_fell"]
     # RF-MPC: the CoM returns from the 1.7 cm initial offset to a few mm everywhere,
     # including at the singular pose itself (delta = 0, kappa^-1 = 0).
-    assert m["rf_max_com_deviation_m"] < 5e-3
+    assert max(m["com_deviation_m"]["rf_mpc"]) < 5e-3
     assert max(m["orientation_error_rad"]["rf_mpc"]) < 0.03
     assert m["kappa_inv"][0] < 1e-6 and m["kappa_inv"][-1] > 0.5
+    assert all(k < 0.15 for d, k in zip(m["delta_rad"], m["kappa_inv"], strict=True) if d < 0.3)
+
+
+@pytest.mark.xfail(strict=True, reason="thesis Fig. 3.1 not reproduced: our EA-MPC (exact "
+                   "T_Theta, nearest-representative Euler error, 100 Hz) does not degrade near "
+                   "the singularity; see panther_drake/studies/singularity.py")
+def test_singularity_fast_ea_mpc_degrades_near_the_singularity(singularity_fast):
+    m = singularity_fast
+    # Section 3.1.1: EA-MPC significantly affected once |log(R_s^T R_d)| < 0.3 rad.
+    assert m["ea_max_com_deviation_near_m"] > 10.0 * m["rf_max_com_deviation_m"]
+    assert m["expectation_reproduced"]
 
 
 def test_trot_fast_from_the_cli(tmp_path):
@@ -85,10 +101,24 @@ def test_linearization_fast_scheme_1_fails_scheme_2_recovers(tmp_path):
 
 
 @pytest.mark.slow
-def test_twist_jump_rf_mpc_tracks_better_than_open_loop(tmp_path):
+def test_twist_jump_rf_mpc_tracks_ea_mpc_and_open_loop_diverge(tmp_path):
     from panther_drake.studies import twist_jump
 
     m, data = twist_jump.run()
     twist_jump.plot(data, tmp_path / "tj.png")
-    assert m["rf_mpc_53.6"]["peak_e_R_rad"] < m["open_loop_53.6"]["peak_e_R_rad"]
-    assert m["rf_mpc_45"]["peak_e_p_m"] < 0.05
+    assert (tmp_path / "tj.png").stat().st_size > 10_000
+    # The TO solved to optimality and its reference passes the Euler singularity
+    # while the hind feet are in contact (Section 3.3.3: kappa^-1 < 0.1).
+    assert m["to_success"] and m["to_max_violation"] < 1e-6
+    assert m["reference_min_kappa_inv"] < 0.1
+    assert m["to_landing_orientation_error_rad"] < 0.01
+    # Open loop on the 45 deg slope replays the reference (it is that simulation).
+    assert m["open_loop_45"]["peak_e_R_rad"] < 1e-6
+    # RF-MPC tracks the maneuver through the singularity; EA-MPC diverges.
+    assert m["rf_mpc_45"]["peak_e_R_rad"] < 0.3 and m["rf_mpc_45"]["peak_e_p_m"] < 0.05
+    assert not m["rf_mpc_45"]["diverged"] and m["ea_mpc_45"]["diverged"]
+    assert m["ea_mpc_45"]["peak_e_R_rad"] > 3 * m["rf_mpc_45"]["peak_e_R_rad"]
+    # 53.6 deg slope (initial pose perturbed): RF-MPC stabilizes it, open loop diverges.
+    assert not m["rf_mpc_53.6"]["diverged"] and m["open_loop_53.6"]["diverged"]
+    assert m["rf_mpc_53.6"]["final_e_p_m"] < m["rf_mpc_53.6"]["peak_e_p_m"]
+    assert m["rf_mpc_53.6"]["peak_e_R_rad"] < 0.3

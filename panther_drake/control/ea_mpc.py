@@ -13,10 +13,24 @@ simplification of roll and pitch):
 
 - ``Theta_dot = T_Theta^{-1}(Theta) w_W`` (3.3), linearized in ``Theta`` and
   ``w_W``, including the derivative of ``T_Theta^{-1}`` with respect to pitch
-  and yaw;
+  and yaw (``rate_jacobian=True``, the default: the first-order Taylor
+  expansion); with ``rate_jacobian=False`` the matrix is frozen at the operating
+  point, ``Theta_{k+1} = Theta_k + dt T_Theta^{-1}(Theta_op) w_k``, the way the
+  convex MPC [29] the thesis builds its EA-MPC on treats its (small-angle)
+  ``R_z(psi)^T`` -- here with the full ``T_Theta``;
 - ``d/dt (I_W w_W) = tau - w_W x I_W w_W`` with the world inertia
   ``I_W = R_op I_B R_op^T`` frozen over the horizon;
 - ``p, v`` as in the RF-MPC.
+
+The reference orientation enters as Euler angles too: ``Theta_d`` is extracted
+from ``R_d`` (Drake's Z-Y-X extraction, pitch in [-pi/2, pi/2]) and each of its
+angles is replaced by the representative nearest the measured angle (a 2 pi
+shift, :func:`wrap_angle`), so the cost (3.31) sees ``Theta - Theta_d`` in
+Euler coordinates -- no rotation-matrix error anywhere, no clamping, no
+regularization.  (Without that 2 pi shift a reference with roll = yaw = pi,
+which is what the extraction returns for pitch beyond pi/2, makes the raw
+difference jump by 2 pi whenever the measured roll crosses +-pi: a wrapping
+bug, not the singularity, that breaks the controller at every pitch.)
 
 Near pitch = +-pi/2 ``T_Theta^{-1}`` blows up (``kappa^{-1}`` of (3.4) tends to
 0); exactly at it the model does not exist, and :meth:`EaMpc.solve` reports
@@ -77,16 +91,19 @@ def euler_rate_inverse_jacobian(theta: np.ndarray, w_W: np.ndarray) -> np.ndarra
 
 def linearize_srb_euler(
     p_op: np.ndarray, theta_op: np.ndarray, w_W_op: np.ndarray, u_op: np.ndarray,
-    p_feet: np.ndarray, params: SrbParams, dt: float,
+    p_feet: np.ndarray, params: SrbParams, dt: float, rate_jacobian: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Discrete affine dynamics ``x+ = A x + B du + d`` of the EA-MPC, about the
-    operating point; ``x = [p, v, Theta, w_W]``, ``du = u - u_op`` (forward Euler)."""
+    operating point; ``x = [p, v, Theta, w_W]``, ``du = u - u_op`` (forward Euler).
+
+    ``rate_jacobian=False`` drops ``d(T_Theta^{-1} w)/dTheta`` (the Euler rows
+    become ``Theta+ = Theta + dt T_Theta^{-1}(Theta_op) w``)."""
     u = np.asarray(u_op, dtype=float).reshape(4, 3)
     feet = np.asarray(p_feet, dtype=float).reshape(4, 3)
     theta_op = np.asarray(theta_op, dtype=float)
     w = np.asarray(w_W_op, dtype=float)
     T_inv = euler_rate_matrix_inverse(theta_op)  # (3.3)
-    J = euler_rate_inverse_jacobian(theta_op, w)
+    J = euler_rate_inverse_jacobian(theta_op, w) if rate_jacobian else np.zeros((3, 3))
     R_op = rotation_from_euler_zyx(*theta_op)
     I_W = R_op @ params.inertia_B @ R_op.T
     I_W_inv = R_op @ params.inertia_B_inv @ R_op.T
@@ -115,14 +132,16 @@ class EaMpc:
     """The Euler-angle MPC; same interface as :class:`~panther_drake.control.rf_mpc.RfMpc`.
 
     ``config.scheme`` is ignored: the EA-MPC is linearized about the operating
-    point (as used for the thesis' comparisons).
+    point (as used for the thesis' comparisons).  ``rate_jacobian`` selects the
+    Euler-rate linearization (see the module docstring).
     """
 
     def __init__(self, config: RfMpcConfig | None = None, params: SrbParams | None = None,
-                 solver: QpSolver | None = None) -> None:
+                 solver: QpSolver | None = None, rate_jacobian: bool = True) -> None:
         self.config = config or RfMpcConfig()
         self.params = params or SrbParams.panther()
         self.qp_solver = solver or make_qp_solver(self.config.solver)
+        self.rate_jacobian = bool(rate_jacobian)
 
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> HorizonProblem:
         cfg, prm = self.config, self.params
@@ -140,7 +159,8 @@ class EaMpc:
         for k in range(N):
             key = ref.p_feet[k].tobytes()
             if key not in cache:
-                cache[key] = linearize_srb_euler(p, theta, w_W, u_op, ref.p_feet[k], prm, dt)
+                cache[key] = linearize_srb_euler(p, theta, w_W, u_op, ref.p_feet[k], prm, dt,
+                                                 self.rate_jacobian)
             A[k], B[k], d[k] = cache[key]
         x0 = np.concatenate([p, v, theta, w_W])
         f = np.empty((N, 12))

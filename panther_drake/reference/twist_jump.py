@@ -7,30 +7,48 @@ facing away from the slope, upright: a backflip with a half twist
 (``R_land = R_z(pi)``; from ``R_y(-45 deg)`` this is a rotation by pi about an
 axis in the x-z plane, passing the Euler-angle singularity).
 
-TO (single shooting, 24 variables).  The variables are the GRFs of the four
-feet (3 components each, slope frame: along-slope, lateral, normal), constant
-over each of the two stance phases (the front feet's phase-2 forces are fixed
-to zero by their bounds).  Each evaluation integrates (3.8) with RKMK4.  Cost:
-control effort plus the landing-pose deviation ``|log(R_land^T R(T))|^2``.
+TO (single shooting, 24 variables; Section 3.3.5).  The variables are the GRFs
+of the four feet (3 components each, slope frame: along-slope, lateral,
+normal), constant over each of the two stance phases (the front feet's
+phase-2 forces are fixed to zero by their bounds).  Each evaluation integrates
+(3.8) with RK4 at 10 ms (:func:`rollout_generic`).  Cost: control effort plus
+the landing-pose deviation (chordal ``|R_land - R(T)|_F^2``, ~``2 |e_R|^2``).
 Constraints: fixed initial state; bounded final state (CoM at least 0.2 m
 behind its start and between 0.15 m and 0.6 m high, landing angular velocity
 bounded); fixed contact sequence and timing; kinematic reachability (each
 foot within the leg length 0.28 m of its hip at lift-off, Table 2.1: thigh +
-shank); collision avoidance (the CoM at least 0.12 m from the
-slope plane in flight); friction pyramid and normal-force bounds; and a via
-pose: at the end of the hind stance the body x axis is within 0.2 rad of
-vertical (the thesis' reference passes the Euler singularity, kappa^-1 < 0.1,
-while the hind feet are in contact; without this constraint IPOPT finds a
-shorter, mostly-yaw twist that stays far from it).  Solved by
-IPOPT through Drake's ``MathematicalProgram``, gradients by forward
-differences of the simulation (exact AutoDiff through the integrator would
-cost more than the 25 simulations).
+shank); collision avoidance (the CoM at least 0.12 m from the slope plane at
+every flight sample); friction pyramid and normal-force bounds; and a via
+pose: at the end of the hind stance the body x axis is within
+:data:`VIA_ANGLE` = 0.1 rad of vertical (the thesis' reference passes the
+Euler singularity, kappa^-1 < 0.1, while the hind feet are in contact; without
+this constraint the solver finds a shorter, mostly-yaw twist that stays far
+from it).
+
+Solver.  Drake's ``MathematicalProgram`` with SNOPT (default) or IPOPT; the
+cost and constraints are one Python function evaluated on ``AutoDiffXd``, so
+the gradients are exact (no finite differences) and one evaluation gives the
+value and the full Jacobian (one AutoDiff evaluation: ~75 ms).  Measured on
+this machine (2 cores shared with other jobs, from :func:`_initial_guess`):
+SNOPT reaches ``kSolutionFound`` after 441 evaluations in 67 s (142 s with
+IPOPT running alongside; bit-identical result on repeat) (cost 0.0730,
+landing error 3e-4 rad, max violation 6e-14, min kappa^-1 of the reference
+0.020); IPOPT (tol 1e-8) stops at its 500-iteration limit after 656 s (cost
+0.0758, violation 4e-5), so SNOPT is the default.  The study metrics report
+the numbers of the run at hand.  The result is cached on disk
+(:func:`optimize_twist_jump`), keyed by the setup, the inertial parameters,
+the solver, ``max_iter`` and :data:`TO_VERSION`.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from dataclasses import dataclass, field
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -39,7 +57,8 @@ from panther_drake.math.so3 import exp_so3, log_so3
 from panther_drake.robots.panther import PantherParams
 from panther_drake.sim.srb_runner import hips_body
 
-__all__ = ["ContactSequence", "TrajectoryReference", "TwistJumpSetup", "optimize_twist_jump"]
+__all__ = ["ContactSequence", "TrajectoryReference", "TwistJumpPlan", "TwistJumpSetup",
+           "optimize_twist_jump", "rollout_generic", "simulate_jump"]
 
 
 @dataclass(frozen=True)
@@ -140,38 +159,137 @@ def simulate_jump(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams,
     return T, X, Us
 
 
+# --------------------------------------------------------------------------
+# The TO model: the same SRB dynamics (3.8), written once for float and for
+# Drake's AutoDiffXd (object arrays), so the solver gets exact gradients.
+# --------------------------------------------------------------------------
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _hat(w: np.ndarray) -> np.ndarray:
+    z = 0.0 * w[0]
+    return np.array([[z, -w[2], w[1]], [w[2], z, -w[0]], [-w[1], w[0], z]])
+
+
+def rollout_generic(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams,
+                    dt: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      np.ndarray]:
+    """Open-loop rollout of the jump used inside the TO: ``(p, v, R, w_B)`` per sample.
+
+    Classical RK4 at ``dt`` (default ``setup.dt``) on ``(p, v, R, w_B)`` with
+    (3.8): ``p' = v``, ``v' = sum f / M + a_g``, ``R' = R hat(w_B)``,
+    ``I w_B' = R^T sum (p_i - p) x f_i - w_B x I w_B``; forces constant per
+    phase (slope-frame variables ``z`` (24,), N), feet fixed.  Works on float
+    arrays and on object arrays of ``AutoDiffXd`` (exact derivatives of every
+    output with respect to ``z``): only +, -, * are used, no branches on values.
+    ``R`` is not re-projected; over the 0.5 s at 10 ms RK4 it stays orthonormal to
+    ~1e-6 and within ~1e-5 of :func:`simulate_jump` (RKMK4 at 1 ms; tested).
+    Returns arrays of shapes (K+1, 3), (K+1, 3), (K+1, 3, 3), (K+1, 3).
+    """
+    dt = setup.dt if dt is None else float(dt)
+    z = np.asarray(z)
+    x0, feet, _ = setup.initial_state()
+    F = setup.frame
+    U = (z.reshape(2, 4, 3) @ F)  # (2, 4, 3) world forces per phase
+    sched = setup.schedule()
+    I_B, I_inv = params.inertia_B, params.inertia_B_inv
+    inv_m, a_g = 1.0 / params.mass, params.a_g
+    zero = 0.0 * z.reshape(-1)[0]
+    p = x0[0:3] + zero
+    v = x0[3:6] + zero
+    R = x0[6:15].reshape(3, 3, order="F") + zero
+    w = x0[15:18] + zero
+    n = round(setup.t_final / dt)
+    P, V, Rs, W = [p], [v], [R], [w]
+    for i in range(n):
+        c = sched.contact((i + 0.5) * dt)
+        if c.any():
+            f = U[0] if (i + 0.5) * dt < setup.t_four else U[1]
+            f = f * c[:, None]
+            F_tot = f.sum(axis=0)
+            M0 = sum(_cross(feet[j], f[j]) for j in range(4) if c[j])
+        else:
+            F_tot = M0 = None
+        acc = a_g + (F_tot * inv_m if F_tot is not None else 0.0)
+
+        def rhs(p_s, v_s, R_s, w_s, acc=acc, F_tot=F_tot, M0=M0):
+            Iw = I_B @ w_s
+            if F_tot is not None:
+                tau = M0 - _cross(p_s, F_tot)  # world torque about the CoM (3.7)
+                wd = I_inv @ (R_s.T @ tau - _cross(w_s, Iw))
+            else:
+                wd = I_inv @ (-_cross(w_s, Iw))
+            return v_s, acc, R_s @ _hat(w_s), wd
+
+        k1 = rhs(p, v, R, w)
+        h2 = 0.5 * dt
+        k2 = rhs(p + h2 * k1[0], v + h2 * k1[1], R + h2 * k1[2], w + h2 * k1[3])
+        k3 = rhs(p + h2 * k2[0], v + h2 * k2[1], R + h2 * k2[2], w + h2 * k2[3])
+        k4 = rhs(p + dt * k3[0], v + dt * k3[1], R + dt * k3[2], w + dt * k3[3])
+        s = dt / 6.0
+        p = p + s * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        v = v + dt * acc
+        R = R + s * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        w = w + s * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        P.append(p)
+        V.append(v)
+        Rs.append(R)
+        W.append(w)
+    return np.array(P), np.array(V), np.array(Rs), np.array(W)
+
+
+#: Via pose (chosen): at the end of the hind stance the body x axis is within
+#: this angle (rad) of vertical, so the reference passes the Euler singularity
+#: there with kappa^-1 <= sqrt((1 - cos a) / (1 + cos a)) = tan(a / 2) = 0.05
+#: (Section 3.3.3: kappa^-1 < 0.1 while the hind feet are in contact).
+VIA_ANGLE = 0.1
+#: Cost weights (chosen): control effort (1/N^2) and landing pose (chordal
+#: ``|R_land - R(T)|_F^2 = 4 (1 - cos |e_R|)``, about ``2 |e_R|^2``).
+W_EFFORT, W_LAND = 1e-5, 50.0
+#: Bounded final state (chosen): CoM at least 0.2 m behind its start, between
+#: 0.15 m and 0.6 m high, landing |w_B| <= 15 rad/s; flight clearance 0.12 m.
+X_BACK, Z_LAND, W_LAND_MAX, CLEARANCE = 0.2, (0.15, 0.6), 15.0, 0.12
+
+
 def _outputs(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams) -> np.ndarray:
-    """[cost, constraints...] of the TO at ``z``."""
-    _, X, _ = simulate_jump(z, setup, params)
+    """``[cost, constraints...]`` of the TO at ``z`` (float or AutoDiffXd)."""
+    P, _, Rs, W = rollout_generic(z, setup, params)
     _, feet, _ = setup.initial_state()
     F = setup.frame
-    R_T = X[-1, 6:15].reshape(3, 3, order="F")
-    e_R = log_so3(R_LAND.T @ R_T)
-    cost = 1e-5 * float(z @ z) + 100.0 * float(e_R @ e_R)
-    p0 = X[0, 0:3]
+    z_flat = np.asarray(z).reshape(-1)
+    dR = Rs[-1] - R_LAND
+    cost = W_EFFORT * (z_flat @ z_flat) + W_LAND * (dR * dR).sum()
     i1 = round(setup.t_four / setup.dt)
     i2 = round((setup.t_four + setup.t_hind) / setup.dt)
     hips = hips_body(PantherParams())
 
-    def reach(i: int, j: int) -> float:  # hip-to-foot distance at sample i
-        R = X[i, 6:15].reshape(3, 3, order="F")
-        return float(np.linalg.norm(X[i, 0:3] + R @ hips[j] - feet[j]))
+    def reach2(i: int, j: int):  # squared hip-to-foot distance at sample i
+        d = P[i] + Rs[i] @ hips[j] - feet[j]
+        return d @ d
 
-    reach_front = [reach(i1, j) for j in (0, 1)]
-    reach_hind = [reach(i2, j) for j in (2, 3)]
-    flight = X[i2::5, 0:3]
-    clearance = (flight - 0.0) @ F[2]  # distance to the slope plane through the origin
-    # Via pose: at the end of the hind stance the body x axis points straight up
-    # (pitch -pi/2, the Euler singularity the thesis' reference passes then).
-    x_axis_up = float(X[i2, 8])  # R[2, 0]: world z of the body x axis
-    g = [X[-1, 0] - p0[0], X[-1, 2], float(np.linalg.norm(X[-1, 15:18])),
-         *reach_front, *reach_hind, float(clearance.min()), x_axis_up]
+    g = [P[-1][0] - P[0][0], P[-1][2], W[-1] @ W[-1],
+         *(reach2(i1, j) for j in (0, 1)), *(reach2(i2, j) for j in (2, 3)),
+         Rs[i2][2, 0],  # world z of the body x axis (1: pointing straight up)
+         *(P[i] @ F[2] for i in range(i2 + 1, len(P)))]  # flight clearance
     return np.array([cost, *g])
+
+
+def _constraint_bounds(setup: TwistJumpSetup, n_flight: int) -> tuple[np.ndarray, np.ndarray]:
+    r2 = setup.leg_reach**2
+    lo = [-np.inf, Z_LAND[0], 0.0, 0.0, 0.0, 0.0, 0.0, math.cos(VIA_ANGLE)]
+    hi = [-X_BACK, Z_LAND[1], W_LAND_MAX**2, r2, r2, r2, r2, 1.0]
+    return (np.array(lo + [CLEARANCE] * n_flight), np.array(hi + [np.inf] * n_flight))
 
 
 @dataclass
 class TwistJumpPlan:
-    """The TO result: variables, solver report and the 1 ms reference."""
+    """The TO result: variables, solver report and the 1 ms reference.
+
+    ``max_violation`` is the largest constraint violation at ``z`` (m, N, ...,
+    in each constraint's units); ``solve_time`` the wall time (s) of the solve
+    (of the original solve when loaded from the cache)."""
 
     z: np.ndarray
     success: bool
@@ -179,77 +297,159 @@ class TwistJumpPlan:
     cost: float
     landing_orientation_error_rad: float
     reference: TrajectoryReference = field(repr=False)
+    status: str = ""
+    solve_time: float = float("nan")
+    iterations: int = -1
+    max_violation: float = float("nan")
+    from_cache: bool = False
 
 
-def optimize_twist_jump(setup: TwistJumpSetup | None = None,
-                        params: SrbParams | None = None) -> TwistJumpPlan:
-    """Solve the 24-variable TO with IPOPT (Drake); returns the plan."""
-    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
-    from pydrake.solvers import IpoptSolver, MathematicalProgram
+#: Bump when the TO formulation changes (invalidates cached results).
+TO_VERSION = 3
 
-    setup = setup or TwistJumpSetup()
-    params = params or SrbParams.panther()
-    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
-    def value_and_jac(zv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = zv.tobytes()
-        if key not in cache:
-            y = _outputs(zv, setup, params)
-            J = np.empty((y.size, zv.size))
-            for j in range(zv.size):
-                h = 1e-4 * max(1.0, abs(zv[j]))
-                zp = zv.copy()
-                zp[j] += h
-                J[:, j] = (_outputs(zp, setup, params) - y) / h
-            cache.clear()
-            cache[key] = (y, J)
-        return cache[key]
-
-    def wrap(rows: slice):
-        def f(z):
-            if z.dtype == object:
-                zv = ExtractValue(z).reshape(-1)
-                y, J = value_and_jac(zv)
-                return InitializeAutoDiff(y[rows], J[rows] @ ExtractGradient(z)).reshape(-1)
-            y = _outputs(np.asarray(z, float), setup, params)
-            return y[rows]
-        return f
-
-    prog = MathematicalProgram()
-    z = prog.NewContinuousVariables(24, "f")
-    fz_max, mu = setup.fz_max, setup.mu
-    lb = np.tile([-mu * fz_max, -mu * fz_max, 0.0], 8)
-    ub = np.tile([mu * fz_max, mu * fz_max, fz_max], 8)
-    lb[12:18] = ub[12:18] = 0.0  # phase 2: front feet in swing
-    prog.AddBoundingBoxConstraint(lb, ub, z)
-    for leg in range(8):  # friction pyramid (3.40) in the slope frame
-        fx, fy, fn = z[3 * leg], z[3 * leg + 1], z[3 * leg + 2]
-        for e in (fx - mu * fn, -fx - mu * fn, fy - mu * fn, -fy - mu * fn):
-            prog.AddLinearConstraint(e <= 0)
-    prog.AddCost(lambda v: wrap(slice(0, 1))(v)[0], z)
-    r = setup.leg_reach
-    prog.AddConstraint(wrap(slice(1, 10)),
-                       [-np.inf, 0.15, 0.0, 0.0, 0.0, 0.0, 0.0, 0.12, math.cos(0.2)],
-                       [-0.2, 0.6, 15.0, r, r, r, r, np.inf, 1.0], z)
+def _initial_guess(setup: TwistJumpSetup, params: SrbParams) -> np.ndarray:
+    """Heuristic start (slope frame): phase 1 each foot pushes with half the
+    weight along the normal; phase 2 each hind foot with the full weight."""
     w = params.mass * params.gravity
     z0 = np.zeros(24)
     z0[2:12:3] = w / 2
     z0[20:24:3] = w
-    from pydrake.solvers import SolverOptions
+    return z0
 
+
+def _bounds(setup: TwistJumpSetup) -> tuple[np.ndarray, np.ndarray]:
+    fz_max, mu = setup.fz_max, setup.mu
+    lb = np.tile([-mu * fz_max, -mu * fz_max, 0.0], 8)
+    ub = np.tile([mu * fz_max, mu * fz_max, fz_max], 8)
+    lb[12:18] = ub[12:18] = 0.0  # phase 2: front feet in swing
+    return lb, ub
+
+
+def _solve(setup: TwistJumpSetup, params: SrbParams, solver_name: str,
+           z0: np.ndarray, max_iter: int) -> tuple[np.ndarray, str, bool, float, int]:
+    """One solve with exact (AutoDiffXd) gradients; returns ``(z, status, ok, time, iters)``."""
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+    from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+    n_flight = round(setup.t_final / setup.dt) - round((setup.t_four + setup.t_hind) / setup.dt)
+    lo, hi = _constraint_bounds(setup, n_flight)
+    memo: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    n_eval = [0]
+
+    def value_and_jac(zv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = zv.tobytes()
+        if key not in memo:
+            n_eval[0] += 1
+            y = _outputs(InitializeAutoDiff(zv).reshape(-1), setup, params)
+            memo.clear()
+            memo[key] = (ExtractValue(y).reshape(-1), ExtractGradient(y))
+        return memo[key]
+
+    def part(rows: slice):
+        def f(zz):
+            if zz.dtype == object:
+                zv = ExtractValue(zz).reshape(-1)
+                y, J = value_and_jac(zv)
+                return InitializeAutoDiff(y[rows], J[rows] @ ExtractGradient(zz)).reshape(-1)
+            return value_and_jac(np.asarray(zz, float))[0][rows]
+        return f
+
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(24, "f")
+    lb, ub = _bounds(setup)
+    prog.AddBoundingBoxConstraint(lb, ub, z)
+    mu = setup.mu
+    for leg in range(8):  # friction pyramid (3.40) in the slope frame
+        fx, fy, fn = z[3 * leg], z[3 * leg + 1], z[3 * leg + 2]
+        for e in (fx - mu * fn, -fx - mu * fn, fy - mu * fn, -fy - mu * fn):
+            prog.AddLinearConstraint(e <= 0)
+    cost_fn = part(slice(0, 1))
+    prog.AddCost(lambda v: cost_fn(v)[0], z)
+    prog.AddConstraint(part(slice(1, 1 + lo.size)), lo, hi, z)
     opts = SolverOptions()
-    opts.SetOption(IpoptSolver.id(), "max_iter", 200)
-    opts.SetOption(IpoptSolver.id(), "tol", 1e-6)
-    result = IpoptSolver().Solve(prog, z0, opts)
-    status = result.get_solution_result()
-    zs = result.GetSolution(z)
+    if solver_name == "snopt":
+        solver = SnoptSolver()
+        opts.SetOption(solver.id(), "Major iterations limit", max_iter)
+        opts.SetOption(solver.id(), "Major optimality tolerance", 1e-7)
+        opts.SetOption(solver.id(), "Major feasibility tolerance", 1e-8)
+    elif solver_name == "ipopt":
+        solver = IpoptSolver()
+        opts.SetOption(solver.id(), "max_iter", max_iter)
+        opts.SetOption(solver.id(), "tol", 1e-8)
+        opts.SetOption(solver.id(), "print_level", 0)
+    else:
+        raise ValueError(f"unknown TO solver {solver_name!r}; choose snopt or ipopt")
+    if not solver.available():
+        raise RuntimeError(f"{solver_name} is not available in this Drake build")
+    t0 = time.perf_counter()
+    result = solver.Solve(prog, np.clip(z0, lb, ub), opts)
+    elapsed = time.perf_counter() - t0
+    status = str(result.get_solution_result()).split(".")[-1]
+    return (result.GetSolution(z), status, bool(result.is_success()), elapsed, n_eval[0])
+
+
+def _violation(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams) -> float:
+    y = _outputs(z, setup, params)[1:]
+    lo, hi = _constraint_bounds(setup, y.size - 8)
+    lb, ub = _bounds(setup)
+    v = [np.maximum(lo - y, 0.0).max(), np.maximum(y - hi, 0.0).max(),
+         np.maximum(lb - z, 0.0).max(), np.maximum(z - ub, 0.0).max()]
+    zz = z.reshape(8, 3)
+    v.append(max(0.0, float((np.abs(zz[:, :2]) - setup.mu * zz[:, 2:3]).max())))
+    return float(max(v))
+
+
+def _cache_path(setup: TwistJumpSetup, params: SrbParams, solver_name: str, max_iter: int,
+                cache_dir: str | Path | None) -> Path:
+    root = Path(cache_dir if cache_dir is not None else os.environ.get(
+        "PANTHER_CACHE_DIR", Path.home() / ".cache" / "panther_drake"))
+    key = json.dumps({"v": TO_VERSION, "setup": asdict(setup), "solver": solver_name,
+                      "max_iter": int(max_iter),
+                      "mass": params.mass, "inertia": np.round(params.inertia_B, 12).tolist(),
+                      "g": params.gravity}, sort_keys=True)
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    return root / f"twist_jump_to_{digest}.npz"
+
+
+def optimize_twist_jump(setup: TwistJumpSetup | None = None, params: SrbParams | None = None,
+                        solver: str = "snopt", max_iter: int = 500,
+                        cache_dir: str | Path | None = None,
+                        use_cache: bool = True) -> TwistJumpPlan:
+    """Solve the 24-variable TO (Drake ``MathematicalProgram``, exact gradients).
+
+    ``solver`` is ``"snopt"`` (default, measured faster) or ``"ipopt"``.  The
+    result is cached in ``cache_dir`` (default ``$PANTHER_CACHE_DIR`` or
+    ``~/.cache/panther_drake``) under a key of the setup, the inertial
+    parameters, the solver, ``max_iter`` and :data:`TO_VERSION`;
+    ``use_cache=False`` forces a solve (and refreshes the file).
+    """
+    setup = setup or TwistJumpSetup()
+    params = params or SrbParams.panther()
+    path = _cache_path(setup, params, solver, max_iter, cache_dir)
+    if use_cache and path.exists():
+        d = np.load(path, allow_pickle=False)
+        zs, status, ok = d["z"], str(d["status"]), bool(d["success"])
+        elapsed, iters, cached = float(d["solve_time"]), int(d["iterations"]), True
+    else:
+        zs, status, ok, elapsed, iters = _solve(setup, params, solver,
+                                                _initial_guess(setup, params), max_iter)
+        cached = False
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.savez(path, z=zs, status=status, success=ok, solve_time=elapsed,
+                     iterations=iters)
+        except OSError:  # a read-only cache is not an error; the result is still returned
+            pass
     y = _outputs(zs, setup, params)
     T, X, U = simulate_jump(zs, setup, params, dt=1e-3)
     R_T = X[-1, 6:15].reshape(3, 3, order="F")
-    return TwistJumpPlan(z=zs, success=bool(result.is_success()), solver=f"ipopt ({status})",
-                         cost=float(y[0]), reference=TrajectoryReference(T, X, U),
-                         landing_orientation_error_rad=float(np.linalg.norm(
-                             log_so3(R_LAND.T @ R_T))))
+    return TwistJumpPlan(
+        z=zs, success=ok, solver=f"{solver} ({status})", cost=float(y[0]),
+        reference=TrajectoryReference(T, X, U),
+        landing_orientation_error_rad=float(np.linalg.norm(log_so3(R_LAND.T @ R_T))),
+        status=status, solve_time=elapsed, iterations=iters,
+        max_violation=_violation(zs, setup, params), from_cache=cached)
 
 
 class TrajectoryReference:

@@ -1,13 +1,16 @@
 """Study ``twist-jump`` (Fig. 3.5): a backflip with a twist off a slope.
 
 The reference and feed-forward forces come from the offline TO of
-:mod:`panther_drake.reference.twist_jump` (slope 45 deg).  Tracked on the SRB
-model (3.8) at 1 ms by RF-MPC and EA-MPC (Table B.1, Acro. Mnvr.: N 7,
-T_pred 0.01 s, gamma 0.9, f_MPC 100 Hz) and played open loop; then the slope
-is changed to 53.6 deg -- the initial pose (parallel to the slope) and the
-feet are perturbed, the reference is not -- for RF-MPC and open loop.
-Reported: the peak deviations ``|e_p|`` and ``|e_R|`` of (3.44) and the
-distance to the Euler singularity ``kappa^-1`` (3.4) along the reference.
+:mod:`panther_drake.reference.twist_jump` (slope 45 deg; 24 force variables,
+exact AutoDiffXd gradients, SNOPT by default; the result is cached on disk,
+so only the first run pays the solve).  Tracked on the SRB model (3.8) at 1 ms
+by RF-MPC and EA-MPC (Table B.1, Acro. Mnvr.: N 7, T_pred 0.01 s, gamma 0.9,
+f_MPC 100 Hz) and played open loop; then the slope is changed to 53.6 deg --
+the initial pose (parallel to the slope), CoM and feet are perturbed, the
+reference is not -- for RF-MPC and open loop (Section 3.3.3).
+Reported: the peak deviations ``|e_p|`` and ``|e_R|`` of (3.44) per case, the
+distance to the Euler singularity ``kappa^-1`` (3.4) along the reference, and
+the TO's status, time and constraint violation.
 """
 
 from __future__ import annotations
@@ -29,7 +32,11 @@ from panther_drake.reference.twist_jump import (
 from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, run_srb
 from panther_drake.studies.common import pyplot, save_figure
 
-__all__ = ["OpenLoop", "plan", "plot", "run"]
+__all__ = ["DIVERGED_E_P", "DIVERGED_E_R", "OpenLoop", "plan", "plot", "run"]
+
+#: A run "diverged" (chosen thresholds) if its peak |e_R| or |e_p| of (3.44)
+#: exceeds these (rad, m): far beyond what a tracking controller leaves.
+DIVERGED_E_R, DIVERGED_E_P = 0.5, 0.1
 
 
 class OpenLoop:
@@ -47,16 +54,18 @@ class OpenLoop:
                            status="open loop", solver="none")
 
 
-@lru_cache(maxsize=2)
-def plan(slope_deg: float = 45.0) -> TwistJumpPlan:
-    """The TO result for a slope (cached in-process)."""
-    return optimize_twist_jump(TwistJumpSetup(slope_deg=slope_deg))
+@lru_cache(maxsize=4)
+def plan(slope_deg: float = 45.0, solver: str = "snopt") -> TwistJumpPlan:
+    """The TO result for a slope (cached in-process and on disk, see
+    :func:`~panther_drake.reference.twist_jump.optimize_twist_jump`)."""
+    return optimize_twist_jump(TwistJumpSetup(slope_deg=slope_deg), solver=solver)
 
 
 def _track(controller_name: str, jump: TwistJumpPlan, setup: TwistJumpSetup) -> SrbLog:
     prm = SrbParams.panther()
     cfg = table_b1("acro", mu=setup.mu, fz_max=setup.fz_max)  # Table B.1, Acro. Mnvr.
     ctrl = {"rf_mpc": lambda: RfMpc(cfg, prm), "ea_mpc": lambda: EaMpc(cfg, prm),
+            "ea_mpc_frozen_T": lambda: EaMpc(cfg, prm, rate_jacobian=False),
             "open_loop": lambda: OpenLoop(cfg)}[controller_name]()
     x0, feet, _ = setup.initial_state()
     return run_srb(ctrl, jump.reference, setup.schedule(), x0, feet, prm,
@@ -69,11 +78,16 @@ def _deviations(log: SrbLog) -> tuple[np.ndarray, np.ndarray]:
             np.linalg.norm(log.orientation_error(), axis=1))
 
 
-def run(fast: bool = False) -> tuple[dict, dict]:
-    jump = plan(45.0)
+def run(fast: bool = False, solver: str = "snopt") -> tuple[dict, dict]:
+    """Run the six cases (``fast`` is accepted for the CLI; the study is the same).
+
+    Returns ``(metrics, data)``; the TO is solved once and then read from the
+    on-disk cache."""
+    jump = plan(45.0, solver)
     base = TwistJumpSetup(slope_deg=45.0)  # Section 3.3.3
     perturbed = TwistJumpSetup(slope_deg=53.6)  # Section 3.3.3
     cases = {"rf_mpc_45": ("rf_mpc", base), "ea_mpc_45": ("ea_mpc", base),
+             "ea_mpc_frozen_T_45": ("ea_mpc_frozen_T", base),
              "open_loop_45": ("open_loop", base), "rf_mpc_53.6": ("rf_mpc", perturbed),
              "open_loop_53.6": ("open_loop", perturbed)}
     logs = {k: _track(c, jump, s) for k, (c, s) in cases.items()}
@@ -81,7 +95,10 @@ def run(fast: bool = False) -> tuple[dict, dict]:
     kinv = np.array([kappa_inv(euler_zyx_from_rotation(x[6:15].reshape(3, 3, order="F")))
                      for x in ref.X])
     m = {"study": "twist-jump", "figure": "3.5", "fast": fast,
-         "to_success": jump.success, "to_solver": jump.solver, "to_cost": jump.cost,
+         "to_success": jump.success, "to_solver": jump.solver, "to_status": jump.status,
+         "to_cost": jump.cost, "to_solve_time_s": jump.solve_time,
+         "to_function_evaluations": jump.iterations, "to_max_violation": jump.max_violation,
+         "to_from_cache": jump.from_cache,
          "to_forces_slope_frame_N": jump.z.reshape(2, 4, 3),
          "to_landing_orientation_error_rad": jump.landing_orientation_error_rad,
          "reference_min_kappa_inv": float(kinv.min()),
@@ -90,35 +107,44 @@ def run(fast: bool = False) -> tuple[dict, dict]:
         e_p, e_R = _deviations(log)
         m[k] = {"peak_e_p_m": float(e_p.max()), "peak_e_R_rad": float(e_R.max()),
                 "final_e_p_m": float(e_p[-1]), "final_e_R_rad": float(e_R[-1]),
-                "mpc_success_rate": float(log.success.mean())}
-    return m, {"logs": logs, "kappa_inv": kinv, "t_ref": ref.t}
+                "mpc_success_rate": float(log.success.mean()),
+                "diverged": bool(e_R.max() > DIVERGED_E_R or e_p.max() > DIVERGED_E_P)}
+    to = {"solver": jump.solver, "time": jump.solve_time, "violation": jump.max_violation}
+    return m, {"logs": logs, "kappa_inv": kinv, "t_ref": ref.t, "to": to}
 
 
 def plot(data: dict, path: str | Path) -> Path:
-    """Fig. 3.5 (c)-(e): |e_R|, |e_p| and kappa^-1 with the contact phases shaded."""
+    """Fig. 3.5 (c)-(e): |e_R|, |e_p| and kappa^-1 with the contact phases shaded;
+    the peaks of (3.44) per case are in the legend, the TO report in the title."""
     plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.5), sharex=True)
     styles = {"open_loop_45": ("k", "open loop (45 deg)"), "rf_mpc_45": ("b", "RF-MPC (45 deg)"),
               "ea_mpc_45": ("m", "EA-MPC (45 deg)"),
+              "ea_mpc_frozen_T_45": ("tab:orange", "EA-MPC, T frozen (45 deg)"),
               "rf_mpc_53.6": ("c--", "RF-MPC (53.6 deg)"),
               "open_loop_53.6": ("0.5", "open loop (53.6 deg)")}
     for k, log in data["logs"].items():
         e_p, e_R = _deviations(log)
         style, label = styles[k]
         fmt = {"color": style} if not style.endswith("--") else {"color": style[0], "ls": "--"}
-        axes[0].plot(log.t, e_R, label=label, **fmt)
-        axes[1].plot(log.t, e_p, label=label, **fmt)
-    axes[2].semilogy(data["t_ref"], np.maximum(data["kappa_inv"], 1e-4), "r")
+        axes[0].plot(log.t, e_R, label=f"{label}: peak {e_R.max():.3f} rad", **fmt)
+        axes[1].plot(log.t, e_p, label=f"{label}: peak {e_p.max():.3f} m", **fmt)
+    kinv = np.asarray(data["kappa_inv"])
+    axes[2].semilogy(data["t_ref"], np.maximum(kinv, 1e-4), "r",
+                     label=f"reference, min {kinv.min():.3f}")
     axes[2].axhline(0.1, color="r", ls=":", lw=0.8)
     for a in axes:
         a.axvspan(0.0, 0.1, color="0.6", alpha=0.4)
         a.axvspan(0.1, 0.2, color="0.85", alpha=0.4)
         a.grid(True, alpha=0.3)
+        a.legend(fontsize=7)
     axes[0].set_ylabel(r"$|e_R|$ (rad)")
-    axes[0].legend(fontsize=7)
     axes[1].set_ylabel(r"$|e_p|$ (m)")
-    axes[2].set_ylabel(r"$\kappa^{-1}(T_\Theta)$ of the reference")
+    axes[2].set_ylabel(r"$\kappa^{-1}(T_\Theta)$")
     axes[2].set_xlabel("time (s)")
-    axes[0].set_title("Twisting jump off a slope (Fig. 3.5)")
+    to = data.get("to", {})
+    axes[0].set_title("Twisting jump off a slope (Fig. 3.5)\n"
+                      f"TO: {to.get('solver', '?')}, {to.get('time', float('nan')):.0f} s, "
+                      f"max violation {to.get('violation', float('nan')):.1e}", fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path)

@@ -1,0 +1,62 @@
+"""Twisting-jump TO (Section 3.3.5): the AutoDiff model, its gradients, the cache."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
+
+from panther_drake.dynamics.srb import SrbParams
+from panther_drake.reference.twist_jump import (
+    TwistJumpSetup,
+    _initial_guess,
+    _outputs,
+    optimize_twist_jump,
+    rollout_generic,
+    simulate_jump,
+)
+
+SETUP = TwistJumpSetup()
+PARAMS = SrbParams.panther()
+
+
+def _z() -> np.ndarray:
+    z = _initial_guess(SETUP, PARAMS)
+    z[0:12:3] += 5.0  # some along-slope push so the body rotates
+    z[18:24:3] += [8.0, -3.0]
+    return z
+
+
+def test_generic_rollout_matches_the_rkmk4_simulation():
+    z = _z()
+    P, _, R, W = rollout_generic(z, SETUP, PARAMS)
+    _, X, _ = simulate_jump(z, SETUP, PARAMS, dt=1e-3)
+    idx = np.arange(0, X.shape[0], 10)
+    np.testing.assert_allclose(P, X[idx, 0:3], atol=1e-9)
+    np.testing.assert_allclose(R, X[idx, 6:15].reshape(-1, 3, 3, order="F"), atol=1e-4)
+    np.testing.assert_allclose(W, X[idx, 15:18], atol=1e-3)
+    assert np.abs(np.einsum("kji,kjl->kil", R, R) - np.eye(3)).max() < 1e-5
+
+
+def test_autodiff_gradient_matches_central_differences():
+    z = _z()
+    J = ExtractGradient(_outputs(InitializeAutoDiff(z).reshape(-1), SETUP, PARAMS))
+    h = 1e-5
+    for j in (2, 3, 19, 22):  # normal/along-slope forces of both phases
+        e = np.zeros(24)
+        e[j] = h
+        fd = (_outputs(z + e, SETUP, PARAMS) - _outputs(z - e, SETUP, PARAMS)) / (2 * h)
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-5, atol=1e-8)
+
+
+def test_cache_round_trip_and_bad_solver(tmp_path):
+    a = optimize_twist_jump(SETUP, PARAMS, solver="ipopt", max_iter=2, cache_dir=tmp_path)
+    assert not a.from_cache and len(list(tmp_path.glob("twist_jump_to_*.npz"))) == 1
+    b = optimize_twist_jump(SETUP, PARAMS, solver="ipopt", max_iter=2, cache_dir=tmp_path)
+    assert b.from_cache and b.status == a.status
+    np.testing.assert_array_equal(a.z, b.z)
+    c = optimize_twist_jump(TwistJumpSetup(slope_deg=50.0), PARAMS, solver="ipopt",
+                            max_iter=2, cache_dir=tmp_path)
+    assert not c.from_cache  # another key
+    with pytest.raises(ValueError, match="solver"):
+        optimize_twist_jump(SETUP, PARAMS, solver="fmincon", cache_dir=tmp_path)

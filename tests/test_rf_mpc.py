@@ -486,3 +486,118 @@ def test_optimized_step_matches_loop_reference(scheme):
         assert sol.success
         np.testing.assert_allclose(sol.u_plan, _reference_step(cfg, x, u_op, ref), rtol=0,
                                    atol=1e-9)
+
+
+# --------------------------------------------------------------------------
+# Fast paths against the literal equations (speed work, issue 3)
+# --------------------------------------------------------------------------
+def _random_op_points(rng, K):
+    """K random operating points with different footholds."""
+    p = rng.normal(0, 0.05, (K, 3)) + np.array([0.0, 0.0, 0.2])
+    R = np.array([exp_so3(rng.normal(0, 0.6, 3)) for _ in range(K)])
+    w = rng.normal(0, 2.0, (K, 3))
+    u = np.tile([0.0, 0.0, WEIGHT / 4], (K, 4)) + rng.normal(0, 5.0, (K, 12))
+    feet = FEET + rng.normal(0, 0.05, (K, 4, 3))
+    return p, R, w, u, feet
+
+
+def test_ltv_closed_form_equals_kronecker_form():
+    """Scheme 1 (R_next != R_op): the closed-form rotation rows of linearize_srb are
+    the literal Kronecker products (3.18)-(3.25) of _xi_rows_kron."""
+    rng = np.random.default_rng(7)
+    p, R, w, u, feet = _random_op_points(rng, 5)
+    R_next = np.array([Rk @ exp_so3(rng.normal(0, 0.3, 3)) for Rk in R])
+    for k in range(5):
+        A, _B, d = linearize_srb(p[k], R[k], w[k], u[k], feet[k], PARAMS, 0.02,
+                                 R_next=R_next[k])
+        A_xixi, A_xiw, d_xi = rf_mpc._xi_rows_kron(R[k], w[k], 0.02, R_next[k])
+        np.testing.assert_allclose(A[6:9, 6:9], A_xixi, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(A[6:9, 9:12], A_xiw, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(d[6:9], d_xi, rtol=0, atol=1e-14)
+
+
+def test_batched_linearization_equals_per_step_calls():
+    """A batch of operating points (the LTV horizon) gives what K separate calls give,
+    and the scheme-2 horizon fast path gives what linearize_srb gives per foothold."""
+    rng = np.random.default_rng(8)
+    K, dt = 6, 0.05
+    p, R, w, u, feet = _random_op_points(rng, K)
+    R_next = np.array([Rk @ exp_so3(rng.normal(0, 0.1, 3)) for Rk in R])
+    Ab, Bb, db = linearize_srb(p, R, w, u, feet, PARAMS, dt, R_next=R_next)
+    for k in range(K):
+        A, B, d = linearize_srb(p[k], R[k], w[k], u[k], feet[k], PARAMS, dt, R_next=R_next[k])
+        for batched, single in ((Ab[k], A), (Bb[k], B), (db[k], d)):
+            np.testing.assert_allclose(batched, single, rtol=1e-14, atol=1e-12)
+    Af, Bf, df = rf_mpc.linearize_srb_horizon_lti(p[0], R[0], w[0], u[0], feet, PARAMS, dt)
+    for k in range(K):
+        A, B, d = linearize_srb(p[0], R[0], w[0], u[0], feet[k], PARAMS, dt)
+        for fast, single in ((Af[k], A), (Bf[k], B), (df[k], d)):
+            np.testing.assert_allclose(fast, single, rtol=1e-14, atol=1e-12)
+    with pytest.raises(ValueError, match="batch sizes"):
+        linearize_srb(p[:2], R[:3], w[0], u[0], feet[0], PARAMS, dt)
+    with pytest.raises(ValueError, match="p_feet"):
+        linearize_srb(p[0], R[0], w[0], u[0], feet[0, :3], PARAMS, dt)
+
+
+def _roundoff_sensitivity(cfg, x18, u_op, ref, trials=4):
+    """How far the reference forces move (N) when the condensed H and f are perturbed
+    by one unit in the last place: the round-off floor of the problem."""
+    mpc = RfMpc(cfg, PARAMS)
+    h, _, _ = mpc.build(x18, u_op, ref)
+    from panther_drake.control.mpc_qp import condense
+
+    qp = condense(h).qp
+    solver = make_qp_solver("daqp")
+    z0 = solver.solve(qp).z
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(trials):
+        S = rng.choice([-1.0, 1.0], qp.H.shape)
+        S = np.triu(S) + np.triu(S, 1).T
+        H = qp.H * (1.0 + 2.2e-16 * S)
+        f = qp.f * (1.0 + 2.2e-16 * rng.choice([-1.0, 1.0], qp.f.shape))
+        z = solver.solve(QpProblem(H, f, qp.A, qp.lb, qp.ub)).z
+        worst = max(worst, float(np.abs(z - z0).max()))
+    return worst
+
+
+@pytest.mark.parametrize("horizon", [6, 10])
+@pytest.mark.parametrize("scheme", ["operating_point", "reference"])
+def test_fast_step_matches_loop_reference_on_recorded_trot(scheme, horizon):
+    """On problems recorded from a real trot rollout (the `panther bench mpc`
+    workload), the step gives the forces of the loop-based reference implementation
+    of the same equations to 1e-9 N -- or, where the QP is so ill-conditioned that a
+    one-ulp change of H moves the forces more than that (N = 10: cond(H) ~ 1e8), to
+    within 10x of that measured round-off floor."""
+    from panther_drake.benchmarks.mpc import record_trot_problems
+
+    problems = record_trot_problems(horizon, steps=60)
+    cfg = table_b1("trot", horizon=horizon, scheme=scheme)
+    mpc = RfMpc(cfg, PARAMS)
+    worst = 0.0
+    for x18, u_op, ref in problems[::3]:
+        sol = mpc.solve(x18, u_op, ref)
+        assert sol.success
+        err = float(np.abs(sol.u_plan - _reference_step(cfg, x18, u_op, ref)).max())
+        tol = max(1e-9, 10.0 * _roundoff_sensitivity(cfg, x18, u_op, ref)) if err > 1e-9 \
+            else 1e-9
+        assert err <= tol, (err, tol)
+        worst = max(worst, err)
+    if horizon == 6:
+        assert worst <= 1e-9, worst
+
+
+def test_log_rows_match_log_so3():
+    """The hot-path logarithm (3.36) equals log_so3, for repeated and distinct
+    rotations, tiny angles and angles near pi."""
+    rng = np.random.default_rng(9)
+    xis = [rng.normal(0, 0.5, 3), np.array([1e-6, -2e-6, 3e-7]), np.array([0.0, 0.0, 3.14]),
+           np.array([0.0, np.pi, 0.0])]
+    Ms = np.array([exp_so3(xi) for xi in xis + xis[:1]])
+    out = np.empty((len(Ms), 3))
+    rf_mpc._log_so3_rows(Ms, out, -1.0)
+    np.testing.assert_allclose(out, [-log_so3(M) for M in Ms], rtol=0, atol=1e-15)
+    same = np.repeat(Ms[:1], 4, axis=0)
+    out = np.empty((4, 3))
+    rf_mpc._log_so3_rows(same, out)
+    np.testing.assert_allclose(out, np.tile(log_so3(Ms[0]), (4, 1)), rtol=0, atol=1e-15)

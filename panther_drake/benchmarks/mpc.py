@@ -6,8 +6,12 @@ N = 6 and N = 10, and each recorded step is then re-solved by every QP back
 end; the median and 95th percentile of the wall time of
 :meth:`~panther_drake.control.rf_mpc.RfMpc.solve` are reported, with the
 largest force difference to the default back end (daqp) as a sanity check.
-Wall time is inflated on a loaded machine; the thread CPU time
-(``time.thread_time``) is reported beside it.
+Wall time is inflated on a loaded machine; the process CPU time
+(``time.process_time``, one thread with ``OMP_NUM_THREADS=1``) is reported
+beside it.  For the default back end a second pass times the three stages of
+the step separately (CPU medians): linearize + assemble
+(:meth:`RfMpc._build`), condense (:func:`~panther_drake.control.mpc_qp.condense`)
+and the QP solve; the rest (forces and predicted states) is the remainder.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import time
 import numpy as np
 
 from panther_drake.control.gait import GaitSchedule
+from panther_drake.control.mpc_qp import condense
 from panther_drake.control.qp import QP_SOLVERS
 from panther_drake.control.rf_mpc import RfMpc, table_b1
 from panther_drake.dynamics.srb import SrbParams
@@ -71,10 +76,10 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
             for _ in range(runs):
                 prev = None
                 for x, u_op, ref in problems:
-                    c0, t0 = time.thread_time(), time.perf_counter()
+                    c0, t0 = time.process_time(), time.perf_counter()
                     sol = mpc.solve(x, u_op, ref, prev)
                     times.append(time.perf_counter() - t0)
-                    cpu.append(time.thread_time() - c0)
+                    cpu.append(time.process_time() - c0)
                     qp_times.append(sol.qp_time)
                     fails += not sol.success
                     us.append(sol.u)
@@ -93,4 +98,29 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
         for solver in QP_SOLVERS:
             results[f"N{N}_{solver}"]["max_force_diff_to_daqp_N"] = float(
                 np.abs(plans[solver] - plans["daqp"]).max())
+        results[f"N{N}_daqp"]["stages_cpu_median_ms"] = _stage_times(N, problems, runs)
     return results
+
+
+def _stage_times(N: int, problems: list, runs: int) -> dict:
+    """CPU medians (ms) of the stages of the default step, in their usual order."""
+    mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.panther())
+    stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "total": []}
+    clock = time.process_time
+    for _ in range(runs):
+        for x, u_op, ref in problems:
+            c0 = clock()
+            h, _ = mpc._build(x, u_op, ref)
+            c1 = clock()
+            cq = condense(h, mpc._qp_cache)
+            c2 = clock()
+            mpc.qp_solver.solve(cq.qp)
+            c3 = clock()
+            mpc.solve(x, u_op, ref)  # the whole step once more, for the remainder
+            stages["build"].append(c1 - c0)
+            stages["condense"].append(c2 - c1)
+            stages["qp"].append(c3 - c2)
+            stages["total"].append(clock() - c3)
+    med = {k: float(np.median(v) * 1e3) for k, v in stages.items()}
+    med["rest"] = med["total"] - med["build"] - med["condense"] - med["qp"]
+    return med

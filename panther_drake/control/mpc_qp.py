@@ -29,13 +29,14 @@ flight has no variables at all and is still well posed (the empty QP).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from panther_drake.control.qp import QpProblem
 
-__all__ = ["CondensedQp", "HorizonProblem", "condense"]
+__all__ = ["CondensedQp", "HorizonProblem", "condense", "identity_error_maps"]
 
 NX = 12
 NU = 12
@@ -80,8 +81,11 @@ class HorizonProblem:
 class CondensedQp:
     """The dense QP and the maps back to forces and states.
 
-    ``du_full = du_fixed + scatter(z)`` (N*12), ``X = s + G z`` with ``X``
-    (N, 12) the predicted ``x_1..x_N``.
+    ``du_full = du_fixed + scatter(z)`` (N, 12), ``X = s + G z`` with ``X``
+    (N, 12) the predicted ``x_1..x_N``.  ``s`` (N, 12) and ``G`` (N, 12, nz)
+    are views of the prediction array ``Mt`` (N+1, 1+nz, 12) with
+    ``Mt[k] = [s_k | G_k]^T`` for ``x_k`` (k = 0..N; ``s_0 = x_0``,
+    ``G_0 = 0``).
     """
 
     qp: QpProblem
@@ -89,123 +93,198 @@ class CondensedQp:
     du_fixed: np.ndarray
     s: np.ndarray
     G: np.ndarray
+    Mt: np.ndarray | None = None
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """Force variations ``du`` (N, 12) from the QP solution ``z``."""
         du = self.du_fixed.copy()
-        du[self.mask] = z
+        du.reshape(-1)[self.mask] = z
         return du.reshape(-1, NU)
 
     def states(self, z: np.ndarray) -> np.ndarray:
         """Predicted states ``x_1..x_N`` (N, 12) from ``z``."""
         return self.s + self.G @ z
 
+    def trajectory(self, z: np.ndarray) -> np.ndarray:
+        """Predicted states ``x_0..x_N`` (N+1, 12) from ``z`` (needs ``Mt``)."""
+        z1 = np.empty(z.shape[0] + 1)
+        z1[0] = 1.0
+        z1[1:] = z
+        return z1 @ self.Mt
+
 
 @dataclass
 class _Structure:
-    """What the condensed QP's shape depends on: the contact schedule, the
-    contact frames and ``mu`` (a periodic gait revisits the same few).
+    """Everything of the condensed QP that depends only on the contact schedule,
+    the contact frames, ``mu``, the force bounds and the weights (a periodic
+    gait revisits the same few), so that :func:`condense` only does arithmetic.
+
+    The QP variables ``z`` are the stance forces, step-major: step ``k`` owns
+    ``z[cols[k]:cols[k+1]]``.
 
     Attributes:
-        mask: (N * 12,) stance force entries (read-only); nz: their count.
-        ks, legs: the stance leg-steps, step-major.
-        rows: (nb, 5, 3) constraint rows (3.40) per stance leg-step: the pyramid
-            faces ``+-t_j - mu n`` and the normal ``n``; None without constraints.
-        A_in: (5 nb, 3 nb) block-diagonal constraint matrix of the QP.
-        lb0: (nb, 5) lower-bound template (``-inf`` on the pyramid faces).
+        mask: (N * 12,) stance force entries (read-only); idx: their indices;
+            nz: their count.
+        cols: N + 1 first variables of each step (a list).
+        neg_swing: (N, 12) -1 on swing force entries, 0 on stance ones.
+        src, dst: indices into ``[B.ravel(), c.ravel(), x_0]`` and into the
+            flattened (N+1, 1+nz, 12) array ``Mt`` of the (transposed) blocks
+            ``[x_0 | 0]`` and ``[c_k | B_k restricted to the stance forces of
+            step k]`` of the prediction recursion (see :func:`condense`);
+            every other entry is 0.
+        A_in: (5 nb, nz) block-diagonal constraint matrix of the QP (3.40).
+        offset_map: (5 nb, N * 12) ``row . u_lin`` of every constraint row.
+        lb0, ub0: (5 nb,) bounds on ``row . u`` (``-inf`` on the pyramid
+            faces, ``fz_min``/``fz_max`` on the normal rows).
+        W, Ru: the weight arrays (kept so that their ``id`` in the cache key
+            stays unique); w_sqrt2: (N * 12,) ``sqrt(2 W)``; ru2: (nz,) ``2 Ru``
+            on the stance forces.
     """
 
     mask: np.ndarray
+    idx: np.ndarray
     nz: int
-    ks: np.ndarray
-    legs: np.ndarray
-    rows: np.ndarray | None
+    cols: list
+    neg_swing: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
     A_in: np.ndarray
+    offset_map: np.ndarray
     lb0: np.ndarray
+    ub0: np.ndarray
+    W: np.ndarray
+    Ru: np.ndarray
+    w_sqrt2: np.ndarray
+    ru2: np.ndarray
 
 
 def _structure(h: HorizonProblem) -> _Structure:
-    mask = np.repeat(h.contact.astype(bool), 3, axis=1).reshape(-1)
-    mask.setflags(write=False)
-    nz = int(np.count_nonzero(mask))
-    ks, legs = np.nonzero(h.contact)
-    if h.mu is None or nz == 0:
-        return _Structure(mask, nz, ks, legs, None, np.zeros((0, nz)), np.zeros((0, 5)))
+    N = h.contact.shape[0]
+    contact = h.contact.astype(bool)
+    stance = np.repeat(contact, 3, axis=1)  # (N, 12)
+    mask = stance.reshape(-1)
+    idx = np.flatnonzero(mask)
+    nz = int(idx.size)
+    cols = [0, *np.cumsum(3 * contact.sum(axis=1)).tolist()]
+    neg_swing = np.where(stance, 0.0, -1.0)
+    # Source [B.ravel(), c.ravel(), x_0]: block 0 of the layout is [x_0 | 0]^T,
+    # block k + 1 is [c_k | B_k[:, stance forces of step k] in their columns]^T.
+    off_c, off_x0 = N * NX * NU, N * NX * NU + N * NX
+    rows = np.arange(NX)
+    gather = np.full((N + 1, 1 + nz, NX), -1, dtype=np.intp)
+    gather[0, 0, :] = off_x0 + rows
+    gather[1:, 0, :] = off_c + np.arange(N)[:, None] * NX + rows
+    for k in range(N):
+        j = np.arange(cols[k], cols[k + 1])
+        gather[k + 1, 1 + j, :] = k * NX * NU + rows[None, :] * NU + (idx[j] - NU * k)[:, None]
+    gather = gather.reshape(-1)
+    dst = np.flatnonzero(gather >= 0)
+    src = gather[dst]
+    w_sqrt2 = np.sqrt(2.0 * h.W).reshape(-1)
+    ru2 = 2.0 * h.Ru.reshape(-1)[idx]
+    for arr in (mask, idx, neg_swing, src, dst, w_sqrt2, ru2):
+        arr.setflags(write=False)
+    ks, legs = np.nonzero(contact)
     nb = ks.size
+    common = (mask, idx, nz, cols, neg_swing, src, dst)
+    weights = (h.W, h.Ru, w_sqrt2, ru2)
+    if h.mu is None or nz == 0:
+        empty = np.zeros(0)
+        return _Structure(*common, np.zeros((0, nz)), np.zeros((0, N * NU)), empty, empty,
+                          *weights)
     mu = float(h.mu)
     F = h.frames[ks, legs]  # (nb, 3, 3), rows t1, t2, n
     t1, t2, nrm = F[:, 0], F[:, 1], F[:, 2]
-    rows = np.stack([t1 - mu * nrm, -t1 - mu * nrm, t2 - mu * nrm, -t2 - mu * nrm, nrm],
-                    axis=1)  # (nb, 5, 3)
+    rows5 = np.stack([t1 - mu * nrm, -t1 - mu * nrm, t2 - mu * nrm, -t2 - mu * nrm, nrm],
+                     axis=1)  # (nb, 5, 3)
     A_in = np.zeros((nb, 5, nb, 3))
-    A_in[np.arange(nb), :, np.arange(nb), :] = rows
+    A_in[np.arange(nb), :, np.arange(nb), :] = rows5
     A_in = A_in.reshape(nb * 5, nz)
+    offset_map = np.zeros((nb, 5, N, 4, 3))
+    offset_map[np.arange(nb), :, ks, legs, :] = rows5
+    offset_map = offset_map.reshape(nb * 5, N * NU)
     lb0 = np.full((nb, 5), -np.inf)
-    return _Structure(mask, nz, ks, legs, rows, A_in, lb0)
+    ub0 = np.zeros((nb, 5))
+    lb0[:, 4] = h.fz_min[ks, legs]
+    ub0[:, 4] = h.fz_max[ks, legs]
+    for arr in (offset_map, lb0, ub0):  # A_in stays writable: daqp wants a writable buffer
+        arr.setflags(write=False)
+    return _Structure(*common, A_in, offset_map, lb0.reshape(-1), ub0.reshape(-1), *weights)
 
 
 #: Bound on the number of structures a cache keeps.
 _CACHE_SIZE = 64
 
 
+@functools.lru_cache(maxsize=32)
+def identity_error_maps(N: int) -> np.ndarray:
+    """Read-only (N, 12, 12) identities: pass this object as ``HorizonProblem.E``
+    when every ``E_k = I`` and :func:`condense` skips the product with ``E``."""
+    E = np.broadcast_to(np.eye(NX), (N, NX, NX))
+    return E
+
+
 def condense(h: HorizonProblem, cache: dict | None = None) -> CondensedQp:
     """Eliminate states and swing forces from (3.41); returns the dense QP (3.43).
 
     This is the condensed counterpart of the sparse form (3.42)-(3.43): the
-    equality constraints ``A_eq z = b_eq`` are solved for the states, leaving
-    only the stance forces as variables.
+    equality constraints (3.41b) are solved for the states, leaving only the
+    stance forces ``z`` as variables.  In three steps:
+
+    1. **Prediction** ``x_k = s_k + G_k z``.  With ``M_k = [s_k | G_k]``
+       (12, 1 + nz), ``M_0 = [x_0 | 0]`` and the recursion (3.41b) is
+       ``M_{k+1} = A_k M_k + [c_k | B~_k]``: ``B~_k`` is ``B_k`` restricted to
+       the stance forces of step k (placed in their columns) and
+       ``c_k = d_k + B_k du_fixed,k`` the affine term with the fixed swing
+       forces ``du = -u_lin``.  The affine part rides along as column 0, and
+       only the nonzero columns (inputs of earlier steps) are propagated.
+    2. **Cost** (3.31)-(3.38), (3.41a).  The weighted residuals
+       ``L_k = sqrt(2 W_k) (E_k M_k - [f_k | 0])`` give, with one product,
+       ``L^T L = [[., f_x^T], [f_x, H_x]]``: the state part of the Hessian
+       ``H_x = 2 sum_k G_k^T E_k^T W_k E_k G_k`` and of the gradient.  Then
+       ``H = H_x + 2 Ru``, ``f = f_x - 2 Ru g``.
+    3. **Constraints** (3.40): ``row . (u_lin + du)`` within the cached bounds.
 
     ``cache`` (optional, a dict owned by the caller, e.g. one per MPC) keeps
-    the structure per contact schedule, frames and ``mu`` (:class:`_Structure`);
-    only the numbers that depend on the state are recomputed.  The QP's
-    ``A`` is then shared between calls: back ends must not modify it.
+    the :class:`_Structure` per contact schedule, frames, ``mu``, force bounds
+    and weight arrays (by identity: pass the same read-only ``W`` and ``Ru``
+    each call); only the numbers that depend on the state are recomputed.
+    The QP's ``A`` is then shared between calls: back ends must not modify it.
     """
     if cache is None:
         st = _structure(h)
     else:
-        key = (h.mu, h.contact.tobytes(), h.frames.tobytes())
+        key = (h.mu, h.contact.tobytes(), h.frames.tobytes(), h.fz_min.tobytes(),
+               h.fz_max.tobytes(), id(h.W), id(h.Ru))
         st = cache.get(key)
-        if st is None:
+        if st is None or st.W is not h.W or st.Ru is not h.Ru:
             if len(cache) >= _CACHE_SIZE:
                 cache.clear()
             st = cache[key] = _structure(h)
     N = h.A.shape[0]
-    mask, nz = st.mask, st.nz
-    # Prediction matrices: x_k = s_k + G_k @ du (du the full N*12 force vector),
-    # by the recursion x_{k+1} = A_k x_k + B_k du_k + d_k (3.41b).
-    G = np.zeros((N, NX, N * NU))
-    steps = np.arange(N)
-    G.reshape(N, NX, N, NU)[steps, :, steps, :] = h.B  # x_{k+1} <- B_k du_k
-    s = np.empty((N, NX))
-    x = s[0] = h.A[0] @ h.x0 + h.d[0]
-    for k in range(1, N):
-        G[k, :, : k * NU] = h.A[k] @ G[k - 1, :, : k * NU]  # earlier inputs, propagated
-        x = s[k] = h.A[k] @ x + h.d[k]
-    du_fixed = np.where(mask, 0.0, -h.u_lin.reshape(-1))  # swing legs: zero force
-    s += G @ du_fixed
-    Gz = G[:, :, mask]  # (N, 12, nz)
+    nz, cols = st.nz, st.cols
+    # 1. Prediction (3.41b), transposed: Mt_k = M_k^T, so that the columns of
+    #    earlier inputs are a contiguous prefix of rows.
+    du_fixed = h.u_lin * st.neg_swing  # swing legs: du = -u_lin (zero force)
+    c = h.d + (h.B @ du_fixed[:, :, None])[:, :, 0]
+    Mt = np.zeros((N + 1, 1 + nz, NX))
+    Mt.put(st.dst, np.concatenate((h.B.reshape(-1), c.reshape(-1), h.x0)).take(st.src))
+    AT = h.A.transpose(0, 2, 1).copy()
+    for k in range(N):
+        m = 1 + cols[k]  # x_k depends on the inputs of steps < k only
+        Mt[k + 1, :m] += Mt[k, :m].dot(AT[k])  # M_{k+1} += A_k M_k
 
-    # Cost (3.41a): residuals r_k = E_k s_k - f_k, Jacobians E_k Gz_k.
-    EG = (h.E @ Gz).reshape(N * NX, nz)
-    r = (h.E @ s[:, :, None]).reshape(N * NX) - h.f.reshape(-1)
-    WEG = h.W.reshape(N * NX, 1) * EG
-    ru2 = 2.0 * h.Ru.reshape(-1)[mask]
-    H = EG.T @ WEG
-    H += H.T  # 2 EG^T W EG, exactly symmetric
-    H.flat[:: nz + 1] += ru2  # + 2 Ru on the diagonal
-    f = 2.0 * (WEG.T @ r) - ru2 * h.g.reshape(-1)[mask]
+    # 2. Cost (3.41a): residuals e_k = E_k x_k - f_k, weighted: the rows of L
+    #    are [residual offset; Jacobian^T] over all steps.
+    EMt = Mt[1:] if h.E is identity_error_maps(N) else Mt[1:] @ h.E.transpose(0, 2, 1)
+    L = EMt.transpose(1, 0, 2).reshape(1 + nz, N * NX) * st.w_sqrt2
+    L[0] -= h.f.reshape(-1) * st.w_sqrt2
+    LtL = L @ L.T  # symmetric (a Gram matrix)
+    H = LtL[1:, 1:].copy()
+    H.flat[:: nz + 1] += st.ru2  # + 2 Ru on the diagonal
+    f = LtL[1:, 0] - st.ru2 * h.g.reshape(-1).take(st.idx)
 
-    # Force constraints (3.40) on each stance leg-step (variables in blocks of 3):
-    # rows . (u_lin + du) within the bounds.
-    if st.rows is None:
-        lb = ub = np.zeros(0)
-    else:
-        ks, legs = st.ks, st.legs
-        ul = h.u_lin.reshape(N, 4, 3)[ks, legs]  # (nb, 3)
-        offset = (st.rows @ ul[:, :, None])[:, :, 0]  # row . u_lin
-        lb = st.lb0.copy()
-        ub = -offset
-        lb[:, 4] = h.fz_min[ks, legs] - offset[:, 4]
-        ub[:, 4] = h.fz_max[ks, legs] - offset[:, 4]
-        lb, ub = lb.reshape(-1), ub.reshape(-1)
-    return CondensedQp(QpProblem(H, f, st.A_in, lb, ub), mask, du_fixed, s, Gz)
+    # 3. Force constraints (3.40) on each stance leg-step: row . (u_lin + du).
+    offset = st.offset_map.dot(h.u_lin.reshape(-1))
+    qp = QpProblem(H, f, st.A_in, st.lb0 - offset, st.ub0 - offset)
+    return CondensedQp(qp, st.mask, du_fixed, Mt[1:, 0], Mt[1:, 1:].transpose(0, 2, 1), Mt)

@@ -64,7 +64,7 @@ class QpProblem:
                 f"QP: A must be ({m}, {n}) with lb, ub of length {m}; got A {self.A.shape}, "
                 f"ub {self.ub.shape}"
             )
-        if np.any(self.lb > self.ub):
+        if (self.lb > self.ub).any():
             raise ValueError("QP: infeasible bounds (some lb > ub)")
 
     @property
@@ -102,7 +102,7 @@ class QpSolver(ABC):
             z, ok, status, iters = self._solve(problem)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
             z, ok, status, iters = np.full(n, np.nan), False, f"error: {e}", 0
-        if ok and not np.all(np.isfinite(z)):
+        if ok and not np.isfinite(z).all():
             ok, status = False, "non-finite solution"
         return QpResult(z, ok, status, self.name, time.perf_counter() - t0, iters)
 
@@ -126,8 +126,8 @@ class DaqpSolver(QpSolver):
         A = np.ascontiguousarray(problem.A) if m else np.zeros((0, problem.num_vars))
         lb = np.maximum(problem.lb, -_BIG)
         ub = np.minimum(problem.ub, _BIG)
-        sense = np.zeros(m, dtype=np.int32)
-        sense[lb == ub] = 5  # equality rows
+        sense = (lb == ub).astype(np.int32)
+        sense *= 5  # equality rows
         z, _, flag, info = self._daqp.solve(
             np.ascontiguousarray(problem.H), np.ascontiguousarray(problem.f), A, ub, lb, sense
         )
@@ -180,6 +180,7 @@ class OsqpSolver(QpSolver):
         self._eps = eps
         self._max_iter = max_iter
         self._cache: dict[tuple[int, int], object] = {}
+        self._patterns: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _csc_dense(self, M: np.ndarray):
         """A CSC matrix holding every entry of ``M`` (explicit zeros included)."""
@@ -190,10 +191,13 @@ class OsqpSolver(QpSolver):
 
     def _solve(self, problem: QpProblem) -> tuple[np.ndarray, bool, str, int]:
         n, m = problem.num_vars, problem.num_constraints
-        # Upper triangle of H, column by column, with a dense pattern.
-        iu = np.triu_indices(n)
-        order = np.lexsort((iu[0], iu[1]))  # column-major order of the upper triangle
-        rows, cols = iu[0][order], iu[1][order]
+        # Upper triangle of H, column by column, with a dense pattern (cached per n).
+        pattern = self._patterns.get(n)
+        if pattern is None:
+            iu = np.triu_indices(n)
+            order = np.lexsort((iu[0], iu[1]))  # column-major order of the upper triangle
+            pattern = self._patterns[n] = (iu[0][order], iu[1][order])
+        rows, cols = pattern
         P_data = problem.H[rows, cols]
         A = problem.A if m else np.zeros((0, n))
         lb = np.maximum(problem.lb, -np.inf)

@@ -4,7 +4,9 @@ Read top to bottom, one MPC step is
 
 1. :func:`linearize_srb` -- the variation-based linearization of the SRB model
    (3.8) about an operating point, (3.9)-(3.17), vectorized with Kronecker
-   products (3.18)-(3.28), discretized (3.29)-(3.30);
+   products (3.18)-(3.28) (evaluated in closed form; :func:`_xi_rows_kron` is
+   the literal version), discretized (3.29)-(3.30), batched over the horizon
+   steps; :func:`linearize_srb_horizon_lti` is its fast path for scheme 2;
 2. :func:`orientation_error_map` etc. -- the cost (3.31)-(3.38) with the
    linearized orientation error (3.36), terminal cost and decay ``gamma``;
 3. the force constraints (3.40) and the QP (3.41)-(3.43), condensed by
@@ -43,6 +45,14 @@ step ``k`` is linearized about the reference ``(x_d,k, u_d,k)``, ``xi_k``
 lives at ``R_d,k`` and ``u_k = u_d,k + du_k``; (3.23) then picks up the
 transport ``R_d,k+1^T R_d,k`` between consecutive tangent spaces.
 
+**Speed** (``panther bench mpc``).  One step is about a hundred small numpy
+calls, so the code avoids per-step Python loops and tiny allocations: the N
+steps are linearized in one batched call, everything that depends only on the
+contact schedule and the weights is cached per contact pattern
+(:func:`~panther_drake.control.mpc_qp.condense`), and 3x3 algebra uses closed
+forms instead of 9x9 Kronecker products.  The tests check every fast path
+against the literal equations (loop-based reference step, Kronecker form).
+
 A QP failure never raises: :meth:`RfMpc.solve` returns the previous plan
 shifted by one step with ``success=False`` (Fig. 3.7: ``u_op`` in the state).
 """
@@ -50,12 +60,13 @@ shifted by one step with ``success=False`` (Fig. 3.7: ``u_op`` in the state).
 from __future__ import annotations
 
 import functools
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from panther_drake.control.mpc_qp import HorizonProblem, condense
+from panther_drake.control.mpc_qp import HorizonProblem, condense, identity_error_maps
 from panther_drake.control.qp import QpSolver, make_qp_solver
 from panther_drake.dynamics.srb import SrbParams
 from panther_drake.math.so3 import N_MATRIX, N_PINV, hat, log_so3, orthonormalize, vec
@@ -67,6 +78,7 @@ __all__ = [
     "RfMpc",
     "RfMpcConfig",
     "linearize_srb",
+    "linearize_srb_horizon_lti",
     "psi_prediction_error",
     "table_b1",
 ]
@@ -74,12 +86,21 @@ __all__ = [
 SCHEMES: tuple[str, ...] = ("operating_point", "reference")
 _I3 = np.eye(3)
 _I3x4 = np.tile(_I3, (1, 4))  # [I I I I]
+_ZERO3 = np.zeros(3)
+#: Below this angle (rad) the logarithm uses the Taylor series of t / sin(t)
+#: (as :func:`~panther_drake.math.so3.log_so3`).
+_SMALL_ANGLE = 1e-4
 #: Bound on the entries of the per-contact-pattern caches of :class:`RfMpc`.
 _CACHE_SIZE = 64
 
 
 #: hat(e_i) flattened, so that ``hat(v) = (v @ _HAT_BASIS).reshape(3, 3)``.
 _HAT_BASIS = hat(_I3).reshape(3, 9)
+#: ``[r_1 .. r_4] @ _HAT_ROW_BASIS`` is ``[hat(r_1) .. hat(r_4)]`` (3, 12), flattened.
+_HAT_ROW_BASIS = np.einsum("lm,cij->lcimj", np.eye(4), hat(_I3)).reshape(12, 36)
+#: ``M.reshape(9) @ _VEE_SKEW = vee(M - M^T)`` (the entries of hat(e_i) are the +-1
+#: that pick ``M_21 - M_12`` etc.).
+_VEE_SKEW = _HAT_BASIS.T
 
 
 def _hat(v: np.ndarray) -> np.ndarray:
@@ -87,6 +108,41 @@ def _hat(v: np.ndarray) -> np.ndarray:
     constant basis (exact: each entry is +-one component), no validation.
     ``v`` (..., 3) gives (..., 3, 3)."""
     return (v @ _HAT_BASIS).reshape((*v.shape[:-1], 3, 3))
+
+
+def _log_so3_floats(M: np.ndarray) -> list[float]:
+    """:func:`~panther_drake.math.so3.log_so3` of one rotation, with plain floats
+    (the same formulas; near pi, where the axis needs the symmetric part, it is
+    called).  For the hot path: no validation."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = M.ravel().tolist()
+    wx, wy, wz = 0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01)  # sin(t) a
+    s = math.sqrt(wx * wx + wy * wy + wz * wz)
+    theta = math.atan2(s, 0.5 * (m00 + m11 + m22 - 1.0))
+    if theta < _SMALL_ANGLE:
+        t2 = theta * theta
+        k = 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0  # t/sin(t) series
+    elif theta < math.pi - 1e-2:
+        k = theta / s
+    else:
+        return log_so3(M).tolist()
+    return [k * wx, k * wy, k * wz]
+
+
+def _log_so3_rows(Ms: np.ndarray, out: np.ndarray, scale: float = 1.0) -> None:
+    """``out[k] = scale * log_so3(Ms[k])`` for the rotations ``Ms`` (K, 3, 3);
+    ``out`` (K, 3) may be a view.  Repeated rotations (a reference often keeps
+    one orientation over the horizon) are computed once."""
+    first = Ms[0].tobytes()
+    if Ms.tobytes() == first * len(Ms):  # all equal
+        out[:] = [scale * t for t in _log_so3_floats(Ms[0])]
+        return
+    seen: dict[bytes, list[float]] = {}
+    for k, M in enumerate(Ms):
+        key = M.tobytes()
+        xi = seen.get(key)
+        if xi is None:
+            xi = seen[key] = [scale * t for t in _log_so3_floats(M)]
+        out[k] = xi
 
 
 @functools.lru_cache(maxsize=16)
@@ -97,15 +153,29 @@ def _world_frames(n: int) -> np.ndarray:
 
 @functools.lru_cache(maxsize=16)
 def _constant_blocks(dt: float, mass: float) -> tuple[np.ndarray, np.ndarray]:
-    """The state-independent blocks of (3.30): ``A`` with ``p+ = p + dt v``
-    (identity elsewhere) and ``B`` with ``v+ = v + dt F / M``; read-only."""
+    """The state-independent blocks of (3.30): ``A`` with ``p+ = p + dt v`` and
+    ``xi+ = xi + dt w + ...`` (identity elsewhere) and ``B`` with
+    ``v+ = v + dt F / M``; read-only."""
     A = np.eye(12)
     B = np.zeros((12, 12))
     A[0:3, 3:6] = dt * _I3  # p+ = p + dt v
+    A[6:9, 9:12] = dt * _I3  # xi+ = ... + dt w (3.25), scheme 2
     B[3:6, :] = (dt / mass) * _I3x4  # v+ = v + dt (F/M + a_g)
     A.setflags(write=False)
     B.setflags(write=False)
     return A, B
+
+
+@functools.lru_cache(maxsize=16)
+def _inertia_blocks(dt: float, params: SrbParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``dt I^-1`` (3, 3), ``dt I^-1 hat(e_c)`` for c = 0, 1, 2 as (3, 9) (so that
+    ``dt I^-1 hat(b) = (b @ it).reshape(3, 3)``) and ``dt a_g``; read-only."""
+    dtI_inv = dt * params.inertia_B_inv
+    left = (dtI_inv @ hat(_I3)).reshape(3, 9)
+    dt_ag = dt * params.a_g
+    for arr in (dtI_inv, left, dt_ag):
+        arr.setflags(write=False)
+    return dtI_inv, left, dt_ag
 
 
 # --------------------------------------------------------------------------
@@ -246,6 +316,16 @@ def _xi_rows_kron(
     return A_xixi, A_xiw, d_xi
 
 
+def _as_batch(a: np.ndarray, shape: tuple[int, ...], name: str) -> tuple[np.ndarray, bool]:
+    """``a`` as a float array ``(K, *shape)`` (K = 1 if unbatched) and whether it was batched."""
+    a = np.asarray(a, dtype=float)
+    batched = a.ndim == len(shape) + 1
+    if a.shape[batched:] != shape or a.ndim > len(shape) + 1:
+        raise ValueError(f"linearize_srb: {name} must be {shape} or (K, *{shape}), "
+                         f"got {a.shape}")
+    return (a if batched else a[None]), batched
+
+
 def linearize_srb(
     p_op: np.ndarray,
     R_op: np.ndarray,
@@ -267,74 +347,142 @@ def linearize_srb(
     ``R_next`` is the rotation whose tangent space holds ``xi_{k+1}`` (default
     ``R_op``, the LTI scheme 2 of (3.25); the LTV scheme 1 passes ``R_d,k+1``).
 
-    Returns ``A`` (12, 12), ``B`` (12, 12), ``d`` (12,).  ``p_feet`` may also
-    be a batch (K, 4, 3) of foot configurations (the same operating point
-    with different footholds); then the results have a leading K.
+    Returns ``A`` (12, 12), ``B`` (12, 12), ``d`` (12,).  Every argument may
+    also carry a leading batch axis K (``p_op`` (K, 3), ``R_op`` (K, 3, 3),
+    ``w_op`` (K, 3), ``u_op`` (K, 12), ``p_feet`` (K, 4, 3), ``R_next``
+    (K, 3, 3)); then the results have a leading K.  The MPC linearizes all N
+    horizon steps in one call: scheme 2 with the feet of each step, scheme 1
+    about each step's reference.
+
+    The Kronecker forms (3.18)-(3.28) are evaluated in closed form (3x3
+    products only; :func:`_xi_rows_kron` is the literal version, and the tests
+    check that both agree).
     """
-    p_op = np.asarray(p_op, dtype=float)
-    R = np.asarray(R_op, dtype=float)
-    w = np.asarray(w_op, dtype=float)
-    u = np.asarray(u_op, dtype=float).reshape(4, 3)
-    feet_in = np.asarray(p_feet, dtype=float)
-    batched = feet_in.ndim == 3
-    feet = feet_in.reshape(-1, 4, 3)
-    K = feet.shape[0]
-    w_hat = _hat(w)
+    p, b0 = _as_batch(p_op, (3,), "p_op")
+    R, b1 = _as_batch(R_op, (3, 3), "R_op")
+    w, b2 = _as_batch(w_op, (3,), "w_op")
+    u, b3 = _as_batch(u_op, (12,), "u_op")
+    feet, b4 = _as_batch(p_feet, (4, 3), "p_feet")
+    batched = b0 or b1 or b2 or b3 or b4
+    Rb = None
+    if R_next is not None:
+        Rb, b5 = _as_batch(R_next, (3, 3), "R_next")
+        batched = batched or b5
+    sizes = {a.shape[0] for a in (p, R, w, u, feet, Rb) if a is not None} - {1}
+    if len(sizes) > 1:
+        raise ValueError(f"linearize_srb: inconsistent batch sizes {sorted(sizes)}")
+    K = sizes.pop() if sizes else 1
+    I_B, I_inv = params.inertia_B, params.inertia_B_inv
+    RT = R.transpose(0, 2, 1)
+    w_hat = _hat(w)  # (Kw, 3, 3)
 
-    # Rotation rows (3.15)-(3.25).
-    if R_next is None:
-        # Closed form of (3.25) for R_b = R_op (scheme 2).  With (3.21),
-        # N^+ (I x R^T) C_xi^c = 0, N^+ (I x R^T) C_xi^xi = vee-part of
-        # (hat(w) hat(xi) - hat(w x xi)) = -hat(w)/2, N^+ (I x R^T) C_xi^w = I
-        # (N^+ vec(S) = vee of the skew part of S); identical to
-        # :func:`_xi_rows_kron` (tested):
-        A_xixi = _I3 - 0.5 * dt * w_hat
+    # Wrench at the operating point (3.7): r_i = p_i - p_op, per foot configuration.
+    r_row = (feet - p[:, None, :]).reshape(-1, 12)  # [r_1 .. r_4]
+    r_hat_row = (r_row @ _HAT_ROW_BASIS).reshape(-1, 3, 12)  # [hat(r_1) .. hat(r_4)]
+    tau_op = (r_hat_row @ u[:, :, None])[:, :, 0]  # sum_i r_i x u_i (world)
+    F_op = u @ _I3x4.T  # sum_i u_i
+
+    # Rotation rows (3.15)-(3.25).  (3.20)-(3.21) give vec(R_dot) = C^c + C^xi xi
+    # + C^w w; forward Euler (3.22) with xi_{k+1} based at R_b and N^+ (3.25):
+    # hat(xi_{k+1}) = M - I + M hat(xi) (I + dt hat(w_op)) + dt M hat(w) with
+    # M = R_b^T R_op, of which N^+ vec(.) keeps vee(skew part).  With
+    # vee(skew(M hat(v))) = P v, P = (tr(M) I - M^T)/2, and
+    # vee(skew(M hat(xi) hat(w))) = -(hat(M w)/2 + vee(skew M) w^T) xi:
+    if Rb is None:
+        # Scheme 2, R_b = R_op (M = I, P = I): exactly (3.25).
+        A_xixi = _I3 - (0.5 * dt) * w_hat
         A_xiw = dt * _I3
-        d_xi = np.zeros(3)
+        d_xi = 0.0
     else:
-        A_xixi, A_xiw, d_xi = _xi_rows_kron(R, w, dt, np.asarray(R_next, dtype=float))
+        M = Rb.transpose(0, 2, 1) @ R
+        P = 0.5 * (np.trace(M, axis1=1, axis2=2)[:, None, None] * _I3 - M.transpose(0, 2, 1))
+        d_xi = 0.5 * (M.reshape(-1, 9) @ _VEE_SKEW)  # vee(skew M), (3.24)-(3.25)
+        Mw = (M @ w[:, :, None])[:, :, 0]
+        A_xixi = P - dt * (0.5 * _hat(Mw) + d_xi[:, :, None] * w[:, None, :])
+        A_xiw = dt * P
 
-    # Wrench at the operating point (3.7), per foot configuration.
-    r = feet - p_op  # (K, 4, 3)
-    F_op = u.sum(axis=0)
-    r_hat = _hat(r)  # (K, 4, 3, 3)
-    r_hat_row = r_hat.transpose(0, 2, 1, 3).reshape(K, 3, 12)  # [hat(r_1) .. hat(r_4)]
-    tau_op = np.einsum("klij,lj->ki", r_hat, u)  # (K, 3)
     # Angular-velocity dynamics (3.16)-(3.17), (3.26)-(3.28), erratum fixed.
-    I_B = params.inertia_B
-    C_w_w = _hat(I_B @ w) - w_hat @ I_B
-    tau_B = tau_op @ R  # rows R^T tau_op
-    tau_term = tau_B if torque_in_body_frame else tau_op
+    Iw = w @ I_B.T
+    C_w_w = _hat(Iw) - w_hat @ I_B
+    tau_B = (tau_op[:, None, :] @ R)[:, 0, :]  # R^T tau_op
     # (I x b^T) N xi = hat(xi)^T b = b x xi, so (I x b^T) N = hat(b).  The
     # printed (3.28) also has "- C_w^w hat(w_op)" here; it is wrong (module
     # docstring): the gyroscopic term depends on w only.
-    C_w_xi = _hat(tau_term)  # (K, 3, 3)
-    sum_u_hat = _hat(F_op)  # sum_i hat(u_i) = hat(sum_i u_i)
-    C_w_p = R.T @ sum_u_hat
-    C_w_c = (-w_hat @ I_B @ w - C_w_w @ w - C_w_p @ p_op) + tau_B  # (K, 3)
-    # R^T [hat(r_1) .. hat(r_4)] (K, 3, 12):
-    C_w_du = R.T @ r_hat_row
-    I_inv = params.inertia_B_inv
-
-    # Discrete affine dynamics (3.29)-(3.30).
-    A0, B0 = _constant_blocks(dt, params.mass)
+    C_w_xi = _hat(tau_B if torque_in_body_frame else tau_op)
+    C_w_p = RT @ _hat(F_op)  # R^T sum_i hat(u_i) = R^T hat(sum_i u_i)
+    # C_w^c = -hat(w) I w - C_w^w w - C_w^p p_op + R^T tau_op, where the first
+    # two terms sum to hat(w) I w (the constant of the linearized gyroscopic term).
+    C_w_c = ((w_hat @ Iw[:, :, None]) - C_w_p @ p[:, :, None])[:, :, 0] + tau_B
     dtI_inv = dt * I_inv
+
+    # Discrete affine dynamics (3.29)-(3.30): p+ = p + dt v, v+ = v + dt (F/M + a_g),
+    # (3.25) for xi, w+ = w + dt I^-1 (...) (3.27).
+    A0, B0 = _constant_blocks(dt, params.mass)
     A = np.repeat(A0[None], K, axis=0)
-    B = np.repeat(B0[None], K, axis=0)
-    d = np.empty((K, 12))
-    d[:, 0:3] = 0.0
-    d[:, 3:6] = dt * (F_op / params.mass + params.a_g)
-    A[:, 6:9, 6:9] = A_xixi  # (3.25)
+    A[:, 6:9, 6:9] = A_xixi
     A[:, 6:9, 9:12] = A_xiw
-    d[:, 6:9] = d_xi
-    A[:, 9:12, 0:3] = dtI_inv @ C_w_p  # w+ = w + dt I^-1 (3.27)
-    A[:, 9:12, 9:12] = _I3 + dtI_inv @ C_w_w
+    A[:, 9:12, 0:3] = dtI_inv @ C_w_p
     A[:, 9:12, 6:9] = dtI_inv @ C_w_xi
-    B[:, 9:12, :] = dtI_inv @ C_w_du
-    d[:, 9:12] = dt * C_w_c @ I_inv.T
+    A[:, 9:12, 9:12] = _I3 + dtI_inv @ C_w_w
+    B = np.repeat(B0[None], K, axis=0)
+    B[:, 9:12, :] = (dtI_inv @ RT) @ r_hat_row  # dt I^-1 R^T [hat(r_1) .. hat(r_4)]
+    d = np.zeros((K, 12))
+    d[:, 3:6] = (dt / params.mass) * F_op + dt * params.a_g
+    d[:, 6:9] = d_xi
+    d[:, 9:12] = C_w_c @ dtI_inv.T
     if batched:
         return A, B, d
     return A[0], B[0], d[0]
+
+
+def linearize_srb_horizon_lti(
+    p_op: np.ndarray,
+    R_op: np.ndarray,
+    w_op: np.ndarray,
+    u_op: np.ndarray,
+    p_feet: np.ndarray,
+    params: SrbParams,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fast path of :func:`linearize_srb` for scheme 2 over a whole horizon.
+
+    The same equations (3.9)-(3.30), with ``R_next = R_op``, for one operating
+    point ``(p_op (3,), R_op (3, 3), w_op (3,), u_op (12,))`` and the N foot
+    configurations ``p_feet`` (N, 4, 3) of the horizon steps; returns ``A``
+    (N, 12, 12), ``B`` (N, 12, 12), ``d`` (N, 12) exactly as the batched
+    :func:`linearize_srb` does (tested).  The blocks that do not depend on the
+    feet are computed once, as 2-D products; only the torque of ``u_op``
+    about the feet, (3.7), and the lever arms in ``B`` vary with the step.
+    No validation (the caller has checked its inputs).
+    """
+    I_B = params.inertia_B
+    dtI_inv, dtI_inv_hat, dt_ag = _inertia_blocks(dt, params)
+    Iw = I_B.dot(w_op)
+    F_op = _I3x4.dot(u_op)  # sum_i u_i
+    # hat(w), hat(I w), hat(F_op) in one product.
+    w_hat, Iw_hat, F_hat = np.concatenate((w_op, Iw, F_op)).reshape(3, 3).dot(
+        _HAT_BASIS).reshape(3, 3, 3)
+    Q = dtI_inv.dot(R_op.T)  # dt I^-1 R^T
+    # Per step: [hat(r_1) .. hat(r_4)] (3.7) and tau_op = sum_i r_i x u_i.
+    r_hat_row = (p_feet - p_op).reshape(-1, 12).dot(_HAT_ROW_BASIS).reshape(-1, 3, 12)
+    tau_op = r_hat_row.dot(u_op)  # (N, 3), world frame
+    N = tau_op.shape[0]
+
+    A0, B0 = _constant_blocks(dt, params.mass)
+    Ac = A0.copy()  # the blocks shared by all steps
+    Ac[6:9, 6:9] -= (0.5 * dt) * w_hat  # (3.25): I - dt hat(w_op)/2
+    Ac[9:12, 0:3] = Q.dot(F_hat)  # dt I^-1 C_w^p, C_w^p = R^T hat(F_op)   (3.27)-(3.28)
+    Ac[9:12, 9:12] += dtI_inv.dot(Iw_hat - w_hat.dot(I_B))  # I + dt I^-1 C_w^w
+    A = Ac[None].repeat(N, axis=0)  # (methods: no dispatch overhead of np.repeat)
+    # dt I^-1 C_w^xi with C_w^xi = hat(R^T tau_op) (erratum fixed).
+    A[:, 9:12, 6:9] = tau_op.dot(R_op).dot(dtI_inv_hat).reshape(N, 3, 3)
+    B = B0[None].repeat(N, axis=0)
+    B[:, 9:12, :] = np.matmul(Q, r_hat_row)  # dt I^-1 R^T [hat(r_1) .. hat(r_4)]
+    d = np.zeros((N, 12))
+    d[:, 3:6] = (dt / params.mass) * F_op + dt_ag
+    # dt I^-1 C_w^c with C_w^c = hat(w) I w - C_w^p p_op + R^T tau_op (see linearize_srb).
+    d[:, 9:12] = tau_op.dot(Q.T) + (dtI_inv.dot(w_hat.dot(Iw)) - Ac[9:12, 0:3].dot(p_op))
+    return A, B, d
 
 
 # --------------------------------------------------------------------------
@@ -429,27 +577,31 @@ class MpcSolution:
 # --------------------------------------------------------------------------
 def check_state18(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Validated ``(p, v, R, w_B)`` from the SRB state (3.6); ValueError if bad."""
-    x = np.asarray(x18, dtype=float)
+    x = np.array(x18, dtype=float)  # a copy: the returned parts are views of it
     if x.shape != (18,):
         raise ValueError(f"MPC state must be the SRB 18-vector (3.6), got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
+    # Plain floats: for nine numbers this is several times faster than numpy calls.
+    vals = x.tolist()
+    # A sum is non-finite iff an entry is (or it overflows: then look closer).
+    if not math.isfinite(sum(vals)) and not np.all(np.isfinite(x)):
         raise ValueError("MPC state contains NaN or inf")
-    R = x[6:15].reshape(3, 3, order="F")
-    # det R by cofactors along the first row (np.linalg.det is slow on a 3x3
-    # and only the sign matters here).
-    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[2, 1] * R[1, 2])
-           - R[0, 1] * (R[1, 0] * R[2, 2] - R[2, 0] * R[1, 2])
-           + R[0, 2] * (R[1, 0] * R[2, 1] - R[2, 0] * R[1, 1]))
-    if np.max(np.abs(R.T @ R - _I3)) > 1e-6 or det <= 0:
+    a0, a1, a2, b0, b1, b2, c0, c1, c2 = vals[6:15]  # the columns a, b, c of R (vec)
+    err = max(abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0), abs(b0 * b0 + b1 * b1 + b2 * b2 - 1.0),
+              abs(c0 * c0 + c1 * c1 + c2 * c2 - 1.0), abs(a0 * b0 + a1 * b1 + a2 * b2),
+              abs(a0 * c0 + a1 * c1 + a2 * c2), abs(b0 * c0 + b1 * c1 + b2 * c2))  # R^T R - I
+    det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
+    if not err <= 1e-6 or det <= 0:
         raise ValueError("MPC state: R is not a rotation matrix (R^T R != I to 1e-6 or det<0)")
-    return x[0:3].copy(), x[3:6].copy(), R.copy(), x[15:18].copy()
+    return x[0:3], x[3:6], x[6:15].reshape(3, 3, order="F").copy(), x[15:18]
 
 
 def check_forces(u: np.ndarray, name: str = "u_op") -> np.ndarray:
+    """``u`` as a (12,) float array; ValueError if it is not 12 finite forces."""
     u = np.asarray(u, dtype=float).reshape(-1)
     if u.shape != (12,):
         raise ValueError(f"{name} must hold 12 forces (4 legs x 3), got {u.size}")
-    if not np.all(np.isfinite(u)):
+    # A sum is non-finite iff an entry is (or it overflows: then look closer).
+    if not math.isfinite(sum(u.tolist())) and not np.all(np.isfinite(u)):
         raise ValueError(f"{name} contains NaN or inf")
     return u
 
@@ -549,8 +701,15 @@ class RfMpc:
 
         The inputs are validated here (the API boundary); ``ref`` was validated
         when it was constructed.  ``W``, ``Ru``, ``fz_min`` and ``fz_max`` of the
-        result are shared, read-only arrays.
+        result are shared, read-only arrays, and so is ``R_lin`` in scheme 2 (a
+        broadcast view of ``R_op``).
         """
+        h, R_lin = self._build(x18, u_op, ref)
+        return h, np.broadcast_to(R_lin, (ref.horizon + 1, 3, 3)), h.u_lin
+
+    def _build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple[
+            HorizonProblem, np.ndarray]:
+        """:meth:`build`, with ``R_lin`` as (3, 3) in scheme 2 (it broadcasts)."""
         cfg = self.config
         p, v, R, w = check_state18(x18)
         u_op = check_forces(u_op)
@@ -558,53 +717,43 @@ class RfMpc:
             raise ValueError(f"reference horizon {ref.horizon} != config horizon {cfg.horizon}")
         N, dt, prm = cfg.horizon, cfg.dt, self.params
 
+        # Dynamics (3.30) of the N steps, linearized in one batched call.
         if cfg.scheme == "operating_point":  # scheme 2: LTI about (x_op, u_op)
-            R_lin = np.repeat(R[None], N + 1, axis=0)
-            u_lin = np.repeat(u_op[None], N, axis=0)
-            # One linearization per distinct foot configuration in the horizon
-            # (3.30), batched; step k uses configuration inverse[k].
-            keys: dict[bytes, int] = {}
-            inverse = [keys.setdefault(ref.p_feet[k].tobytes(), len(keys)) for k in range(N)]
-            first = [inverse.index(j) for j in range(len(keys))]
-            Ab, Bb, db = linearize_srb(p, R, w, u_op, ref.p_feet[first], prm, dt)
-            A, B, d = Ab[inverse], Bb[inverse], db[inverse]
-            x0 = np.concatenate([p, v, np.zeros(3), w])  # (3.41d): xi_0 = 0
-        else:  # scheme 1: LTV about the reference (x_d,k, u_d,k)
-            A = np.empty((N, 12, 12))
-            B = np.empty((N, 12, 12))
-            d = np.empty((N, 12))
-            R_lin = ref.R
+            R_lin, R_lin_next = R, R
+            u_lin = u_op[None].repeat(N, axis=0)
+            # Only the footholds change along the horizon (B, and A and d through
+            # the torque of u_op about them).
+            A, B, d = linearize_srb_horizon_lti(p, R, w, u_op, ref.p_feet, prm, dt)
+            x0 = np.concatenate((p, v, _ZERO3, w))  # (3.41d): xi_0 = 0
+        else:  # scheme 1: LTV about the reference (x_d,k, u_d,k), xi_{k+1} at R_d,k+1
+            R_lin, R_lin_next = ref.R, ref.R[1:]
             u_lin = ref.u
-            for k in range(N):
-                A[k], B[k], d[k] = linearize_srb(ref.p[k], ref.R[k], ref.w[k], ref.u[k],
-                                                 ref.p_feet[k], prm, dt, R_next=ref.R[k + 1])
-            x0 = np.concatenate([p, v, log_so3(ref.R[0].T @ R), w])
+            A, B, d = linearize_srb(ref.p[:N], ref.R[:N], ref.w[:N], ref.u, ref.p_feet, prm, dt,
+                                    R_next=R_lin_next)
+            x0 = np.concatenate((p, v, log_so3(ref.R[0].T @ R), w))
 
         # Cost (3.31)-(3.38) on x_1..x_N: e = E x - f.
-        Rl, Rd = R_lin[1:], ref.R[1:]
+        RdtRl = ref.R[1:].transpose(0, 2, 1) @ R_lin_next
+        # (3.34): e_w = w - R^T R_d w_d with R = R_lin (I + hat(xi)) to first
+        # order: R^T R_d w_d = b - hat(xi) b = b + hat(b) xi, b = R_lin^T R_d w_d.
+        w_d = ref.w[1:]
+        b = (w_d[:, None, :] @ RdtRl)[:, 0, :] if w_d.any() else np.zeros((N, 3))
         f = np.empty((N, 12))
         f[:, 0:3] = ref.p[1:]  # e_p = p - p_d
         f[:, 3:6] = ref.v[1:]  # e_pdot = v - v_d
-        RdtRl = np.swapaxes(Rd, 1, 2) @ Rl
-        # (3.36): e_R = log(R_d^T R_lin)^vee + xi.
-        logs: dict[bytes, np.ndarray] = {}
-        for k in range(N):
-            key = RdtRl[k].tobytes()
-            if key not in logs:
-                logs[key] = -log_so3(RdtRl[k])
-            f[k, 6:9] = logs[key]
-        # (3.34): e_w = w - R^T R_d w_d with R = R_lin (I + hat(xi)) to first
-        # order: R^T R_d w_d = b - hat(xi) b = b + hat(b) xi, b = R_lin^T R_d w_d.
-        b = np.einsum("kji,kj->ki", RdtRl, ref.w[1:])
-        f[:, 9:12] = b
-        E = self._E0.copy()
-        E[:, 9:12, 6:9] = -_hat(b)
+        _log_so3_rows(RdtRl, f[:, 6:9], -1.0)  # (3.36): e_R = log(R_d^T R_lin) + xi
+        f[:, 9:12] = b  # e_w = w - b - hat(b) xi
+        if b.any():
+            E = self._E0.copy()
+            E[:, 9:12, 6:9] = _hat(-b)
+        else:  # w_d = 0: E_k = I (condense then skips the product)
+            E = identity_error_maps(N)
         g = ref.u - u_lin  # (3.38): u_lin + du - u_d
         fz_min, fz_max = self._force_bounds(ref.contact)  # (3.40)
         h = HorizonProblem(A=A, B=B, d=d, x0=x0, E=E, f=f, W=self._W, Ru=self._Ru, g=g,
                            u_lin=u_lin, contact=ref.contact, frames=ref.frames,
                            mu=cfg.mu, fz_min=fz_min, fz_max=fz_max)
-        return h, R_lin, u_lin
+        return h, R_lin
 
     # -- one step ------------------------------------------------------------
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
@@ -615,18 +764,19 @@ class RfMpc:
         never on a QP failure (see :func:`fallback_solution`).
         """
         t0 = time.perf_counter()
-        h, R_lin, u_lin = self.build(x18, u_op, ref)
+        h, R_lin = self._build(x18, u_op, ref)
         cq = condense(h, self._qp_cache)
         res = self.qp_solver.solve(cq.qp)
         if not res.success:
             sol = fallback_solution(previous, ref, f"qp failed: {res.status}", res.solver)
             sol.qp_time, sol.step_time = res.solve_time, time.perf_counter() - t0
             return sol
-        du = cq.forces(res.z)
-        u_plan = u_lin + du
-        u_plan.reshape(-1)[~cq.mask] = 0.0  # swing legs exactly zero
-        X = np.vstack([h.x0, cq.states(res.z)])
-        R_pred = R_lin @ (_I3 + _hat(X[:, 6:9]))  # (3.9), R-bar_k of (3.45)
+        # u = u_lin + du; on swing legs du = -u_lin, so the force is exactly zero.
+        u_plan = cq.forces(res.z)
+        u_plan += h.u_lin
+        X = cq.trajectory(res.z)  # x_0..x_N
+        R_pred = R_lin @ _hat(X[:, 6:9])
+        R_pred += R_lin  # R_lin (I + hat(xi)) (3.9), the R-bar_k of (3.45)
         return MpcSolution(
             u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
             status=res.status, solver=res.solver, qp_time=res.solve_time,

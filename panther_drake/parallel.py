@@ -15,6 +15,7 @@ executor ran it.  A tqdm progress bar (stderr) shows completed tasks.
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["default_workers", "run_tasks", "task_seeds"]
+__all__ = ["default_workers", "persistent_pool", "run_tasks", "shutdown_pools", "task_seeds"]
 
 
 def default_workers() -> int:
@@ -46,6 +47,40 @@ def _context():
     user scripts, no re-import of drake per worker); ``spawn`` elsewhere."""
     methods = multiprocessing.get_all_start_methods()
     return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+
+
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+
+
+def persistent_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool of ``workers`` processes kept alive for this process' lifetime.
+
+    For many short fan-outs (e.g. the per-stance TO^1 of every planning run, tens of
+    milliseconds of work each), where starting a pool per call would cost more than
+    it saves.  Pass it to :func:`run_tasks` as ``executor``; it is shut down at exit
+    (or by :func:`shutdown_pools`).  A pool whose worker died is replaced.
+    """
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    workers = int(workers)
+    pool = _POOLS.get(workers)
+    if pool is not None and getattr(pool, "_broken", False):
+        pool.shutdown(wait=False, cancel_futures=True)
+        pool = None
+    if pool is None:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context())
+        _POOLS[workers] = pool
+    return pool
+
+
+def shutdown_pools() -> None:
+    """Shuts down every :func:`persistent_pool`."""
+    while _POOLS:
+        _, pool = _POOLS.popitem()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+atexit.register(shutdown_pools)
 
 
 def _progress(total: int, desc: str, enabled: bool):

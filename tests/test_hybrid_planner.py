@@ -69,6 +69,19 @@ def test_same_seed_same_plan():
         np.testing.assert_allclose(sa.grf_bezier, sb.grf_bezier, atol=1e-9)
 
 
+def test_stances_in_worker_processes_give_the_same_plan():
+    """TO^1 per stance through the persistent pool (``to_workers=2``) is the same pure
+    computation as in-process, so the plan is identical."""
+    t = make_terrain("flat")
+    a = plan_hybrid(t, seed=4)
+    b = plan_hybrid(t, config=HybridConfig(to_workers=2), seed=4)
+    assert a.success and b.success and b.verification["ok"]
+    assert len(a.plan.stances) == len(b.plan.stances)
+    for sa, sb in zip(a.plan.stances, b.plan.stances, strict=True):
+        np.testing.assert_allclose(sa.grf_bezier, sb.grf_bezier, atol=1e-9)
+    assert b.metrics()["cpu_to_workers_s"] > 0  # the workers' CPU time is accounted
+
+
 def test_to_failures_trim_the_tree():
     """With a TO that cannot converge, every candidate path fails: the planner trims and
     resumes (Algorithm 1, line 14) until its budget runs out, and returns no plan."""

@@ -38,6 +38,30 @@ def test_polygon_projection_is_the_qp_solution():
     assert ConvexPolygon.hull([[0, 0], [1, 1], [2, 2]]) is None  # collinear
 
 
+def test_polygon_erosion_is_exact():
+    """``shrunk(d)``: exactly the points at distance >= d inside every face (checked on a
+    dense sample of an irregular hexagon), the same set for every shipped hull, and None
+    once the polygon vanishes."""
+    rng = np.random.default_rng(1)
+    poly = ConvexPolygon.hull(np.array([[0, 0], [3, 0.2], [3.5, 1.5], [2, 3], [0.3, 2.4],
+                                        [-0.5, 1.0]]))
+    d = 0.4
+    er = poly.shrunk(d)
+    pts = rng.uniform([-1, -1], [4, 4], (20000, 2))
+    expected = poly.margin(pts) >= d
+    got = er.contains(pts, tol=1e-9)
+    near = np.abs(poly.margin(pts) - d) < 1e-6  # boundary ties
+    assert np.array_equal(expected[~near], got[~near])
+    assert poly.shrunk(2.0) is None and poly.shrunk(0.0) is poly
+    rmap = load_default_map()
+    for i in range(len(rmap.vin) + 1):
+        h = rmap.eroded("forward", i, 0.2)
+        base = rmap.forward(None) if i == len(rmap.vin) else rmap._forward[i]
+        if h is not None:
+            assert np.all(base.margin(h.vertices) >= 0.2 - 1e-9)
+            assert rmap.eroded("forward", i, 0.2) is h  # cached
+
+
 def test_small_map_matches_direct_to1(small_map):
     m = small_map
     assert m.success.shape == (5, 5)

@@ -4,7 +4,13 @@ import math
 
 import pytest
 
-from panther_drake.parallel import default_workers, run_tasks, task_seeds
+from panther_drake.parallel import (
+    default_workers,
+    persistent_pool,
+    run_tasks,
+    shutdown_pools,
+    task_seeds,
+)
 
 
 def _work(task):
@@ -56,3 +62,19 @@ def test_errors_and_bad_workers():
         run_tasks(_work, [], workers=0)
     assert run_tasks(_work, [], workers=2) == []
     assert default_workers() >= 1
+
+
+def test_persistent_pool_is_reused_and_gives_the_serial_results():
+    tasks = list(zip(range(8), task_seeds(3, 8), strict=True))
+    pool = persistent_pool(2)
+    assert persistent_pool(2) is pool  # no new processes per call
+    first = run_tasks(_work, tasks, executor=pool)
+    pids = {p.pid for p in pool._processes.values()}
+    again = run_tasks(_work, tasks, executor=persistent_pool(2))
+    assert first == again == run_tasks(_work, tasks, workers=1)
+    assert {p.pid for p in pool._processes.values()} == pids  # the same processes
+    with pytest.raises(ValueError):
+        persistent_pool(0)
+    shutdown_pools()
+    assert persistent_pool(2) is not pool
+    shutdown_pools()

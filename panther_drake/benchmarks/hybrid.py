@@ -6,7 +6,11 @@
   ``w = 0.4 m, h = 0.2..0.7 m`` and ``h = 0.5 m, w = 0.3..0.6 m`` for the hybrid
   planner and the quasi-static baseline (``sweep_runs`` seeds each, the thesis
   used 10), and the MICP planner with two jumps (:mod:`panther_drake.planning.micp`,
-  one deterministic solve per point with a time limit) when ``micp=True``.
+  :data:`MICP_CONFIG`, SCIP, one deterministic solve per point under a CPU-time
+  limit; a time-out is a failure at that budget) when ``micp=True``.
+
+``python -m panther_drake.benchmarks.hybrid --sweeps-only --plot sweeps.png`` runs the
+sweeps alone and draws Fig. 5.7 (b)-(c); :func:`sweep_table` formats them as Markdown.
 
 Every trial is a pure function of (terrain, seed) run through
 :func:`panther_drake.parallel.run_tasks`; keep ``workers=1`` for timings that
@@ -15,6 +19,7 @@ are not disturbed by other processes.
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 
@@ -30,6 +35,11 @@ SWEEP_H = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 SWEEP_W = (0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6)
 
 
+#: Planners of the sweeps: the hybrid planner, the quasi-static baseline with the robot's
+#: true from-rest set R(rest) and with the thesis' v_max envelope (both with TO^1).
+SWEEP_PLANNERS = ("hybrid", "quasi_static", "quasi_static_envelope")
+
+
 def _trial(task) -> dict:
     """One planning run; ``task = (planner, terrain_name or (h, w), seed, max_time)``."""
     planner, where, seed, max_time = task
@@ -38,27 +48,60 @@ def _trial(task) -> dict:
     if planner == "hybrid":
         res = plan_hybrid(terrain, config=HybridConfig(max_time=max_time, budget_clock="cpu"),
                           seed=seed)
+    elif planner in ("quasi_static", "quasi_static_envelope"):
+        control = "rest" if planner == "quasi_static" else "envelope"
+        res = plan_quasi_static(terrain, config=QuasiStaticConfig(
+            max_time=max_time, budget_clock="cpu", control_set=control), seed=seed)
     else:
-        res = plan_quasi_static(terrain, config=QuasiStaticConfig(max_time=max_time,
-                                                                  budget_clock="cpu"), seed=seed)
+        raise ValueError(f"unknown planner {planner!r}")
     m = res.metrics()
-    m["verified"] = bool(res.verification.get("ok", planner != "hybrid"))
+    # The hybrid plan is re-verified (verify_plan); the quasi-static stances are
+    # certified one by one by TO^1 and its dense check.
+    m["verified"] = bool(res.verification.get("ok", False) if planner == "hybrid"
+                         else res.success)
     return m
 
 
-def _micp_trial(task) -> dict:
-    h, w, time_limit = task
-    from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
+def micp_config():
+    """The MICP (4.19) set-up of the Fig. 5.7 comparison: two jumps, hull formulation,
+    a feasibility objective, and a problem sized for a 2-jump scene (chosen): 6 C-space
+    cells (3 angles x 1 radius instead of Fig. 4.2(b)'s 24), 4 nodes per stance, GRF
+    Bezier order 3, T_air grid 0.1 s, torque ellipses replaced by inscribed octagons
+    (conservative, a MILP).  The full-size program (24 cells) took 118 s on the
+    parkour scene (benchmarks/README.md, ``micp``)."""
+    from panther_drake.planning.micp.cspace import CSpaceConfig
+    from panther_drake.planning.micp.r1 import R1PlanConfig
 
-    t0 = time.perf_counter()
+    return R1PlanConfig(n_jumps=2, formulation="hull", objective="feasibility",
+                        torque_polygon=8, n_nodes=4, bezier_order=3, t_air_step=0.1,
+                        cspace=CSpaceConfig(n_angle=3, n_radius=1))
+
+
+def _micp_trial(task) -> dict:
+    """One MICP solve on the Fig. 5.7 scene; ``task = (h, w, time_limit)``, the limit in
+    CPU seconds of SCIP (``timing/clocktype = 1``: a loaded machine does not shrink it)."""
+    h, w, time_limit = task
+    from panther_drake.planning import solvers
+    from panther_drake.planning.micp.r1 import plan_r1
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    out: dict = {}
     try:
-        plan, res = plan_r1(benchmark_terrain(h, w), R1PlanConfig(n_jumps=2),
-                            time_limit=time_limit)
-        ok = plan is not None and bool((res.verification or {}).get("ok", True))
+        plan, res = plan_r1(benchmark_terrain(h, w), micp_config(), solver="scip",
+                            time_limit=time_limit,
+                            scip=solvers.ScipOptions(params={"timing/clocktype": 1}))
+        ver = res.verification or {}
+        # Success: an incumbent (optimal or feasible) whose final CoM is in the goal; the
+        # torque limits are those of the (conservative) octagons at the nodes.
+        ok = plan is not None and bool(ver.get("final_in_goal", False))
         status = res.status
+        out = {"nodes": res.mip.nodes, "binaries": res.program_stats.get("binaries"),
+               "max_abs_torque_nodes": ver.get("max_abs_torque_nodes"),
+               "max_abs_torque_dense": ver.get("max_abs_torque_dense")}
     except Exception as e:  # a failing back end is a failed trial, reported as such
         ok, status = False, f"error: {type(e).__name__}: {e}"
-    return {"success": ok, "time_total_s": time.perf_counter() - t0, "status": status}
+    return {"success": ok, "status": status, "time_total_s": time.perf_counter() - t0,
+            "cpu_time_s": time.process_time() - c0, **out}
 
 
 def _summary(trials: list[dict]) -> dict:
@@ -71,6 +114,18 @@ def _summary(trials: list[dict]) -> dict:
     if cpu:  # CPU time of the planning process: comparable across machine loads
         out["cpu_time_median_s"] = float(np.median(cpu))
         out["cpu_time_mean_s"] = float(np.mean(cpu))
+        out["cpu_time_std_s"] = float(np.std(cpu))
+    cpu_ok = [t["cpu_time_s"] for t in ok if "cpu_time_s" in t]
+    if cpu_ok:  # successful runs only (Fig. 5.7's curves)
+        out["cpu_time_ok_median_s"] = float(np.median(cpu_ok))
+        out["cpu_time_ok_mean_s"] = float(np.mean(cpu_ok))
+        out["cpu_time_ok_std_s"] = float(np.std(cpu_ok))
+        out["cpu_time_ok_min_s"] = float(np.min(cpu_ok))
+        out["cpu_time_ok_max_s"] = float(np.max(cpu_ok))
+    for key in ("cpu_rrt_s", "cpu_shortcut_s", "cpu_to_s", "cpu_to_workers_s"):
+        vals = [t[key] for t in trials if key in t]
+        if vals:
+            out[f"{key}_mean"] = float(np.mean(vals))
     for key in ("time_rrt_s", "time_shortcut_s", "time_to_s", "tree_nodes", "jumps",
                 "path_jumps", "to2_uses", "to1_failures", "trims"):
         vals = [t[key] for t in trials if key in t]
@@ -85,37 +140,197 @@ def _summary(trials: list[dict]) -> dict:
     return out
 
 
-def bench_hybrid(runs: int = 20, sweep_runs: int = 10, sweeps: bool = True, micp: bool = False,
+def _sweep_points() -> dict[str, list[tuple[float, float]]]:
+    return {"sweep_h_w0.4": [(h, 0.4) for h in SWEEP_H],
+            "sweep_w_h0.5": [(0.5, w) for w in SWEEP_W]}
+
+
+def run_sweeps(points: dict[str, list[tuple[float, float]]] | None = None,
+               runs: dict[str, int] | None = None, micp: bool = True,
+               max_time: float = 10.0, micp_time_limit: float = 60.0, workers: int = 1,
+               seed: int = 0, progress: bool = True) -> dict:
+    """The Fig. 5.7 sweeps: per point (h, w) and planner the success count and the
+    time (wall and CPU; mean/std/median over all trials, failures at their budget).
+
+    ``runs``: seeds per planner (default 10 hybrid, 5 for each quasi-static variant; 0
+    skips a planner); ``max_time``: CPU budget of one sampling planner run (s);
+    ``micp``: one SCIP solve per point under ``micp_time_limit`` CPU seconds.
+    """
+    points = points or _sweep_points()
+    runs = {"hybrid": 10, "quasi_static": 5, "quasi_static_envelope": 5, **(runs or {})}
+    out: dict = {"runs": runs, "max_time_s": max_time}
+    for label, pts in points.items():
+        section: dict = {}
+        for planner in SWEEP_PLANNERS:
+            n = runs.get(planner, 0)
+            if n <= 0:
+                continue
+            tasks = [(planner, p, seed + k, max_time) for p in pts for k in range(n)]
+            res = run_tasks(_trial, tasks, workers=workers, progress=progress,
+                            desc=f"{label} {planner}")
+            section[planner] = [{"h": p[0], "w": p[1], **_summary(
+                [r for t, r in zip(tasks, res, strict=True) if t[1] == p])} for p in pts]
+        if micp:
+            res = run_tasks(_micp_trial, [(h, w, micp_time_limit) for h, w in pts],
+                            workers=workers, progress=progress, desc=f"{label} micp")
+            section["micp"] = [{"h": p[0], "w": p[1], **r}
+                               for p, r in zip(pts, res, strict=True)]
+        out[label] = section
+    if micp:
+        out["micp_time_limit_s"] = micp_time_limit
+    return out
+
+
+def bench_hybrid(runs: int = 20, sweep_runs: int = 10, sweeps: bool = True, micp: bool = True,
                  max_time: float = 30.0, sweep_max_time: float = 10.0,
-                 micp_time_limit: float = 120.0, workers: int = 1, seed: int = 0) -> dict:
-    """Runs the Fig. 5.6 trials and (``sweeps``) the Fig. 5.7 sweeps; returns a JSON-able dict."""
+                 micp_time_limit: float = 60.0, workers: int = 1, seed: int = 0) -> dict:
+    """Runs the Fig. 5.6 trials and (``sweeps``) the Fig. 5.7 sweeps; returns a JSON-able dict.
+
+    ``sweep_runs`` seeds for the hybrid planner per sweep point, half as many for each
+    quasi-static variant."""
     t0 = time.perf_counter()
     out: dict = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-                 "python": platform.python_version(), "runs": runs}
+                 "python": platform.python_version(), "runs": runs,
+                 "load_average": list(os.getloadavg())}
     tasks = [("hybrid", name, seed + k, max_time) for name in TERRAINS for k in range(runs)]
     results = run_tasks(_trial, tasks, workers=workers, progress=True, desc="terrains")
     out["terrains"] = {name: _summary([r for t, r in zip(tasks, results, strict=True)
                                        if t[1] == name]) for name in TERRAINS}
     if sweeps:
-        out["sweep_runs"] = sweep_runs
-        for label, points in (("sweep_h_w0.4", [(h, 0.4) for h in SWEEP_H]),
-                              ("sweep_w_h0.5", [(0.5, w) for w in SWEEP_W])):
-            section: dict = {}
-            for planner in ("hybrid", "quasi_static"):
-                tasks = [(planner, p, seed + k, sweep_max_time) for p in points
-                         for k in range(sweep_runs)]
-                res = run_tasks(_trial, tasks, workers=workers, progress=True,
-                                desc=f"{label} {planner}")
-                section[planner] = [{"h": p[0], "w": p[1], **_summary(
-                    [r for t, r in zip(tasks, res, strict=True) if t[1] == p])} for p in points]
-            if micp:
-                res = run_tasks(_micp_trial, [(h, w, micp_time_limit) for h, w in points],
-                                workers=workers, progress=True, desc=f"{label} micp")
-                section["micp"] = [{"h": p[0], "w": p[1], **r}
-                                   for p, r in zip(points, res, strict=True)]
-            out[label] = section
+        qs = max(1, sweep_runs // 2)
+        out["sweeps"] = run_sweeps(runs={"hybrid": sweep_runs, "quasi_static": qs,
+                                         "quasi_static_envelope": qs},
+                                   micp=micp, max_time=sweep_max_time,
+                                   micp_time_limit=micp_time_limit, workers=workers, seed=seed)
+    out["load_average_end"] = list(os.getloadavg())
     out["wall_time_s"] = time.perf_counter() - t0
     return out
 
 
-__all__ = ["SWEEP_H", "SWEEP_W", "bench_hybrid", "make_terrain"]
+_LABELS = {"hybrid": "hybrid", "quasi_static": "quasi-static R(rest)",
+           "quasi_static_envelope": "quasi-static v_max envelope", "micp": "MICP (2 jumps)"}
+
+
+def sweep_table(sweeps: dict) -> str:
+    """The sweeps as a Markdown table: per point and planner ``successes/trials`` and the
+    median CPU time (s) of the successful trials."""
+    lines = []
+    for label in ("sweep_h_w0.4", "sweep_w_h0.5"):
+        sec = sweeps.get(label)
+        if not sec:
+            continue
+        planners = [p for p in (*SWEEP_PLANNERS, "micp") if p in sec]
+        var = "h" if label.startswith("sweep_h") else "w"
+        lines.append(f"| {var} (m) | " + " | ".join(_LABELS[p] for p in planners) + " |")
+        lines.append("| --- " * (len(planners) + 1) + "|")
+        for k, row in enumerate(sec[planners[0]]):
+            cells = [f"{row[var]:g}"]
+            for p in planners:
+                e = sec[p][k]
+                if p == "micp":
+                    cpu = e.get("cpu_time_s", e["time_total_s"])
+                    cells.append(f"{e['status']} {cpu:.1f} s" if e["success"]
+                                 else f"fail ({e['status']}, {cpu:.1f} s)")
+                else:
+                    t = e.get("cpu_time_ok_median_s")
+                    cells.append(f"{e['successes']}/{e['trials']}"
+                                 + (f", {t:.2f} s" if t is not None else ""))
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_sweeps(sweeps: dict, path: str) -> str:
+    """Fig. 5.7 (b)-(c): success rate and CPU time of the successful trials (mean, shaded
+    +- one standard deviation clipped at zero, as the thesis' figure) vs h (w = 0.4 m) and
+    vs w (h = 0.5 m); writes ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex="col")
+    colors = {"hybrid": "tab:blue", "quasi_static": "tab:orange",
+              "quasi_static_envelope": "tab:green", "micp": "tab:red"}
+    for col, (label, var) in enumerate((("sweep_h_w0.4", "h"), ("sweep_w_h0.5", "w"))):
+        sec = sweeps.get(label, {})
+        for p, rows in sec.items():
+            x = np.array([r[var] for r in rows])
+            if p == "micp":
+                rate = np.array([1.0 if r["success"] else 0.0 for r in rows])
+                t = np.array([r.get("cpu_time_s", r["time_total_s"]) if r["success"] else np.nan
+                              for r in rows])
+                sd = np.zeros_like(t)
+            else:
+                rate = np.array([r["successes"] / r["trials"] for r in rows])
+                t = np.array([r.get("cpu_time_ok_mean_s", np.nan) for r in rows], float)
+                sd = np.array([r.get("cpu_time_ok_std_s", np.nan) for r in rows], float)
+            c = colors[p]
+            n = "" if p == "micp" else f" ({rows[0]['trials']} seeds)"
+            axes[0, col].plot(x, rate, "o-", color=c, label=_LABELS[p] + n)
+            axes[1, col].plot(x, t, "o-", color=c, label=_LABELS[p] + n)
+            if p != "micp":
+                axes[1, col].fill_between(x, np.maximum(t - sd, 0.0), t + sd, color=c,
+                                          alpha=0.2)
+        axes[0, col].set_ylabel("success rate")
+        axes[0, col].set_ylim(-0.05, 1.05)
+        axes[1, col].set_ylim(bottom=0.0)
+        axes[1, col].set_ylabel("CPU time of successful runs (s)")
+        axes[1, col].set_xlabel(f"{var} (m)" + ("  (w = 0.4 m)" if var == "h" else
+                                                "  (h = 0.5 m)"))
+        axes[0, col].set_title("Fig. 5.7 (b): vary h" if var == "h" else
+                               "Fig. 5.7 (c): vary w")
+        for ax in axes[:, col]:
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main(argv=None) -> int:
+    """``python -m panther_drake.benchmarks.hybrid``: the benchmark with more knobs than
+    ``panther bench hybrid`` (sweeps only, plot, seeds, workers)."""
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sweeps-only", action="store_true")
+    ap.add_argument("--runs", type=int, default=20, help="seeds per terrain (Fig. 5.6)")
+    ap.add_argument("--sweep-runs", type=int, default=10, help="hybrid seeds per point")
+    ap.add_argument("--qs-runs", type=int, default=5, help="quasi-static seeds per point")
+    ap.add_argument("--no-micp", action="store_true")
+    ap.add_argument("--micp-time-limit", type=float, default=60.0)
+    ap.add_argument("--max-time", type=float, default=10.0, help="CPU budget per sweep run")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--plot", metavar="FILE.png")
+    a = ap.parse_args(argv)
+    if a.sweeps_only:
+        res = {"load_average": list(os.getloadavg())}
+        res["sweeps"] = run_sweeps(runs={"hybrid": a.sweep_runs, "quasi_static": a.qs_runs,
+                                         "quasi_static_envelope": a.qs_runs},
+                                   micp=not a.no_micp, max_time=a.max_time,
+                                   micp_time_limit=a.micp_time_limit, workers=a.workers)
+        res["load_average_end"] = list(os.getloadavg())
+    else:
+        res = bench_hybrid(runs=a.runs, sweep_runs=a.sweep_runs, micp=not a.no_micp,
+                           sweep_max_time=a.max_time, micp_time_limit=a.micp_time_limit,
+                           workers=a.workers)
+    text = json.dumps(res, indent=1, default=float)
+    if a.json:
+        with open(a.json, "w") as f:
+            f.write(text + "\n")
+    if a.plot and "sweeps" in res:
+        plot_sweeps(res["sweeps"], a.plot)
+    if "sweeps" in res:
+        print(sweep_table(res["sweeps"]))
+    return 0
+
+
+__all__ = ["SWEEP_H", "SWEEP_PLANNERS", "SWEEP_W", "bench_hybrid", "make_terrain",
+           "micp_config", "plot_sweeps", "run_sweeps", "sweep_table"]
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -64,8 +64,8 @@ def _cmd_hybrid(args) -> int:
     rmap = ReachabilityMap.load(args.map) if args.map else load_default_map()
     if args.quasi_static:
         if args.execute or args.record:
-            raise ValueError("the quasi-static baseline returns a kinematic path only; "
-                             "--execute and --record need the hybrid planner")
+            raise ValueError("the quasi-static baseline returns stop-and-go stances, not "
+                             "one trajectory; --execute and --record need the hybrid planner")
         result = plan_quasi_static(terrain, rmap, QuasiStaticConfig(max_time=args.max_time),
                                    seed=args.seed)
     else:

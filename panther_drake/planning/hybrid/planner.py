@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from panther_drake.parallel import run_tasks
+from panther_drake.parallel import persistent_pool, run_tasks
 from panther_drake.planning.hybrid.reachability import (
     ConvexPolygon,
     ReachabilityMap,
@@ -52,7 +52,8 @@ class HybridConfig:
     max_time: float = 30.0
     #: "wall" (default) or "cpu": the process' CPU time, for benchmarks on a loaded machine.
     budget_clock: str = "wall"
-    #: Processes for the per-stance TO^1 (1: in this process).
+    #: Processes for the per-stance TO^1 (1: in this process); > 1 uses the persistent
+    #: pool of :func:`panther_drake.parallel.persistent_pool` (started once per process).
     to_workers: int = 1
     #: Solve TO^2 when TO^1 fails (Section 5.3.4).
     use_to2: bool = True
@@ -89,6 +90,11 @@ class HybridResult:
             "time_shortcut_s": self.timings.get("shortcut", 0.0),
             "time_to_s": self.timings.get("to", 0.0),
             "cpu_time_s": self.timings.get("cpu", 0.0),
+            "cpu_rrt_s": self.timings.get("rrt_cpu", 0.0),
+            "cpu_shortcut_s": self.timings.get("shortcut_cpu", 0.0),
+            "cpu_to_s": self.timings.get("to_cpu", 0.0),
+            #: CPU time of TO^1 solves run in worker processes (``to_workers > 1``).
+            "cpu_to_workers_s": self.timings.get("to_cpu_workers", 0.0),
             "tree_nodes": int(self.tree.n), "tree_alive": int(self.tree.size),
             "samples": self.samples, "path_jumps": max(len(self.path) - 1, 0),
             "jumps": max(len(self.path_shortcut) - 1, 0),
@@ -117,27 +123,15 @@ class _Maps:
 
     def __init__(self, rmap: ReachabilityMap, margin: float = 0.0):
         self.rmap = rmap
-        self._fwd: dict[int, ConvexPolygon | None] = {}
-        self._rev: dict[int, ConvexPolygon | None] = {}
         self.margin = margin
 
     def forward(self, v_in: np.ndarray | None) -> ConvexPolygon | None:
         i = self.rmap.vin_index(v_in)
-        if i is None:
-            return None
-        if i not in self._fwd:
-            h = self.rmap._forward[i]
-            self._fwd[i] = None if h is None else h.shrunk(self.margin)
-        return self._fwd[i]
+        return None if i is None else self.rmap.eroded("forward", i, self.margin)
 
     def reverse(self, v_out: np.ndarray | None) -> ConvexPolygon | None:
         j = self.rmap.vout_index(v_out)
-        if j is None:
-            return None
-        if j not in self._rev:
-            h = self.rmap._reverse[j]
-            self._rev[j] = None if h is None else h.shrunk(self.margin)
-        return self._rev[j]
+        return None if j is None else self.rmap.eroded("reverse", j, self.margin)
 
     def can_stop(self, v_in: np.ndarray) -> bool:
         return self.rmap.can_stop(v_in)
@@ -188,12 +182,22 @@ def _to1_task(args) -> StanceSolution:
     """TO^1 and the dense re-check; a stance that passes the nodes but not the dense
     check (limits exceeded between nodes) is solved again with more nodes and margin."""
     spec, params, cfg = args
+    cpu0 = time.process_time()
     sol = solve_to1(spec, params, cfg)
     if sol.success and not _dense_ok(sol, spec, params, cfg):
         fine = replace(cfg, n_nodes=2 * cfg.n_nodes, torque_margin=cfg.torque_margin - 0.05)
         sol = solve_to1(spec, params, fine)
         sol.success = bool(sol.success and _dense_ok(sol, spec, params, cfg))
+    sol.cpu_time = time.process_time() - cpu0
     return sol
+
+
+def _spec_key(spec: StanceSpec) -> tuple:
+    """Hashable identity of a stance spec (the inputs of TO^1)."""
+    def arr(v):
+        return None if v is None else tuple(np.asarray(v, float).tolist())
+    return (arr(spec.foot), arr(spec.v_in), arr(spec.v_out), arr(spec.normal), arr(spec.c),
+            spec.mu, spec.s_touchdown, spec.s_liftoff)
 
 
 def _flight_ok(p0, v0, p1, terrain: Terrain, clearance: float = 0.01, n: int = 60) -> bool:
@@ -215,8 +219,21 @@ def _trajopt(path: list[PathNode], terrain: Terrain, params: HopperR1Params,
     index in ``path`` of the stance that caused the failure.
     """
     specs = _specs(path, terrain, cfg)
-    sols = run_tasks(_to1_task, [(s, params, cfg.to) for s in specs],
-                     workers=cfg.to_workers)
+    # TO^1 is a pure function of its spec: after a trim the new path usually shares
+    # stances with the old one, whose solutions are reused (``memo``, per planning run).
+    memo = stats.setdefault("to1_memo", {})
+    keys = [_spec_key(s) for s in specs]
+    todo = [k for k, key in enumerate(keys) if key not in memo]
+    tasks = [(specs[k], params, cfg.to) for k in todo]
+    if cfg.to_workers > 1 and len(tasks) > 1:  # a persistent pool: no start-up per run
+        new = run_tasks(_to1_task, tasks, executor=persistent_pool(cfg.to_workers))
+        stats["to_cpu_workers"] = stats.get("to_cpu_workers", 0.0) + sum(
+            s.cpu_time for s in new)
+    else:
+        new = [_to1_task(t) for t in tasks]
+    for k, sol in zip(todo, new, strict=True):
+        memo[keys[k]] = sol
+    sols = [replace(memo[key]) for key in keys]
     k = 0
     while k < len(sols):
         if sols[k].success:
@@ -229,17 +246,49 @@ def _trajopt(path: list[PathNode], terrain: Terrain, params: HopperR1Params,
         if pair[0] < 0:
             return k, sols
         a, b = pair
-        res = solve_to2(specs[a], specs[b], params,
-                        replace(cfg.to, max_iterations=cfg.to2_max_iterations))
-        stats["to2_uses"] += 1
-        if (res.success and _dense_ok(res.first, specs[a], params, cfg.to)
-                and _dense_ok(res.second, specs[b], params, cfg.to)
-                and _flight_ok(res.first.com_liftoff, res.first.vel_liftoff,
-                               res.second.com_touchdown, terrain)):
-            sols[a], sols[b] = res.first, res.second
+        memo2 = stats.setdefault("to2_memo", {})
+        key2 = (keys[a], keys[b])
+        if key2 not in memo2:
+            res = solve_to2(specs[a], specs[b], params,
+                            replace(cfg.to, max_iterations=cfg.to2_max_iterations))
+            stats["to2_uses"] += 1
+            ok = bool(res.success and _dense_ok(res.first, specs[a], params, cfg.to)
+                      and _dense_ok(res.second, specs[b], params, cfg.to)
+                      and _flight_ok(res.first.com_liftoff, res.first.vel_liftoff,
+                                     res.second.com_touchdown, terrain))
+            memo2[key2] = (ok, res)
+        ok, res = memo2[key2]
+        if ok:
+            sols[a], sols[b] = replace(res.first), replace(res.second)
             k = b + 1
             continue
         return k, sols
+    return None, sols
+
+
+def _trajopt_quasi_static(path: list[PathNode], terrain: Terrain, params: HopperR1Params,
+                          cfg: HybridConfig, stats: dict):
+    """TrajOpt of the quasi-static baseline: at every foothold the robot lands and comes
+    to rest (TO^1 with ``v_out = None``), then jumps from rest (``v_in = None``).
+
+    Returns ``(fail_index, solutions)`` like :func:`_trajopt` (index into ``path``).
+    """
+    memo = stats.setdefault("to1_memo", {})
+    sols: list[StanceSolution] = []
+    for k, spec in enumerate(_specs(path, terrain, cfg)):
+        parts = []
+        if spec.v_in is not None:
+            parts.append(replace(spec, v_out=None, s_liftoff=None))
+        if spec.v_out is not None:
+            parts.append(replace(spec, v_in=None, s_touchdown=None))
+        for part in parts:
+            key = _spec_key(part)
+            if key not in memo:
+                memo[key] = _to1_task((part, params, cfg.to))
+            sols.append(memo[key])
+            if not memo[key].success:
+                stats["to1_failures"] += 1
+                return k, sols
     return None, sols
 
 
@@ -333,9 +382,25 @@ def _vin_box(rmap: ReachabilityMap) -> np.ndarray:
     return np.array([[g.vin_x[0], g.vin_z[0]], [g.vin_x[1], g.vin_z[1]]])
 
 
+def _now() -> tuple[float, float]:
+    """(wall, this process' CPU) time stamps (s)."""
+    return time.perf_counter(), time.process_time()
+
+
+def _add(timings: dict, phase: str, since: tuple[float, float]) -> None:
+    """Adds the wall and CPU time since ``since`` to ``phase`` and ``phase + "_cpu"``."""
+    wall, cpu = _now()
+    timings[phase] += wall - since[0]
+    timings[phase + "_cpu"] += cpu - since[1]
+
+
 def _run(terrain: Terrain, maps, params: HopperR1Params, cfg: HybridConfig, seed: int,
-         v_box: np.ndarray, trajopt: bool) -> HybridResult:
-    """The loop of Algorithm 1, shared with the quasi-static baseline (``trajopt=False``)."""
+         v_box: np.ndarray, trajopt: bool | str) -> HybridResult:
+    """The loop of Algorithm 1, shared with the quasi-static baseline.
+
+    ``trajopt``: True (the hybrid planner: TO^1 per stance, TO^2 rescue, verified plan),
+    ``"quasi_static"`` (TO^1 of a landing to rest and a jump from rest per foothold) or
+    False (the kinematic path only)."""
     t_start = time.perf_counter()
     cpu_start = time.process_time()  # this process' CPU time: robust to a loaded machine
     rng = np.random.default_rng(seed)
@@ -345,7 +410,8 @@ def _run(terrain: Terrain, maps, params: HopperR1Params, cfg: HybridConfig, seed
     tree.segment[0] = seg0
     expandable = np.zeros(tree.capacity, dtype=bool)
     expandable[0] = maps.forward(None) is not None
-    timings = {"rrt": 0.0, "shortcut": 0.0, "to": 0.0}
+    timings = {"rrt": 0.0, "shortcut": 0.0, "to": 0.0,
+               "rrt_cpu": 0.0, "shortcut_cpu": 0.0, "to_cpu": 0.0}
     stats = {"to1_failures": 0, "to2_uses": 0}
     trims = 0
     samples = 0
@@ -353,7 +419,7 @@ def _run(terrain: Terrain, maps, params: HopperR1Params, cfg: HybridConfig, seed
     path_sc: list[PathNode] = []
     sols: list[StanceSolution] = []
     message = "sample budget exhausted"
-    t_rrt = time.perf_counter()
+    t_rrt = _now()
     while samples < rc.max_samples:
         used = (time.process_time() - cpu_start if cfg.budget_clock == "cpu"
                 else time.perf_counter() - t_start)
@@ -383,21 +449,37 @@ def _run(terrain: Terrain, maps, params: HopperR1Params, cfg: HybridConfig, seed
         expandable[i_new] = fwd
         if not goal:
             continue
-        timings["rrt"] += time.perf_counter() - t_rrt
+        _add(timings, "rrt", t_rrt)
         ids = tree.path_to(i_new)
         path = _path_nodes(tree, ids)
-        t0 = time.perf_counter()
+        t0 = _now()
         path_sc = shortcut(path, maps.forward, maps.reverse, terrain, rc, cfg.shortcut)
-        timings["shortcut"] += time.perf_counter() - t0
+        _add(timings, "shortcut", t0)
+        if trajopt == "quasi_static":  # every stance from rest / to rest (Section 5.4.3)
+            t0 = _now()
+            fail, sols = _trajopt_quasi_static(path_sc, terrain, params, cfg, stats)
+            _add(timings, "to", t0)
+            if fail is None:
+                timings["total"] = time.perf_counter() - t_start
+                timings["cpu"] = time.process_time() - cpu_start
+                return HybridResult(True, None, tree, path, path_sc, sols, timings, samples,
+                                    stats["to1_failures"], 0, trims,
+                                    "solved (every stance from and to rest)")
+            node = path_sc[fail].tree_id if fail > 0 else path_sc[1].tree_id
+            tree.trim(node)
+            trims += 1
+            t_rrt = _now()
+            continue
         if not trajopt:
             message = "reached the goal (kinematic plan)"
             timings["total"] = time.perf_counter() - t_start
             timings["cpu"] = time.process_time() - cpu_start
             return HybridResult(True, None, tree, path, path_sc, [], timings, samples,
                                 message=message)
-        t0 = time.perf_counter()
+        t0 = _now()
         fail, sols = _trajopt(path_sc, terrain, params, cfg, stats)
-        timings["to"] += time.perf_counter() - t0
+        _add(timings, "to", t0)
+        timings["to_cpu_workers"] = stats.get("to_cpu_workers", 0.0)
         if fail is None:
             info = {"planner": "hybrid", "seed": seed, "terrain": terrain.name,
                     "solver": cfg.to.solver, "to2_uses": stats["to2_uses"]}
@@ -417,8 +499,8 @@ def _run(terrain: Terrain, maps, params: HopperR1Params, cfg: HybridConfig, seed
         node = path_sc[fail].tree_id if fail > 0 else path_sc[1].tree_id
         tree.trim(node)
         trims += 1
-        t_rrt = time.perf_counter()
-    timings["rrt"] += time.perf_counter() - t_rrt
+        t_rrt = _now()
+    _add(timings, "rrt", t_rrt)
     timings["total"] = time.perf_counter() - t_start
     timings["cpu"] = time.process_time() - cpu_start
     return HybridResult(False, None, tree, path, path_sc, sols, timings, samples,

@@ -235,9 +235,9 @@ class _StanceModel:
         shape (.., 8N)."""
         p = self.params
         l1, l2 = p.thigh_length, p.shank_length
-        P = np.einsum("nk,...kd->...nd", self.Bp, ap)
-        V = np.einsum("nk,...kd->...nd", self.Bv, av)
-        F = np.einsum("nk,...kd->...nd", self.Bf, alpha)
+        P = self.Bp @ ap
+        V = self.Bv @ av
+        F = self.Bf @ alpha
         l = self.spec.foot - P  # foot relative to hip (world axes)
         d2 = l[..., 0] ** 2 + l[..., 1] ** 2
         d = np.sqrt(d2)
@@ -348,6 +348,8 @@ class StanceSolution:
     solve_time: float
     solver_status: str
     checks: dict = field(default_factory=dict)
+    #: CPU time of the process that solved it (s), set by the planner's task wrapper.
+    cpu_time: float = 0.0
 
     def phase(self, t_touchdown: float) -> StancePhase:
         return StancePhase(t_touchdown=t_touchdown, duration=self.duration, foot=self.foot,

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from panther_drake.benchmarks.hybrid import bench_hybrid
 from panther_drake.benchmarks.micp import bench_micp
 from panther_drake.benchmarks.mpc import bench_mpc
+from panther_drake.benchmarks.sim import bench_sim
 from panther_drake.benchmarks.stand import bench_stand
 
 BENCHMARKS: dict[str, Callable[..., dict]] = {
@@ -18,4 +19,5 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
     "micp": bench_micp,
     "mpc": bench_mpc,
     "hybrid": bench_hybrid,
+    "sim": bench_sim,
 }

@@ -88,9 +88,12 @@ def complementary_step(p: np.ndarray, v: np.ndarray, a_acc_W: np.ndarray,
     Returns:
         ``(p_{k+1}, v_{k+1})``.
     """
-    for name, x in (("p", p), ("v", v), ("a_acc_W", a_acc_W)):
-        if np.shape(x) != (3,) or not np.isfinite(x).all():
-            raise ValueError(f"complementary_step: {name} must be a finite 3-vector, got {x}")
+    if (np.shape(p) != (3,) or np.shape(v) != (3,) or np.shape(a_acc_W) != (3,)
+            or not np.isfinite(np.concatenate((p, v, a_acc_W))).all()):
+        for name, x in (("p", p), ("v", v), ("a_acc_W", a_acc_W)):
+            if np.shape(x) != (3,) or not np.isfinite(x).all():
+                raise ValueError(f"complementary_step: {name} must be a finite 3-vector, "
+                                 f"got {x}")
     if not (np.isfinite(dt) and dt > 0.0):
         raise ValueError(f"complementary_step: dt must be positive, got {dt}")
     a = np.asarray(a_acc_W, dtype=float).copy()
@@ -116,17 +119,34 @@ class LegKinematics:
     v_BF: np.ndarray
 
 
+#: ``(q and v bytes, params, LegKinematics)`` of the last call, replaced as a whole.
+_LAST_KIN: tuple | None = None
+
+
 def leg_kinematics(q: np.ndarray, v: np.ndarray, params: PantherParams) -> LegKinematics:
     """Foot positions and velocities of all legs in B from the 12 joint angles (rad) and
-    rates (rad/s), leg-major FL, FR, HL, HR."""
+    rates (rad/s), leg-major FL, FR, HL, HR.
+
+    The arrays are read-only: the systems of one step (estimator, gait scheduler, swing
+    controller) evaluate the same encoder sample, and the last result is reused for
+    equal arguments (a pure function: only the speed changes).
+    """
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
     if q.shape != (12,) or v.shape != (12,):
         raise ValueError(f"leg_kinematics: q and v must have 12 entries, got {q.shape}, "
                          f"{v.shape}")
+    global _LAST_KIN
+    key = q.tobytes() + v.tobytes()
+    last = _LAST_KIN
+    if last is not None and key == last[0] and params is last[1]:
+        return last[2]
     p_BF, J = feet_and_jacobians(q, params)
     v_BF = np.einsum("lij,lj->li", J, v.reshape(4, 3))
-    return LegKinematics(p_BF, v_BF)
+    v_BF.flags.writeable = False
+    kin = LegKinematics(p_BF, v_BF)
+    _LAST_KIN = (key, params, kin)
+    return kin
 
 
 def kinematic_estimates(kin: LegKinematics, R_WB: np.ndarray, w_B: np.ndarray,
@@ -135,12 +155,18 @@ def kinematic_estimates(kin: LegKinematics, R_WB: np.ndarray, w_B: np.ndarray,
     """``(p^enc, v^enc)`` (W): averages over the feet in contact of
     ``p_WF_i - R p_BF_i`` and ``-R (v_BF_i + w_B x p_BF_i)``; ``(None, None)`` without
     contact."""
-    c = np.asarray(contact, dtype=float) > 0.5
-    if not np.any(c):
+    c = np.asarray(contact)
+    if c.dtype != bool:
+        c = np.asarray(contact, dtype=float) > 0.5
+    n = int(np.count_nonzero(c))
+    if n == 0:
         return None, None
-    p_enc = np.mean(p_WF[c] - kin.p_BF[c] @ R_WB.T, axis=0)
-    v_rel = kin.v_BF[c] + cross(w_B, kin.p_BF[c])
-    v_enc = -np.mean(v_rel @ R_WB.T, axis=0)
+    p_BF = kin.p_BF[c]
+    R_T = R_WB.T
+    # Sums over the contact feet divided by their number (what np.mean computes).
+    p_enc = np.add.reduce(p_WF[c] - p_BF @ R_T, axis=0) / n
+    v_rel = kin.v_BF[c] + cross(w_B, p_BF)
+    v_enc = -(np.add.reduce(v_rel @ R_T, axis=0) / n)
     return p_enc, v_enc
 
 
@@ -157,3 +183,75 @@ def latch_feet(p_WF: np.ndarray, p_hat: np.ndarray, R_WB: np.ndarray, kin: LegKi
         if ground_height is not None:
             out[td, 2] = ground_height + foot_radius
     return out
+
+
+def _floats(x) -> list:
+    """``x`` as (nested) Python lists of floats."""
+    return x.tolist() if isinstance(x, np.ndarray) else list(x)
+
+
+def estimator_update(p: np.ndarray, v: np.ndarray, R_WB: np.ndarray, w_B: np.ndarray,
+                     f_B: np.ndarray, kin: LegKinematics, p_WF: np.ndarray,
+                     contact: np.ndarray, k_position: np.ndarray, k_velocity: np.ndarray,
+                     dt: float) -> tuple[list[float], list[float]]:
+    """:func:`kinematic_estimates`, :func:`accelerometer_to_world` and
+    :func:`complementary_step` in one pass on Python floats (the 1 kHz path of
+    :class:`~panther_drake.systems.estimator.StateEstimator`; numpy's per-call overhead on
+    3-vectors is larger than the arithmetic).  Equal to their composition up to rounding
+    (tested).
+
+    The vectors and ``R_WB`` may also be given as (nested) lists of floats.
+
+    Args:
+        p, v: current estimates (3, W; m, m/s).
+        R_WB: orientation (3x3).
+        w_B: body angular velocity (3, B, rad/s).
+        f_B: accelerometer specific force (3, B, m/s^2).
+        kin: the legs' kinematics (B).
+        p_WF: latched world foot positions (4, 3, m).
+        contact: feet in contact (4, bool).
+        k_position, k_velocity: diagonal gains (3,) (1/s).
+        dt: period (s).
+
+    Returns:
+        ``(p_{k+1}, v_{k+1})`` as lists of 3 floats.
+    """
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _floats(R_WB)
+    wx, wy, wz = _floats(w_B)
+    fx, fy, fz = _floats(f_B)
+    px, py, pz = _floats(p)
+    vx, vy, vz = _floats(v)
+    ax = r00 * fx + r01 * fy + r02 * fz + GRAVITY_W[0]
+    ay = r10 * fx + r11 * fy + r12 * fz + GRAVITY_W[1]
+    az = r20 * fx + r21 * fy + r22 * fz + GRAVITY_W[2]
+    pdx, pdy, pdz = vx, vy, vz
+    p_BF, v_BF, feet = kin.p_BF.tolist(), kin.v_BF.tolist(), p_WF.tolist()
+    n = 0
+    spx = spy = spz = svx = svy = svz = 0.0
+    for i, in_contact in enumerate(contact.tolist()):
+        if not in_contact:
+            continue
+        n += 1
+        bx, by, bz = p_BF[i]
+        fw = feet[i]
+        spx += fw[0] - (r00 * bx + r01 * by + r02 * bz)
+        spy += fw[1] - (r10 * bx + r11 * by + r12 * bz)
+        spz += fw[2] - (r20 * bx + r21 * by + r22 * bz)
+        vb = v_BF[i]
+        ux, uy, uz = vb[0] + (wy * bz - wz * by), vb[1] + (wz * bx - wx * bz), \
+            vb[2] + (wx * by - wy * bx)
+        svx += r00 * ux + r01 * uy + r02 * uz
+        svy += r10 * ux + r11 * uy + r12 * uz
+        svz += r20 * ux + r21 * uy + r22 * uz
+    if n:
+        kpx, kpy, kpz = k_position.tolist()
+        kvx, kvy, kvz = k_velocity.tolist()
+        # (2.13) with v^enc = -mean(R (v_BF + w x p_BF)), p^enc = mean(p_WF - R p_BF).
+        ax -= kvx * (vx - (-(svx / n)))
+        ay -= kvy * (vy - (-(svy / n)))
+        az -= kvz * (vz - (-(svz / n)))
+        pdx -= kpx * (px - spx / n)
+        pdy -= kpy * (py - spy / n)
+        pdz -= kpz * (pz - spz / n)
+    return ([px + pdx * dt, py + pdy * dt, pz + pdz * dt],
+            [vx + ax * dt, vy + ay * dt, vz + az * dt])

@@ -53,6 +53,9 @@ class MomentumObserver:
                 raise ValueError(f"MomentumObserver.{name} must be positive, got {v}")
         if not (np.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"MomentumObserver.dt must be positive (s), got {self.dt}")
+        # The constants as arrays, once (observer_step runs at 1 kHz).
+        object.__setattr__(self, "_inertia_a", np.asarray(self.inertia, dtype=float))
+        object.__setattr__(self, "_gain_a", np.asarray(self.gain, dtype=float))
 
     @classmethod
     def make(cls, inertia, gain, threshold, dt: float) -> MomentumObserver:
@@ -81,7 +84,7 @@ def observer_step(obs: MomentumObserver, state: np.ndarray, qdot: np.ndarray,
     ``qdot`` (rad/s) and ``tau`` (N m, commanded, the one applied during the last step)
     have one entry per joint.
     """
-    n = obs.n
+    n = len(obs.inertia)
     state = np.asarray(state, dtype=float)
     qdot = np.asarray(qdot, dtype=float).reshape(-1)
     tau = np.asarray(tau, dtype=float).reshape(-1)
@@ -90,7 +93,7 @@ def observer_step(obs: MomentumObserver, state: np.ndarray, qdot: np.ndarray,
                          f"got {state.shape}, {qdot.shape}, {tau.shape}")
     p0, integral, r_prev = state[:n], state[n:2 * n], state[2 * n:]
     integral = integral + (tau + r_prev) * obs.dt
-    r = np.asarray(obs.gain) * (np.asarray(obs.inertia) * qdot - p0 - integral)  # (2.18)
+    r = obs._gain_a * (obs._inertia_a * qdot - p0 - integral)  # (2.18)
     return np.concatenate([p0, integral, r])
 
 

@@ -5,7 +5,7 @@ system around :mod:`panther_drake.estimation.contact`."""
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from panther_drake.estimation.contact import MomentumObserver, observer_step, residual
 from panther_drake.robots.actuator import J_OUT
@@ -58,9 +58,9 @@ class ContactObserver(LeafSystem):
         ``contact_detected`` (4): 1 where ``|r_i| > r_th``.
         ``residual`` (4): ``r`` (N m), an estimate of the external knee torques.
 
-    Discrete state (13): the core's ``[p_0 (4), sum of (2.18) (4), r (4)]`` and an
-    initialized flag (``p_0`` is latched at the first update).  Periodic update at
-    ``rate`` (Hz, default 1 kHz).
+    Discrete state: the core's ``[p_0 (4), sum of (2.18) (4), r (4)]`` and an
+    initialized flag (13; ``p_0`` is latched at the first update), and the two outputs
+    (4 each).  Periodic update at ``rate`` (Hz, default 1 kHz).
     """
 
     def __init__(self, config: MomentumObserverConfig | None = None, rate: float = 1000.0):
@@ -72,10 +72,14 @@ class ContactObserver(LeafSystem):
         self._joints = self.DeclareVectorInputPort("joint_state", 24)
         self._tau = self.DeclareVectorInputPort("joint_torques", 12)
         self._state = self.DeclareDiscreteState(13)
+        # The outputs are kept in groups of their own and published by state output
+        # ports (no Python callback per step).
+        self._detected = self.DeclareDiscreteState(4)
+        self._residual_group = self.DeclareDiscreteState(4)
+        self._threshold = np.asarray(self._observer.threshold, dtype=float)
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, 0.0, self._update)
-        ticket = {self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("contact_detected", 4, self._calc_detected, ticket)
-        self.DeclareVectorOutputPort("residual", 4, self._calc_residual, ticket)
+        self.DeclareStateOutputPort("contact_detected", self._detected)
+        self.DeclareStateOutputPort("residual", self._residual_group)
 
     @property
     def config(self) -> "MomentumObserverConfig":
@@ -83,21 +87,15 @@ class ContactObserver(LeafSystem):
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        joints = np.asarray(self._joints.Eval(context), dtype=float)
-        tau = np.asarray(self._tau.Eval(context), dtype=float)
+        joints = self._joints.Eval(context)
+        tau = self._tau.Eval(context)
         if not (np.isfinite(joints).all() and np.isfinite(tau).all()):
             raise ValueError("ContactObserver: joint_state or joint_torques contain NaN/inf")
         qdot = joints[12 + KNEES]
         core = x[:12] if x[12] > 0.5 else self._observer.initial_state(qdot)
         core = observer_step(self._observer, core, qdot, tau[KNEES])
+        r = residual(core, 4)
         discrete_state.set_value(self._state, np.concatenate([core, [1.0]]))
-
-    def _residual(self, context: Context) -> np.ndarray:
-        return residual(context.get_discrete_state(self._state).get_value()[:12], 4)
-
-    def _calc_detected(self, context: Context, output: BasicVector) -> None:
-        r = self._residual(context)
-        output.SetFromVector((np.abs(r) > self._config.threshold).astype(float))
-
-    def _calc_residual(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._residual(context))
+        discrete_state.set_value(self._detected,
+                                 (np.abs(r) > self._threshold).astype(float))
+        discrete_state.set_value(self._residual_group, r)

@@ -7,16 +7,15 @@ ground-truth switch, and the IMU's (quaternion, body rates) in :class:`StateEsti
 """
 
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from panther_drake.estimation.complementary import (
     ComplementaryFilterConfig,
-    accelerometer_to_world,
-    complementary_step,
-    kinematic_estimates,
+    estimator_update,
     latch_feet,
     leg_kinematics,
 )
@@ -30,10 +29,13 @@ BODY_STATE_SIZE = 18
 def rotation_from_quaternion(quat_wxyz: np.ndarray) -> np.ndarray:
     """``R_WB`` (3x3) from a (not necessarily unit) quaternion wxyz."""
     q = np.asarray(quat_wxyz, dtype=float)
-    n = np.linalg.norm(q)
-    if q.shape != (4,) or not np.isfinite(n) or n < 1e-9:
+    if q.shape != (4,):
         raise ValueError(f"quaternion must be 4 finite numbers, not zero, got {q}")
-    return quat_to_rotation(q / n)
+    w, x, y, z = q.tolist()
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n) or n < 1e-9:
+        raise ValueError(f"quaternion must be 4 finite numbers, not zero, got {q}")
+    return quat_to_rotation((w / n, x / n, y / n, z / n))
 
 
 def body_state_from_plant_state(x: np.ndarray) -> np.ndarray:
@@ -94,9 +96,9 @@ class StateEstimator(LeafSystem):
         ``body_state`` (18): ``[p_W, v_W, vec(R_WB), w_B]`` (m, m/s, -, rad/s), from the
             discrete state (latched; no direct feedthrough).
 
-    Discrete state (35): the body state (18), the latched world positions of the feet
-    (12, m), the previous contact flags (4) and an initialized flag (1).  Periodic update
-    at ``config.rate``.
+    Discrete state: the body state (18) and, in a second group, the latched world
+    positions of the feet (12, m), the previous contact flags (4) and an initialized flag
+    (1).  Periodic update at ``config.rate``.
     """
 
     def __init__(self, params: PantherParams | None = None,
@@ -109,55 +111,82 @@ class StateEstimator(LeafSystem):
         self._acc = self.DeclareVectorInputPort("imu_linear_acceleration", 3)
         self._joints = self.DeclareVectorInputPort("joint_state", 24)
         self._contact = self.DeclareVectorInputPort("contact_state", 4)
-        x0 = np.zeros(35)
-        x0[:3] = self._config.initial_position
-        x0[6:15] = vec(np.eye(3))
-        self._state = self.DeclareDiscreteState(x0)
+        body0 = np.zeros(BODY_STATE_SIZE)
+        body0[:3] = self._config.initial_position
+        body0[6:15] = vec(np.eye(3))
+        # Two groups: the body state, published by a state output port (no Python
+        # callback), and the filter's memory.
+        self._body_state = self.DeclareDiscreteState(body0)
+        self._memory = self.DeclareDiscreteState(np.zeros(17))
         self._dt = 1.0 / self._config.rate
+        self._k_p = np.asarray(self._config.filter.k_position, dtype=float)
+        self._k_v = np.asarray(self._config.filter.k_velocity, dtype=float)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "body_state", BODY_STATE_SIZE, self._calc_body_state,
-            {self.discrete_state_ticket(self._state)})
+        self.DeclareStateOutputPort("body_state", self._body_state)
 
     @property
     def config(self) -> "StateEstimatorConfig":
         return self._config
 
-    def _calc_body_state(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[:18])
-
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        x = context.get_discrete_state(self._state).get_value()
-        R = rotation_from_quaternion(self._quat.Eval(context))
-        w_B = np.asarray(self._gyro.Eval(context), dtype=float)
-        f_B = np.asarray(self._acc.Eval(context), dtype=float)
-        joints = np.asarray(self._joints.Eval(context), dtype=float)
-        for name, value in (("gyro", w_B), ("accelerometer", f_B), ("joint_state", joints)):
-            if not np.isfinite(value).all():
+        body = context.get_discrete_state(self._body_state).get_value()
+        memory = context.get_discrete_state(self._memory).get_value()
+        w_B = self._gyro.Eval(context).tolist()
+        f_B = self._acc.Eval(context).tolist()
+        joints = self._joints.Eval(context)
+        for name, finite in (("gyro", all(map(math.isfinite, w_B))),
+                             ("accelerometer", all(map(math.isfinite, f_B))),
+                             ("joint_state", np.isfinite(joints).all())):
+            if not finite:
                 raise ValueError(f"StateEstimator: {name} input contains NaN or inf")
+        R = _rotation_rows(self._quat.Eval(context))
         if self._contact.HasValue(context):
-            contact = np.asarray(self._contact.Eval(context), dtype=float) > 0.5
+            contact = self._contact.Eval(context) > 0.5
         else:
             contact = np.ones(4, dtype=bool)
         kin = leg_kinematics(joints[:12], joints[12:], self._params)
         filt = self._config.filter
-        p, v = x[:3].copy(), x[3:6].copy()
-        feet = x[18:30].reshape(4, 3)
-        prev = x[30:34] > 0.5
-        if x[34] < 0.5:  # first update: start from the kinematics where they are known
+        p, v = body[:3], body[3:6]
+        feet = memory[:12].reshape(4, 3)
+        prev = memory[12:16] > 0.5
+        initialized = memory[16] > 0.5
+        if not initialized:  # first update: start from the kinematics where they are known
             prev = np.zeros(4, dtype=bool)
             if filt.ground_height is not None and np.any(contact):
                 foot_z = filt.ground_height + self._params.foot_radius
-                p[2] = np.mean(foot_z - (kin.p_BF[contact] @ R.T)[:, 2])
+                p = p.copy()
+                p[2] = np.mean(foot_z - (kin.p_BF[contact] @ np.array(R).T)[:, 2])
         touchdown = contact & ~prev
-        feet = latch_feet(feet, p, R, kin, touchdown, filt.ground_height,
-                          self._params.foot_radius)
-        p_enc, v_enc = kinematic_estimates(kin, R, w_B, feet, contact)
-        p, v = complementary_step(p, v, accelerometer_to_world(f_B, R), p_enc, v_enc,
-                                  np.asarray(filt.k_position), np.asarray(filt.k_velocity),
-                                  self._dt)
-        out = np.concatenate([p, v, vec(R), w_B, feet.ravel(), contact.astype(float), [1.0]])
-        discrete_state.set_value(self._state, out)
+        any_touchdown = bool(touchdown.any())
+        if any_touchdown:
+            feet = latch_feet(feet, p, np.array(R), kin, touchdown, filt.ground_height,
+                              self._params.foot_radius)
+        # kinematic_estimates + accelerometer_to_world + complementary_step, fused.
+        p_next, v_next = estimator_update(p, v, R, w_B, f_B, kin, feet, contact, self._k_p,
+                                          self._k_v, self._dt)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        discrete_state.set_value(self._body_state, np.array(
+            p_next + v_next + [r00, r10, r20, r01, r11, r21, r02, r12, r22] + w_B))
+        if not initialized or any_touchdown or contact.tolist() != prev.tolist():
+            # (otherwise the memory is unchanged: Drake starts the update from the
+            # current values)
+            discrete_state.set_value(self._memory,
+                                     np.concatenate([feet.ravel(), contact, [1.0]]))
+
+
+def _rotation_rows(quat_wxyz: np.ndarray) -> list[list[float]]:
+    """The rows of :func:`rotation_from_quaternion` as Python floats (1 kHz path)."""
+    q = np.asarray(quat_wxyz, dtype=float)
+    if q.shape != (4,):
+        raise ValueError(f"quaternion must be 4 finite numbers, not zero, got {q}")
+    w, x, y, z = q.tolist()
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n) or n < 1e-9:
+        raise ValueError(f"quaternion must be 4 finite numbers, not zero, got {q}")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
 
 
 class GroundTruthState(LeafSystem):

@@ -6,10 +6,11 @@ held between samples.  The IMU sits at the body frame's origin B with B's axes.
 
 
 import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from panther_drake.control.leg_kinematics import cross
 
@@ -103,7 +104,7 @@ def standard_noise(seed: int, stream: int, k: int, width: int) -> np.ndarray:
 
 def quat_to_rotation(q: np.ndarray) -> np.ndarray:
     """``R`` (3x3) of the unit quaternion ``q`` (wxyz)."""
-    w, x, y, z = q
+    w, x, y, z = np.asarray(q, dtype=float).tolist()  # Python floats: faster than numpy's
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -136,6 +137,10 @@ def imu_measurement(x: np.ndarray, vdot: np.ndarray, config: SensorConfig,
     ``w_B = R^T w_W`` (Drake's floating base uses the world angular velocity), the
     accelerometer measures the specific force ``f_B = R^T (a_WBo - g_W)``; both with bias
     and white noise.  The orientation is ``R_WB exp(hat(n))`` with noise ``n``.
+
+    Scalar arithmetic (``math``) throughout: at 1 kHz numpy's per-call overhead on
+    3-vectors would dominate (the same formulas as :func:`quat_to_rotation`,
+    :func:`_exp_quat` and :func:`quat_multiply`).
     """
     x = np.asarray(x, dtype=float)
     vdot = np.asarray(vdot, dtype=float)
@@ -144,17 +149,45 @@ def imu_measurement(x: np.ndarray, vdot: np.ndarray, config: SensorConfig,
                          f"{x.shape}, {vdot.shape}")
     if not (np.isfinite(x).all() and np.isfinite(vdot).all()):
         raise ValueError("imu_measurement: plant state or accelerations contain NaN/inf")
-    quat = x[:4] / np.linalg.norm(x[:4])
-    R = quat_to_rotation(quat)
-    w_B = R.T @ x[NQ: NQ + 3]
-    f_B = R.T @ (vdot[3:6] - GRAVITY_W)
-    n = standard_noise(config.seed, 0, k, 9)
-    w_B = w_B + np.asarray(config.gyro_bias) + config.gyro_noise * n[:3]
-    f_B = f_B + np.asarray(config.accel_bias) + config.accel_noise * n[3:6]
+    qw, qx, qy, qz = x[:4].tolist()
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    # R^T of quat_to_rotation, row by row (columns of R).
+    r00, r10, r20 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy + qw * qz), 2 * (qx * qz - qw * qy)
+    r01, r11, r21 = 2 * (qx * qy - qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz + qw * qx)
+    r02, r12, r22 = 2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy)
+    wx, wy, wz = x[NQ: NQ + 3].tolist()
+    ax, ay, az = vdot[3:6].tolist()
+    ax, ay, az = ax - GRAVITY_W[0], ay - GRAVITY_W[1], az - GRAVITY_W[2]
+    n = standard_noise(config.seed, 0, k, 9).tolist()
+    gb, ab = config.gyro_bias, config.accel_bias
+    gn, an = config.gyro_noise, config.accel_noise
+    out = np.empty(10)
+    out[4] = (r00 * wx + r10 * wy + r20 * wz) + gb[0] + gn * n[0]
+    out[5] = (r01 * wx + r11 * wy + r21 * wz) + gb[1] + gn * n[1]
+    out[6] = (r02 * wx + r12 * wy + r22 * wz) + gb[2] + gn * n[2]
+    out[7] = (r00 * ax + r10 * ay + r20 * az) + ab[0] + an * n[3]
+    out[8] = (r01 * ax + r11 * ay + r21 * az) + ab[1] + an * n[4]
+    out[9] = (r02 * ax + r12 * ay + r22 * az) + ab[2] + an * n[5]
     if config.orientation_noise > 0.0:
-        q_noise = _exp_quat(config.orientation_noise * n[6:9])
-        quat = quat_multiply(quat, q_noise / np.linalg.norm(q_noise))
-    return np.concatenate([quat, w_B, f_B])
+        on = config.orientation_noise
+        xi0, xi1, xi2 = on * n[6], on * n[7], on * n[8]
+        theta = math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
+        if theta < 1e-12:
+            bw, bx, by, bz = 1.0, 0.5 * xi0, 0.5 * xi1, 0.5 * xi2
+        else:
+            sh = math.sin(theta / 2)
+            bw, bx, by, bz = (math.cos(theta / 2), sh * (xi0 / theta), sh * (xi1 / theta),
+                              sh * (xi2 / theta))
+        bn = math.sqrt(bw * bw + bx * bx + by * by + bz * bz)
+        bw, bx, by, bz = bw / bn, bx / bn, by / bn, bz / bn
+        # Hamilton product (qw, qv) (bw, bv).
+        qw, qx, qy, qz = (qw * bw - (qx * bx + qy * by + qz * bz),
+                          qw * bx + bw * qx + (qy * bz - qz * by),
+                          qw * by + bw * qy + (qz * bx - qx * bz),
+                          qw * bz + bw * qz + (qx * by - qy * bx))
+    out[0], out[1], out[2], out[3] = qw, qx, qy, qz
+    return out
 
 
 def encoder_measurement(x: np.ndarray, config: SensorConfig, k: int) -> np.ndarray:
@@ -163,9 +196,12 @@ def encoder_measurement(x: np.ndarray, config: SensorConfig, k: int) -> np.ndarr
     if x.shape != (NQ + NV,) or not np.isfinite(x).all():
         raise ValueError(f"encoder_measurement: need a finite state of 37, got {x.shape}")
     n = standard_noise(config.seed, 1, k, 24)
-    q = x[7:NQ] + config.encoder_noise * n[:12]
-    v = x[NQ + 6:] + config.encoder_velocity_noise * n[12:]
-    return np.concatenate([q, v])
+    out = np.empty(24)
+    np.multiply(config.encoder_noise, n[:12], out=out[:12])
+    out[:12] += x[7:NQ]
+    np.multiply(config.encoder_velocity_noise, n[12:], out=out[12:])
+    out[12:] += x[NQ + 6:]
+    return out
 
 
 class SensorModel(LeafSystem):
@@ -183,8 +219,9 @@ class SensorModel(LeafSystem):
         ``joint_state`` (24): encoders ``[q, q_dot]`` (rad, rad/s), leg-major FL, FR, HL,
             HR x ABAD, HIP, KNEE.
 
-    Discrete state: the last IMU sample (10) and the last encoder sample (24), each
-    updated periodically at its own rate, and both sampled at initialization.
+    Discrete state: the last IMU sample (groups: orientation 4, gyro 3, accelerometer 3)
+    and the last encoder sample (24), each updated periodically at its own rate, and both
+    sampled at initialization.
     """
 
     def __init__(self, config: SensorConfig | None = None):
@@ -193,8 +230,11 @@ class SensorModel(LeafSystem):
         cfg = self._config
         self._x_port = self.DeclareVectorInputPort("plant_state", NQ + NV)
         self._a_port = self.DeclareVectorInputPort("generalized_acceleration", NV)
-        initial_imu = np.r_[1.0, 0.0, 0.0, 0.0, np.zeros(3), -GRAVITY_W]
-        self._imu = self.DeclareDiscreteState(initial_imu)
+        # One discrete-state group per output port: the outputs are state output ports
+        # (computed in C++, no Python callback per step).
+        self._imu_groups = (self.DeclareDiscreteState([1.0, 0.0, 0.0, 0.0]),
+                            self.DeclareDiscreteState(3),
+                            self.DeclareDiscreteState(-GRAVITY_W))
         self._enc = self.DeclareDiscreteState(24)
         if cfg.imu_rate == cfg.encoder_rate:  # one event, half the Python callbacks
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / cfg.imu_rate, 0.0, self._initialize)
@@ -203,14 +243,10 @@ class SensorModel(LeafSystem):
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / cfg.encoder_rate, 0.0,
                                                     self._update_enc)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        for name, start, size in (("imu_orientation", 0, 4), ("imu_angular_velocity", 4, 3),
-                                  ("imu_linear_acceleration", 7, 3)):
-            self.DeclareVectorOutputPort(
-                name, size, lambda c, o, s=start, n=size: o.SetFromVector(
-                    c.get_discrete_state(self._imu).get_value()[s: s + n]),
-                {self.discrete_state_ticket(self._imu)})
-        self.DeclareVectorOutputPort("joint_state", 24, self._calc_joint_state,
-                                     {self.discrete_state_ticket(self._enc)})
+        for name, group in zip(("imu_orientation", "imu_angular_velocity",
+                                "imu_linear_acceleration"), self._imu_groups, strict=True):
+            self.DeclareStateOutputPort(name, group)
+        self.DeclareStateOutputPort("joint_state", self._enc)
 
     @property
     def config(self) -> "SensorConfig":
@@ -221,9 +257,12 @@ class SensorModel(LeafSystem):
 
     def _update_imu(self, context: Context, state: DiscreteValues) -> None:
         k = self._sample_index(context, self._config.imu_rate)
-        state.set_value(self._imu, imu_measurement(self._x_port.Eval(context),
-                                                   self._a_port.Eval(context),
-                                                   self._config, k))
+        m = imu_measurement(self._x_port.Eval(context), self._a_port.Eval(context),
+                            self._config, k)
+        q_group, w_group, f_group = self._imu_groups
+        state.set_value(q_group, m[:4])
+        state.set_value(w_group, m[4:7])
+        state.set_value(f_group, m[7:])
 
     def _update_enc(self, context: Context, state: DiscreteValues) -> None:
         k = self._sample_index(context, self._config.encoder_rate)
@@ -235,6 +274,3 @@ class SensorModel(LeafSystem):
         sees the placeholder default state; and periodically when the rates are equal)."""
         self._update_imu(context, state)
         self._update_enc(context, state)
-
-    def _calc_joint_state(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(context.get_discrete_state(self._enc).get_value())

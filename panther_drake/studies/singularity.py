@@ -46,7 +46,27 @@ the same perturbation: 15-28 mm for both, EA within 0.3 mm of RF; the raw
 difference ``Theta_d - Theta`` without the 2 pi shift: final orientation error
 0.6-3.1 rad at *every* delta >= 0.05 (roll crossing +-pi, the wrapping bug
 described in :mod:`panther_drake.control.ea_mpc`), not near the singularity
-only.  The
+only.
+
+Euler-chart crossing tested too (scripts, not shipped): initial conditions
+whose transient must pass pitch pi/2 -- the default perturbation mirrored
+(``R_d exp(-XI0)``, ``-W0``), a fixed start ``R_y(-a) R_s`` (a = 0.1, 0.3,
+0.5 rad, at rest), the start ``R_s`` itself, the standing pose ``I`` -- give
+the extracted-Theta error jump the chart predicts (``(-pi, ., -pi)`` at t = 0
+from ``R_y(-0.3) R_s``), yet every run of either EA-MPC stays within 1.4 mm
+of the RF-MPC (final CoM deviation 0.8-3.0 mm over delta = 0..1 rad).  From
+rest the EA-MPC never crosses pitch pi/2: it swings roll and yaw together by pi and
+goes *around* the singular pose (it stays 0.04-0.3 rad from it, with a 1.4-4x
+longer rotation path and up to 3.6x the peak |w| of the RF-MPC, which goes
+straight through); with glued feet and no force bounds this costs no CoM
+accuracy.  The one-step (0.05 s) orientation prediction error does grow near
+the singularity (EA up to 0.24 rad against the RF-MPC's 0.06 rad), but
+replanning at 100 Hz absorbs it.  Random perturbations (60 per pose, seed 0,
+|xi0| = 0.5 rad, |w0| = 10 rad/s): the EA-MPC fails in 1-3 of 60 runs at
+delta <= 0.1 (and once at 0.5), the RF-MPC never; median CoM deviation of
+both within 0.1 mm -- rare, knife-edge failures (one diagnosed: start 0.04 rad
+from pitch pi/2 at 5 rad/s, peak |w| 99 rad/s, failing only for delta in
+0.29-0.31 rad), not the systematic degradation of Fig. 3.1.  The
 thesis' failure may come from a detail it does not state (e.g. integrating
 the plant itself in Euler angles, which is stiff near pitch pi/2; we always
 simulate (3.8) on SO(3)).

@@ -143,12 +143,17 @@ def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.nd
     if not np.any(judged):
         judged = np.ones_like(t, dtype=bool)
     est_err = e[:, 3:6] - x[:, 3:6]
+    # World yaw rate (R w_B)_z; vec(R) is column-major, so R[2, :] is entries 2, 5, 8.
+    yaw_rate = np.einsum("nj,nj->n", x[:, [8, 11, 14]], x[:, 15:18])
+    yaw_rate_err = yaw_rate - c[:, 2]
     return {
         "fell": fell,
         "tracking_start_s": float(tracking_start),
         "velocity_rms_error_mps": float(np.sqrt(np.mean(v_err[judged] ** 2))),
         "velocity_max_error_mps": float(np.max(v_err[judged])),
         "mean_velocity_after_ramp_mps": [float(v) for v in np.mean(x[judged, 3:5], axis=0)],
+        "yaw_rate_rms_error_rad_s": float(np.sqrt(np.mean(yaw_rate_err[judged] ** 2))),
+        "mean_yaw_rate_after_ramp_rad_s": float(np.mean(yaw_rate[judged])),
         "max_abs_roll_rad": float(np.max(np.abs(roll))),
         "max_abs_pitch_rad": float(np.max(np.abs(pitch))),
         "estimator_velocity_rms_error_mps": [float(v) for v in

@@ -12,9 +12,11 @@ from dataclasses import dataclass, field
 from typing import NoReturn
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
@@ -23,6 +25,7 @@ from panther_drake.control import gait_fsm, gait_reference
 from panther_drake.dynamics.srb import SrbParams
 from panther_drake.robots.panther import PantherParams, load_panther
 from panther_drake.sim import plant as plant_util
+from panther_drake.sim.balance import Platform, PlatformConfig, add_platform, connect_platform
 from panther_drake.sim.control_stack import ControlStack, ControlStackConfig, add_control_stack
 from panther_drake.sim.panther_sim import JOINT_NAMES
 from panther_drake.sim.scenario import PlantConfig, ScenarioError
@@ -88,12 +91,74 @@ class VelocityCommand(LeafSystem):
         if self._ramp <= 0.0:
             s = 1.0 if t >= cfg.start_time else 0.0
         else:
-            s = float(np.clip((t - cfg.start_time) / self._ramp, 0.0, 1.0))
+            s = min(max((t - cfg.start_time) / self._ramp, 0.0), 1.0)
+        if not cfg.pose_waypoints:  # the same values without the pose lookup (1 kHz path)
+            return np.array([s * self._target[0], s * self._target[1], s * self._target[2],
+                             self._height, 0.0, 0.0, 0.0])
         pose = cfg.pose(t)
         return np.r_[s * self._target, self._height + pose[0], pose[1:]]
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.value(context.get_time()))
+
+
+@dataclass
+class PushConfig:
+    """A constant force on the base for a while (a push).
+
+    Attributes:
+        start_time: the push starts here (s).
+        duration: how long it lasts (s).
+        force: the force ``[f_x, f_y, f_z]`` (N, world frame).
+        point: where it acts, ``[x, y, z]`` (m, base frame; the base origin is the nominal
+            CoM).
+    """
+
+    start_time: float = 2.0
+    duration: float = 0.1
+    force: list[float] = field(default_factory=lambda: [0.0, 27.0, 0.0])
+    point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def validate(self) -> "PushConfig":
+        if not (np.isfinite(self.start_time) and self.start_time >= 0):
+            raise ValueError(f"push start_time must be >= 0, got {self.start_time}")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"push duration must be positive, got {self.duration}")
+        for name in ("force", "point"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"push {name} must be 3 finite numbers, got "
+                                 f"{getattr(self, name)}")
+        return self
+
+
+class PushForce(LeafSystem):
+    """The pushes as ``ExternallyAppliedSpatialForce`` on ``body`` (output
+    ``spatial_forces``, for the plant's ``applied_spatial_force`` input).  Depends on time
+    only; outside every push the list is empty."""
+
+    def __init__(self, pushes: list[PushConfig], body_index) -> None:
+        super().__init__()
+        self._pushes = [p.validate() for p in pushes]
+        self._body_index = body_index
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc)
+
+    def force(self, t: float) -> list[ExternallyAppliedSpatialForce]:
+        """The applied forces at time ``t`` (s)."""
+        out = []
+        for push in self._pushes:
+            if push.start_time <= t < push.start_time + push.duration:
+                f = ExternallyAppliedSpatialForce()
+                f.body_index = self._body_index
+                f.p_BoBq_B = np.asarray(push.point, dtype=float)
+                f.F_Bq_W = SpatialForce(np.zeros(3), np.asarray(push.force, dtype=float))
+                out.append(f)
+        return out
+
+    def _calc(self, context: Context, output) -> None:
+        output.set_value(self.force(context.get_time()))
 
 
 @dataclass
@@ -114,6 +179,11 @@ class LocomotionScenario:
         log_period: period of the state loggers (s).
         metrics_delay: velocity-tracking metrics start this long after the ramp ends (s).
         initial_xy: initial base position x, y (m).
+        pushes: forces on the base during the run (:class:`PushConfig`).
+        mass_error: the plant's total mass is ``(1 + mass_error)`` times the nominal one
+            (the extra mass in the base); the controllers keep the nominal model.
+        platform: the tilting platform of ``balance`` (:mod:`panther_drake.sim.balance`);
+            when enabled it replaces the ground (``plant.ground`` must be false).
     """
 
     name: str = "trot-walk"
@@ -128,6 +198,9 @@ class LocomotionScenario:
     log_period: float = 5e-3
     metrics_delay: float = 0.5
     initial_xy: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    pushes: list[PushConfig] = field(default_factory=list)
+    mass_error: float = 0.0
+    platform: PlatformConfig = field(default_factory=PlatformConfig)
 
     def validate(self) -> "LocomotionScenario":
         def fail(msg: str) -> NoReturn:
@@ -161,6 +234,20 @@ class LocomotionScenario:
             fail("log_period and plant.time_step must be positive")
         if len(self.initial_xy) != 2:
             fail("initial_xy must be 2 numbers")
+        if not (np.isfinite(self.mass_error) and -0.5 < self.mass_error < 1.0):
+            fail(f"mass_error must be in (-0.5, 1), got {self.mass_error}")
+        for push in self.pushes:
+            try:
+                push.validate()
+            except ValueError as e:
+                fail(str(e))
+        if self.platform.enabled:
+            try:
+                self.platform.validate()
+            except ValueError as e:
+                fail(str(e))
+            if self.plant.ground:
+                fail("the platform brings its own floor: set plant.ground to false")
         try:
             self.stack_config().validate()
             mpc_cfg = self.mpc.validate().mpc_config()
@@ -192,7 +279,7 @@ class LocomotionDiagram:
     scenario: LocomotionScenario
     stack: ControlStack
     mpc: RfMpcController
-    command: VelocityCommand
+    command: LeafSystem  # VelocityCommand, or TeleopCommand with teleop
     #: Loggers: true plant model state (37), joint torques (12), true body state (18),
     #: estimator body state (18), command (7), MPC status (5), stance forces (12),
     #: scheduled contact (4) and the contact observer's touchdown detections (4).
@@ -211,6 +298,9 @@ class LocomotionDiagram:
     #: the simulator's root context.
     logs: dict | None = None
     last_context: Context | None = None
+    #: The balance platform and the logger of its joint state (4), when enabled.
+    platform: Platform | None = None
+    platform_logger: VectorLogSink | None = None
 
     def set_initial_state(self, context: Context) -> None:
         """Panther standing at its nominal height and joint angles, 2 mm above ground."""
@@ -225,34 +315,60 @@ class LocomotionDiagram:
 
 def make_panther_control_diagram(scenario: LocomotionScenario | None = None,
                                  meshcat: Meshcat | None = None,
-                                 params: PantherParams | None = None) -> LocomotionDiagram:
+                                 params: PantherParams | None = None,
+                                 teleop: bool = False) -> LocomotionDiagram:
     """Builds Panther with the control stack and :class:`RfMpcController`.
 
     Args:
         scenario: what to run (validated here); default :class:`LocomotionScenario`
             (``trot-walk``).
-        meshcat: if given, the robot and contact-force arrows are drawn in it.
+        meshcat: if given, the robot, contact-force arrows and the reference body pose
+            (a translucent ghost, :class:`panther_drake.viz.ghost.ReferenceGhost`) are
+            drawn in it.
         params: robot parameters (plant and controllers); default :class:`PantherParams`.
+        teleop: the velocity command comes from a person through ``meshcat`` (gamepad,
+            keys or sliders, :class:`panther_drake.systems.teleop.TeleopCommand`) instead
+            of the scenario's ramp.
+
+    Raises:
+        ScenarioError: bad scenario values, or ``teleop`` without ``meshcat``.
     """
     scenario = (scenario or LocomotionScenario()).validate()
     params = params or PantherParams()
     builder = DiagramBuilder()
     plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
     plant_util.add_environment(plant, scenario.plant, [])
-    model = load_panther(plant, params)
+    platform = add_platform(plant, scenario.platform) if scenario.platform.enabled else None
+    plant_params = params
+    if scenario.mass_error != 0.0:
+        plant_params = dataclasses.replace(
+            params, total_mass=params.total_mass * (1.0 + scenario.mass_error))
+    model = load_panther(plant, plant_params)
     plant.Finalize()
     plant_util.exclude_self_collisions(plant, scene_graph, model)
 
     stack_cfg = scenario.stack_config()
     gait_cfg: GaitSchedulerConfig = stack_cfg.gait
     height = scenario.command.height or gait_cfg.nominal_height
-    command = builder.AddNamedSystem("velocity_command",
-                                     VelocityCommand(scenario.command, height))
+    if teleop:
+        if meshcat is None:
+            raise ScenarioError("teleop needs a Meshcat to read the commands from")
+        from panther_drake.systems.teleop import TeleopCommand
+
+        command = builder.AddNamedSystem("teleop_command", TeleopCommand(meshcat, height))
+    else:
+        command = builder.AddNamedSystem("velocity_command",
+                                         VelocityCommand(scenario.command, height))
     mpc = RfMpcController(scenario.mpc, SrbParams.panther())
     mpc.set_name("rf_mpc")
     stack = add_control_stack(builder, plant, model, stack_cfg, mpc, params,
                               command.GetOutputPort("command"))
 
+    if scenario.pushes:
+        push = builder.AddNamedSystem(
+            "push", PushForce(scenario.pushes, plant.GetBodyByName("base", model).index()))
+        builder.Connect(push.GetOutputPort("spatial_forces"),
+                        plant.get_applied_spatial_force_input_port())
     truth = builder.AddNamedSystem("true_body_state", GroundTruthState())
     builder.Connect(plant.get_state_output_port(model), truth.GetInputPort("plant_state"))
     period = scenario.log_period
@@ -273,6 +389,10 @@ def make_panther_control_diagram(scenario: LocomotionScenario | None = None,
         detected_logger=log(builder, stack.observer.GetOutputPort("contact_detected"), period,
                             "contact_detected_log"),
     )
+    if platform is not None:
+        connect_platform(builder, plant, platform, scenario.duration)
+        loggers["platform_logger"] = log(builder, plant.get_state_output_port(platform.model),
+                                         period, "platform_log")
     if meshcat is not None:
         # A fixed camera that sees the whole commanded path: from the side of its
         # middle, back far enough for its length.
@@ -283,9 +403,15 @@ def make_panther_control_diagram(scenario: LocomotionScenario | None = None,
         plant_util.add_meshcat(builder, plant, scene_graph, meshcat,
                                camera=middle + np.array([0.4, -1.0, 0.4]) * distance,
                                target=middle)
+        from panther_drake.viz.ghost import ReferenceGhost
+
+        ghost = builder.AddNamedSystem("reference_ghost", ReferenceGhost(
+            meshcat, gait_cfg.horizon,
+            (params.body_length, params.body_width, params.body_height)))
+        builder.Connect(stack.gait.GetOutputPort("reference"), ghost.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"panther_{scenario.name}")
     return LocomotionDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,
                              model=model, params=params, scenario=scenario, stack=stack,
                              mpc=mpc, command=command, meshcat=meshcat,
-                             nominal_height=height, **loggers)
+                             nominal_height=height, platform=platform, **loggers)

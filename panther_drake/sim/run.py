@@ -94,6 +94,7 @@ def simulate_locomotion(
     meshcat: Meshcat | None = None,
     record: str | Path | None = None,
     realtime_rate: float = 0.0,
+    teleop: bool = False,
 ) -> tuple[dict, LocomotionDiagram]:
     """Builds and runs Panther on the full control stack with the RF-MPC; returns
     ``(metrics, handles)`` (see :func:`simulate_panther` for the arguments).
@@ -102,11 +103,12 @@ def simulate_locomotion(
     ``"forces"``, ``"schedule"`` (the FSM's stance flags), ``"detected"`` (the contact
     observer's), ``"foot_height"`` (sphere bottom above the ground, m) and ``"in_contact"``
     (true contact, from the foot heights) (arrays, one row per sample) and the times
-    ``"t_status"`` of the status samples.
+    ``"t_status"`` of the status samples.  With ``teleop`` the command comes from
+    ``meshcat`` (see :func:`make_panther_control_diagram`).
     """
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_panther_control_diagram(scenario, meshcat=meshcat)
+    handles = make_panther_control_diagram(scenario, meshcat=meshcat, teleop=teleop)
     times, _, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
     context = handles.last_context
     logs = handles.logs
@@ -139,6 +141,10 @@ def simulate_locomotion(
             sc.gait_start + float(np.max(gait.period))))
     out.update(metrics_mod.mpc_metrics(logs["status"]))
     out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
+    if handles.platform is not None:  # balance: logs["platform"], plate-relative contact
+        from panther_drake.sim.balance import balance_logs_and_metrics
+
+        out.update(balance_logs_and_metrics(handles, logs, times))
     return out, handles
 
 

@@ -31,11 +31,11 @@ def _run_panther(scenario, meshcat, record, realtime_rate):
                             realtime_rate=realtime_rate)
 
 
-def _run_locomotion(scenario, meshcat, record, realtime_rate):
+def _run_locomotion(scenario, meshcat, record, realtime_rate, teleop=False):
     from panther_drake.sim.run import simulate_locomotion
 
     return simulate_locomotion(scenario, meshcat=meshcat, record=record,
-                               realtime_rate=realtime_rate)
+                               realtime_rate=realtime_rate, teleop=teleop)
 
 
 def _trot_walk(name: str = "trot-walk", velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)
@@ -59,6 +59,11 @@ def _trot_walk(name: str = "trot-walk", velocity: tuple[float, float, float] = (
         command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
                                       acceleration=0.5),
         stack=ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True)))
+
+
+#: The command of ``trot-walk-turn``: ``[v_x (m/s), v_y (m/s), yaw rate (rad/s)]``, chosen
+#: (the thesis gives no turning rate).
+TURN_COMMAND = (0.3, 0.0, 0.5)
 
 
 def _trot_run(name: str = "trot-run", velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)
@@ -92,24 +97,42 @@ def _trot_run(name: str = "trot-run", velocity: tuple[float, float, float] = (0.
 BOUND_T_PRED = 0.025  # s, chosen (see _bound)
 
 
-def _bound(name: str = "bound", velocity: tuple[float, float, float] = (0.6, 0.0, 0.0)
+BOUND_ACCELERATION = 1.0  # m/s^2, Section 3.3.2 (the bounding simulation's ramp)
+
+
+def _bound(name: str = "bound", velocity: tuple[float, float, float] = (1.0, 0.0, 0.0)
            ) -> object:
-    """Bound of Fig. 3.13 / Section 3.5.3: front and hind pairs half a cycle apart,
-    event-based FSM (touchdowns from the contact observer end or extend the swings), Table
-    B.2 Exp. Bound weights (``N_hor`` 7, gamma 0.8, f_MPC 160 Hz), at ``velocity`` reached
-    by a 0.5 m/s^2 ramp (chosen) from t = 1 s; impulse-scaled reference forces as in the
-    running trot (chosen).
+    """Bound of Fig. 3.13 / Section 3.5.3 at ``velocity`` (the issue's 1 m/s), reached by
+    the 1.0 m/s^2 ramp of Section 3.3.2 from t = 1 s: front and hind pairs half a cycle
+    apart, event-based FSM (touchdowns from the contact observer end or extend the swings,
+    Section 3.5.3), Table B.2 Exp. Bound weights (``N_hor`` 7, gamma 0.8, f_MPC 160 Hz).
 
-    Speed chosen 0.6 m/s, the fastest measured to bound 10 s without falling: at 0.8 and
-    1.0 m/s (the issue's target) the hind feet start to miss their touchdowns about 1 s
-    after the ramp and the body sinks and falls (measured, also with a 0.25 m/s^2 ramp,
-    ``T_pred`` 0.03 s or a 0.12 s stance).
+    Reference ``(X_d, U_d)``: the planar bounding reference of Section 3.3.5 (Bezier force
+    profiles, impulse scaling, periodic height and pitch,
+    :class:`~panther_drake.reference.bounding.BoundingReference`), phased by the FSM.  With
+    the generic reference (constant height, zero pitch, constant impulse-scaled forces)
+    the MPC fought the bound's natural pitch oscillation with horizontal forces of up to
+    half the normal force (front legs braking, hind legs pushing), the speed swung by
+    +-0.3 m/s every cycle, and the robot fell at 0.8-1.0 m/s (measured).
 
-    Timing: stance 0.1 s (Table B.2, Exp. Bound) and swing 0.16 s (Table B.1, Sim. Bound):
-    with the experiment's 0.2 s swing the body sank to 5 cm and fell within 2.5 s
-    (measured).  ``T_pred`` chosen 0.025 s instead of the table's 0.01 s: a 7-step horizon
-    of 0.01 s (70 ms) does not reach past the flight phase; with it the robot fell in 3 s
-    (measured).
+    The FSM is phase-locked to the gait clock (``phase_lock`` 1, chosen,
+    :mod:`panther_drake.control.gait_fsm`): without it the hind pair's period (0.250-0.253
+    s) drifted from the front pair's (0.254-0.258 s) until, after ~2.3 s, the hind legs
+    landed during the front stance, an early detection put a foot still in the air into
+    stance, and the estimator and the robot followed it down (measured at 1 m/s).
+
+    Measured (10 s, estimator in the loop): mean speed 1.07 m/s after the ramp, velocity
+    RMS error 0.10 m/s, 146 touchdowns, all on observer detections, flights >= 40 ms.
+
+    Timing: stance 0.1 s (Table B.2, Exp. Bound) and swing 0.16 s (Table B.1, Sim. Bound).
+    With the experiment's 0.2 s swing this reference also bounds 10 s at 1 m/s (measured:
+    mean 1.10 m/s, RMS error 0.15 m/s, height down to 0.14 m); the generic reference fell
+    within 2.5 s with it.  ``T_pred`` chosen 0.025 s instead of the table's 0.01 s: a
+    7-step horizon of 0.01 s (70 ms) does not reach past the flight phase; with it this
+    reference bounds but lags at 0.85 m/s with a 0.5 rad pitch swing, the generic one fell
+    in 3 s (measured).  Swing apex 0.10 m (SwingConfig): with 0.15 m (the author's code
+    for the bound) a third of the FSM touchdowns were not on a detection and it fell
+    within 5 s (measured).
     """
     from panther_drake.control.joint import JointControllerConfig
     from panther_drake.sim.control_stack import ControlStackConfig
@@ -120,11 +143,11 @@ def _bound(name: str = "bound", velocity: tuple[float, float, float] = (0.6, 0.0
     return LocomotionScenario(
         name=name, duration=10.0, gait="bound-short-swing",
         command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
-                                      acceleration=0.5),
+                                      acceleration=BOUND_ACCELERATION),
         stack=ControlStackConfig(
             joint=JointControllerConfig(friction_load_abs=True),
             gait=GaitSchedulerConfig(dt_pred=BOUND_T_PRED, horizon=7,  # Table B.2, Exp. Bound
-                                     impulse_scaling=True)),
+                                     bounding_reference=True)),  # Section 3.3.5
         mpc=RfMpcControllerConfig(table="b2-bound", rate=F_MPC_TABLE_B2["b2-bound"],
                                   dt=BOUND_T_PRED),
         log_period=2e-3)
@@ -175,6 +198,33 @@ def _pose(name: str = "pose") -> object:
         mpc=RfMpcControllerConfig(table="b2-pose", rate=F_MPC_TABLE_B2["b2-pose"]))
 
 
+def _balance(name: str = "balance") -> object:
+    """Balance on a tilting platform, Fig. 3.10 / Section 3.5.1: standing on four feet on
+    a plate pivoted on a sphere that tilts along a prescribed roll/pitch motion
+    (:class:`panther_drake.sim.balance.PlatformConfig`: 0.2 rad at 0.5 Hz in roll, 0.2 rad
+    at 0.35 Hz in pitch, chosen; the thesis' operator perturbs it by hand), with the
+    orientation reference level; Table B.2 Exp. Pose/Balance weights (``T_pred`` 0.02 s,
+    ``N_hor`` 6, f_MPC 250 Hz).  The platform replaces the ground (its top is z = 0 at
+    zero tilt)."""
+    from panther_drake.control.joint import JointControllerConfig
+    from panther_drake.sim.balance import PlatformConfig
+    from panther_drake.sim.control_stack import ControlStackConfig
+    from panther_drake.sim.panther_control import LocomotionScenario, VelocityCommandConfig
+    from panther_drake.sim.scenario import PlantConfig
+    from panther_drake.systems.gait import GaitSchedulerConfig
+    from panther_drake.systems.rf_mpc_controller import F_MPC_TABLE_B2, RfMpcControllerConfig
+
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="stand",
+        command=VelocityCommandConfig(velocity=[0.0, 0.0, 0.0], start_time=1.0),
+        plant=PlantConfig(ground=False),
+        platform=PlatformConfig(enabled=True, start_time=1.0),
+        stack=ControlStackConfig(
+            joint=JointControllerConfig(friction_load_abs=True),
+            gait=GaitSchedulerConfig(dt_pred=0.02, horizon=6)),  # Table B.2, Exp. Balance
+        mpc=RfMpcControllerConfig(table="b2-pose", rate=F_MPC_TABLE_B2["b2-pose"]))
+
+
 def _run_planar(scenario, meshcat, record, realtime_rate):
     from panther_drake.sim.run import simulate_planar
 
@@ -198,21 +248,35 @@ SCENARIOS: dict[str, ScenarioEntry] = {
     "trot-walk-sideways": ScenarioEntry(
         "Panther trots sideways at 0.3 m/s (walking trot, Table B.2) with the RF-MPC",
         lambda: _trot_walk("trot-walk-sideways", (0.0, 0.3, 0.0)), _run_locomotion),
+    "trot-walk-turn": ScenarioEntry(
+        "Panther trots at 0.3 m/s in x while turning at 0.5 rad/s (walking trot, Table B.2; "
+        "speed and yaw rate chosen) with the RF-MPC",
+        lambda: _trot_walk("trot-walk-turn", TURN_COMMAND), _run_locomotion),
     "trot-run": ScenarioEntry(
         "Panther runs a trot with a full aerial phase (Table B.2, Exp. TrotRun) at 0.5 m/s "
         "(Fig. 3.12)", _trot_run, _run_locomotion),
     "bound": ScenarioEntry(
-        "Panther bounds at 0.6 m/s (Table B.2, Exp. Bound) with touchdowns from the contact "
-        "observer (Fig. 3.13)", _bound, _run_locomotion),
+        "Panther bounds at 1 m/s (Table B.2, Exp. Bound; the bounding reference of Section "
+        "3.3.5) with touchdowns from the contact observer (Fig. 3.13)", _bound,
+        _run_locomotion),
     "pose": ScenarioEntry(
         "Panther stands and tracks commanded height, pitch and yaw steps (Table B.2, "
         "Exp. Pose) (Fig. 3.9)", _pose, _run_locomotion),
+    "balance": ScenarioEntry(
+        "Panther stands on a platform pivoted on a sphere that tilts in roll and pitch "
+        "(0.2 rad) and keeps its body level (Table B.2, Exp. Balance) (Fig. 3.10)",
+        _balance, _run_locomotion),
 }
+
+
+#: Simulated time of a teleoperated run without ``--duration`` (s).
+TELEOP_DURATION = 300.0
 
 
 def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
                  record: str | Path | None = None, meshcat=None,
-                 realtime_rate: float = 0.0, plot: str | Path | None = None) -> dict:
+                 realtime_rate: float = 0.0, plot: str | Path | None = None,
+                 teleop: bool = False) -> dict:
     """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns metrics.
 
     Args:
@@ -220,6 +284,9 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
         realtime_rate: 0 runs as fast as possible; 1 paces the run to the wall clock.
         plot: write the figure of the run's signals to this PNG (locomotion scenarios,
             :func:`panther_drake.viz.locomotion_plots.plot_locomotion`).
+        teleop: take the velocity command from ``meshcat`` (gamepad, keys, sliders)
+            instead of the scenario's ramp (locomotion scenarios; needs ``meshcat``);
+            without ``duration`` it runs :data:`TELEOP_DURATION`.
 
     Raises:
         ScenarioError: unknown name, bad config file or bad values.
@@ -230,11 +297,17 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
     if plot is not None and entry.run is not _run_locomotion:
         raise ScenarioError(f"--plot is only available for the locomotion scenarios, not "
                             f"{name!r}")
+    if teleop and (entry.run is not _run_locomotion or meshcat is None):
+        raise ScenarioError(f"--teleop needs a locomotion scenario and a live Meshcat, not "
+                            f"{name!r}" + ("" if meshcat is not None else " without one"))
     scenario = load_scenario(type(entry.defaults()), config, defaults=entry.defaults())
+    if teleop and duration is None:
+        duration = TELEOP_DURATION
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration).validate()
+    kwargs = {"teleop": True} if teleop else {}
     metrics, handles = entry.run(scenario, meshcat=meshcat, record=record,
-                                 realtime_rate=realtime_rate)
+                                 realtime_rate=realtime_rate, **kwargs)
     if plot is not None:
         from panther_drake.viz.locomotion_plots import plot_locomotion
 

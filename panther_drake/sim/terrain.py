@@ -18,7 +18,9 @@ GROUND_VISUAL_SIZE = 6.0  # m
 TERRAIN_COLOR = np.array([0.55, 0.6, 0.55, 1.0])
 
 
-def _properties(mu: float) -> ProximityProperties:
+def terrain_properties(mu: float) -> ProximityProperties:
+    """Proximity properties of the ground and terrain: compliant point contact with
+    Coulomb friction ``mu`` (static = dynamic)."""
     props = ProximityProperties()
     props.AddProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
     props.AddProperty("material", "point_contact_stiffness", TERRAIN_STIFFNESS)
@@ -34,7 +36,7 @@ def add_ground(plant: MultibodyPlant, mu: float = 0.8) -> None:
     world = plant.world_body()
     X_WG = RigidTransform([0.0, 0.0, -GROUND_THICKNESS / 2])
     shape = Box(GROUND_SIZE, GROUND_SIZE, GROUND_THICKNESS)
-    plant.RegisterCollisionGeometry(world, X_WG, shape, "ground", _properties(mu))
+    plant.RegisterCollisionGeometry(world, X_WG, shape, "ground", terrain_properties(mu))
     # The visual top sits 1 mm low so that it does not z-fight Meshcat's grid.
     plant.RegisterVisualGeometry(
         world, RigidTransform([0.0, 0.0, -0.001 - GROUND_THICKNESS / 2]),
@@ -49,5 +51,5 @@ def add_terrain_boxes(plant: MultibodyPlant, boxes: list[TerrainBox]) -> None:
         X_WB = RigidTransform(RollPitchYaw(box.rpy), box.position)
         shape = Box(*box.size)
         name = f"terrain_{i}_{box.name}"
-        plant.RegisterCollisionGeometry(world, X_WB, shape, name, _properties(box.mu))
+        plant.RegisterCollisionGeometry(world, X_WB, shape, name, terrain_properties(box.mu))
         plant.RegisterVisualGeometry(world, X_WB, shape, f"{name}_visual", TERRAIN_COLOR)

@@ -49,6 +49,8 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
     Args:
         window: plot only this time span (s); the whole run when None.
     """
+    if "platform" in logs:  # the balance scenario: the signals of Fig. 3.10
+        return plot_balance(logs, path, title=title, window=window)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -116,6 +118,65 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
         ax.plot(t, forces[:, 3 * i + 2], color="k", lw=0.9)
         ax.set_ylabel(f"{leg} u_z (N)")
     axes[-1].set_xlabel("time (s)  [gray: scheduled stance, green bar: true contact]")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=90)
+
+
+def plot_balance(logs: dict, path: str | Path, title: str = "",
+                 window: tuple[float, float] | None = None) -> Path:
+    """The signals of Fig. 3.10 for a ``balance`` run's ``logs`` (with ``"platform"``,
+    see :func:`panther_drake.sim.balance.balance_logs_and_metrics`), as a PNG at ``path``.
+
+    Panels: (b) roll and pitch (rad) of the platform {P} (blue) and the body {B} (red,
+    true; dotted: estimated); (c) angular velocity x and y of each in its own frame
+    (rad/s); then the CoM height (m) and the MPC's vertical GRFs (N).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from panther_drake.sim.balance import platform_angular_velocity
+
+    t = np.asarray(logs["t"], dtype=float)
+    n = min(len(t), *(len(logs[k]) for k in ("true_body", "estimate", "platform", "forces")))
+    sel = np.arange(n)
+    if window is not None:
+        sel = sel[(t[:n] >= window[0]) & (t[:n] <= window[1])]
+    t = t[sel]
+    true, est = logs["true_body"][sel], logs["estimate"][sel]
+    plat, forces = logs["platform"][sel], logs["forces"][sel]
+    roll, pitch = roll_pitch(true)
+    roll_est, pitch_est = roll_pitch(est)
+    w_P = platform_angular_velocity(plat)
+
+    fig, axes = plt.subplots(6, 1, figsize=(10, 12), sharex=True,
+                             gridspec_kw={"height_ratios": [2, 2, 2, 2, 1.2, 1.5]})
+    for ax, label, p_sig, b_sig, b_est in (
+            (axes[0], "roll (x)\n(rad)", plat[:, 1], roll, roll_est),
+            (axes[1], "pitch (y)\n(rad)", plat[:, 0], pitch, pitch_est),
+            (axes[2], "w_x\n(rad/s)", w_P[:, 0], true[:, 15], est[:, 15]),
+            (axes[3], "w_y\n(rad/s)", w_P[:, 1], true[:, 16], est[:, 16])):
+        ax.plot(t, p_sig, color="tab:blue", lw=1.2, label="platform {P}")
+        ax.plot(t, b_sig, color="tab:red", lw=1.2, label="body {B} (true)")
+        ax.plot(t, b_est, ":", color="k", lw=0.8, label="body {B} (estimated)")
+        ax.axhline(0.0, color="gray", lw=0.5)
+        ax.set_ylabel(label)
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+    axes[0].set_title("(b) orientation deviation", fontsize=9, loc="right")
+    axes[2].set_title("(c) angular velocity (each in its own frame)", fontsize=9,
+                      loc="right")
+    axes[4].plot(t, true[:, 2], color="tab:purple", lw=1.0, label="true")
+    axes[4].plot(t, est[:, 2], ":", color="k", lw=0.8, label="estimated")
+    axes[4].set_ylabel("p_z (m)")
+    axes[4].legend(loc="upper left", fontsize=7, ncol=2)
+    for i, leg in enumerate(LEGS):
+        axes[5].plot(t, forces[:, 3 * i + 2], lw=0.9, label=f"{leg} u_z")
+    axes[5].set_ylabel("vertical GRF\n(MPC, N)")
+    axes[5].legend(loc="upper left", fontsize=7, ncol=4)
+    axes[-1].set_xlabel("time (s)")
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -5,6 +5,7 @@
     panther sim stand --duration 3 --record stand.html --metrics stand.json
     panther sim r1-stand --record r1.html
     panther sim trot-run --metrics run.json --plot run.png
+    panther sim trot-walk --teleop --duration 120
     panther design gearbox --ratio 23.36 --json gearbox.json
     panther bench stand --runs 5
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import json
 import math
 import sys
@@ -77,6 +79,9 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="write a figure of the run's signals (locomotion scenarios)")
     sim.add_argument("--meshcat", action="store_true",
                      help="serve the scene live in Meshcat and run in real time")
+    sim.add_argument("--teleop", action="store_true",
+                     help="drive a locomotion scenario from Meshcat (gamepad sticks; keys "
+                          "W/S, A/D, Q/E, Space; or the sliders); implies --meshcat")
     sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
 
     design = sub.add_parser("design", help="actuator design tools (Section 2.2)")
@@ -90,6 +95,8 @@ def _build_parser() -> argparse.ArgumentParser:
     bench.add_argument("name", nargs="?", default="all", help="benchmark name or 'all'")
     bench.add_argument("--runs", type=_positive_int, default=5, help="repetitions (median)")
     bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    bench.add_argument("--duration", type=_positive_float,
+                       help="simulated time per run (s), for the benchmarks that simulate")
 
     sim.set_defaults(handler=_cmd_sim)
     gearbox.set_defaults(handler=_cmd_design)
@@ -106,14 +113,20 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     if args.scenario not in SCENARIOS:
         raise CliError(f"unknown scenario {args.scenario!r}; choose one of {', '.join(SCENARIOS)}")
     meshcat = None
+    if args.teleop:
+        args.meshcat = True
     if args.meshcat:
         from panther_drake.sim.run import make_meshcat
 
         meshcat = make_meshcat()
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+        if args.teleop:
+            print("Teleop: open Meshcat, then use a gamepad, the keys W/S (forward), A/D "
+                  "(left), Q/E (turn), Space (stop), or the sliders.", file=sys.stderr)
     metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
                            record=args.record, meshcat=meshcat,
-                           realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot)
+                           realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot,
+                           teleop=args.teleop)
     if args.metrics:
         write_metrics(metrics, args.metrics)
     keys = ("fell", "final_base_height_m", "max_tilt_rad", "velocity_rms_error_mps",
@@ -151,7 +164,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     results = {}
     for name in names:
         print(f"[bench] {name} ({args.runs} runs)", file=sys.stderr)
-        results[name] = BENCHMARKS[name](runs=args.runs)
+        kwargs = {"runs": args.runs}
+        if args.duration is not None:
+            if "duration" in inspect.signature(BENCHMARKS[name]).parameters:
+                kwargs["duration"] = args.duration
+            elif args.name != "all":
+                raise CliError(f"benchmark {name!r} has no --duration")
+        results[name] = BENCHMARKS[name](**kwargs)
     text = json.dumps(results, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")

@@ -1,4 +1,5 @@
-"""The SRB simulation studies of Chapter 3, each run by ``panther study NAME``.
+"""The simulation studies of Chapter 3, each run by ``panther study NAME`` (on the SRB
+model; ``robustness`` on the full control stack).
 
 Every study returns a metrics dict (what a user and a test judge it by) and
 can write a PNG reproducing its thesis figure; see :data:`STUDIES`.
@@ -57,6 +58,19 @@ def _twist_jump(fast: bool, plot: str | Path | None) -> dict:
     return m
 
 
+def _robustness(fast: bool, plot: str | Path | None) -> dict:
+    from panther_drake.parallel import default_workers
+    from panther_drake.sim import robustness
+
+    config = (robustness.RobustnessConfig(trials=3, duration=5.0) if fast
+              else robustness.RobustnessConfig())
+    m = robustness.run_trials(config, workers=min(default_workers(), config.trials),
+                              progress=True)
+    if plot:
+        robustness.plot(m, plot)
+    return m
+
+
 #: name -> (function(fast, plot_path) -> metrics, one-line description)
 STUDIES: dict[str, tuple[Callable[[bool, str | Path | None], dict], str]] = {
     "singularity": (_singularity, "pose control near the Euler-angle singularity (Fig. 3.1)"),
@@ -64,7 +78,9 @@ STUDIES: dict[str, tuple[Callable[[bool, str | Path | None], dict], str]] = {
     "bound": (_bound, "bounding to 2.5 m/s, periodic orbit (Fig. 3.4)"),
     "linearization": (_linearization, "scheme 1 vs 2 under a 27 N push (Fig. 3.6)"),
     "twist-jump": (_twist_jump, "backflip with a twist off a 45 deg slope (Fig. 3.5); "
-                   "runs an IPOPT TO first (minutes)"),
+                   "solves a SNOPT TO first (about a minute; cached on disk)"),
+    "robustness": (_robustness, "full-stack trot-walk, 20 seeded trials with a random "
+                   "lateral push of up to 27 N and a +-10 % mass error (minutes)"),
 }
 
 

@@ -15,7 +15,7 @@ def add_parser(subparsers) -> None:
     from panther_drake.studies import STUDIES
 
     lines = "; ".join(f"{k}: {v[1]}" for k, v in STUDIES.items())
-    p = subparsers.add_parser("study", help="SRB simulation studies of Chapter 3",
+    p = subparsers.add_parser("study", help="simulation studies of Chapter 3",
                               description=f"Studies: {lines}.")
     p.add_argument("name", help=f"one of: {', '.join(STUDIES)}")
     p.add_argument("--plot", metavar="FILE.png", help="write the figure")

@@ -8,10 +8,11 @@ from panther_drake.cli import main
 
 
 def test_plan_r1_small_step_up(tmp_path, capsys):
-    png, js = tmp_path / "plan.png", tmp_path / "plan.json"
+    png, js, html = tmp_path / "plan.png", tmp_path / "plan.json", tmp_path / "plan.html"
     rc = main(["plan", "r1", "--terrain", "step_up", "--jumps", "1", "--small",
                "--solver", "bnb", "--polygon", "0", "--formulation", "bigm",
-               "--time-limit", "60", "--plot", str(png), "--metrics", str(js)])
+               "--time-limit", "60", "--plot", str(png), "--metrics", str(js),
+               "--record", str(html)])
     assert rc == 0
     out = capsys.readouterr().out
     assert "optimal" in out and "in goal: True" in out
@@ -19,11 +20,14 @@ def test_plan_r1_small_step_up(tmp_path, capsys):
     metrics = json.loads(js.read_text())
     assert metrics["plan"]["solver"]["solver"] == "bnb"
     assert metrics["plan"]["verification"]["max_abs_torque_nodes"] <= 10.0
+    # --record without --execute: a Meshcat playback of the planned motion.
+    assert html.stat().st_size > 100_000 and "recording:" in out
+    assert metrics["recording"]["frames"] > 0
 
 
 def test_plan_r1_infeasible_is_reported(capsys):
     rc = main(["plan", "r1", "--terrain", "parkour", "--jumps", "1", "--small",
-               "--time-limit", "60"])
+               "--time-limit", "60", "--prioritize"])
     assert rc == 0
     assert "infeasible" in capsys.readouterr().out
 

@@ -1,5 +1,7 @@
 """The MIQCP (4.19) on small instances: both formulations, true constraints, infeasibility."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -71,6 +73,23 @@ def test_gap_terrain():
     _check_plan(plan, t, _cfg())
 
 
+def test_hull_footholds_same_optimum():
+    """The convex-hull form of the segment disjunction (footholds, friction cones) gives a
+    valid plan with the same optimum as the big-M form, on both back ends."""
+    t = get_terrain("gap")
+    _, rref = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
+    cfg = _cfg(formulation="hull", hull_footholds=True)
+    plan, res = plan_r1(t, cfg, solver="bnb", time_limit=60)
+    assert plan is not None and res.mip.status == "optimal"
+    _check_plan(plan, t, cfg)
+    assert abs(res.mip.objective - rref.mip.objective) <= 1e-2 + 1e-6
+    cfg_p = cfg.replace(torque_polygon=12)
+    plan_p, res_p = plan_r1(t, cfg_p, solver="scip", time_limit=60, prioritize=True)
+    assert plan_p is not None and res_p.mip.status == "optimal"
+    _check_plan(plan_p, t, cfg_p)
+    assert plan_p.info["verification"]["foothold_segments"] == ["near", "far"]
+
+
 def test_weak_robot_is_infeasible():
     t = get_terrain("step_up")
     weak = CSpaceConfig(n_angle=3, n_radius=1, params=HopperR1Params(torque_limit=0.5))
@@ -88,15 +107,31 @@ def test_bad_config():
 
 @pytest.mark.slow
 def test_parkour_full_size():
-    """Fig. 4.5 at full size (24 cells): two jumps reach the goal, one jump is infeasible
-    (inscribed 12-gon torque polygons, SCIP; ~2 min each on a loaded 2-core machine)."""
+    """Fig. 4.5 at full size (24 cells, inscribed 12-gon torque polygons, SCIP; ~2-6 min
+    each on a loaded 2-core machine): two jumps reach the goal using the slope as the
+    stepping stone, one jump is infeasible."""
     t = get_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
     plan, _ = plan_r1(t, cfg, solver="scip", time_limit=900)
     assert plan is not None
     _check_plan(plan, t, cfg)
+    assert plan.info["verification"]["foothold_segments"] == ["ground", "slope", "platform"]
     plan1, res1 = plan_r1(t, cfg.replace(n_jumps=1), solver="scip", time_limit=900)
     assert plan1 is None and res1.status == "infeasible"
+
+
+@pytest.mark.slow
+def test_parkour_without_slope_hops_on_the_ground():
+    """Fig. 4.5 at full size without the sloped obstacle (~5 min): two jumps still reach the
+    goal, by a countermovement hop on the ground and one long leap, so on this terrain the
+    slope is the optimum's choice, not a necessity (see ``terrains.parkour``)."""
+    t = get_terrain("parkour")
+    no_slope = dataclasses.replace(t, segments=[s for s in t.segments if s.name != "slope"])
+    cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
+    plan, _ = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800)
+    assert plan is not None
+    _check_plan(plan, no_slope, cfg)
+    assert plan.info["verification"]["foothold_segments"] == ["ground", "ground", "platform"]
 
 
 def test_parkour_one_jump_is_infeasible():
@@ -109,11 +144,11 @@ def test_parkour_one_jump_is_infeasible():
 
 
 @pytest.mark.slow
-def test_parkour_small_two_jumps_use_the_slope():
-    """Fig. 4.5 at test size: the two-jump plan bounces off the slope (~1 min)."""
+def test_parkour_small_two_jumps_too_conservative():
+    """Fig. 4.5 at test size (6 cells, ~20 s): the coarse relaxation (4.16) keeps too little
+    of the torque capability for the parkour; the 24-cell program finds the plan
+    (test_parkour_full_size), the point of refining N_d (Section 4.3.2)."""
     t = get_terrain("parkour")
     cfg = _cfg(n_jumps=2, formulation="hull", torque_polygon=12)
-    plan, _ = plan_r1(t, cfg, solver="scip", time_limit=300)
-    assert plan is not None
-    assert plan.info["verification"]["foothold_segments"] == ["pedestal", "slope", "platform"]
-    _check_plan(plan, t, cfg)
+    plan, res = plan_r1(t, cfg, solver="scip", time_limit=300)
+    assert plan is None and res.status == "infeasible"

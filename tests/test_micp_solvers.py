@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.solvers import MathematicalProgram
 
-from panther_drake.planning.solvers import solve_mip, to_scip
+from panther_drake.planning.solvers import ScipOptions, solve_mip, to_scip
 
 
 def _knapsack(extra_infeasible: bool = False):
@@ -59,3 +59,22 @@ def test_errors():
         solve_mip(prog, "bnb", time_limit=-1)
     _model, xs = to_scip(prog)
     assert len(xs) == prog.num_vars()
+
+
+def test_scip_options():
+    """Emphasis, presolve, heuristics, branching priorities and a (partial) start keep the
+    optimum; bad settings are rejected."""
+    prog, b, _x = _knapsack()
+    ref = solve_mip(prog, "scip", time_limit=30)
+    start = {v.get_id(): val for v, val in zip(prog.decision_variables(), ref.x, strict=True)}
+    opts = ScipOptions(emphasis="feasibility", presolve="aggressive", heuristics="fast",
+                       priorities={v.get_id(): 10 for v in b}, start=start,
+                       params={"timing/clocktype": 1})
+    r = solve_mip(prog, "scip", time_limit=30, scip=opts)
+    assert r.status == "optimal"
+    assert r.objective == pytest.approx(ref.objective, abs=1e-6)
+    assert r.cpu_s is not None and r.cpu_s >= 0.0
+    np.testing.assert_allclose(r.value(b), ref.value(b), atol=1e-6)
+    for bad in (ScipOptions(emphasis="fastest"), ScipOptions(presolve="max")):
+        with pytest.raises(ValueError):
+            solve_mip(prog, "scip", time_limit=30, scip=bad)

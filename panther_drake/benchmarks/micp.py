@@ -1,7 +1,20 @@
-"""``panther bench micp``: MIQCP (4.19) solve times per terrain x formulation x solver."""
+"""``panther bench micp``: MIQCP (4.19) solve times per terrain x formulation x solver.
+
+Each back end gets the program form it is good at: Drake's branch and bound (``bnb``,
+Clarabel relaxations) the thesis' MIQCP with torque ellipses as Lorentz cones; SCIP
+(``scip``) the MILP with the ellipses replaced by inscribed 12-gons (conservative, the
+CLI default); Mosek/Gurobi, when licensed, the cone form.  SCIP's time limit is in CPU
+seconds (``timing/clocktype = 1``) so that a loaded machine does not cut it short; each
+entry reports both the wall-clock and the CPU time of the solve.
+
+The problem size is ``size`` (``"small"`` by default, the test-suite size; ``"full"`` is
+Fig. 4.2's 24 cells), or the environment variable ``PANTHER_MICP_SIZE`` when ``size`` is
+None (``panther bench micp`` passes only ``--runs``).
+"""
 
 from __future__ import annotations
 
+import os
 import platform
 
 import numpy as np
@@ -9,7 +22,7 @@ import numpy as np
 from panther_drake.planning.micp.cspace import CSpaceConfig
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
 from panther_drake.planning.micp.terrains import get_terrain
-from panther_drake.planning.solvers import available_solvers
+from panther_drake.planning.solvers import ScipOptions, available_solvers
 
 #: Problem sizes: "small" is the test-suite size (6 cells, 4 nodes, Bezier order 3, T_air
 #: grid 0.1 s); "full" the default R1PlanConfig (24 cells as Fig. 4.2, 5 nodes, order 4).
@@ -19,32 +32,52 @@ SIZES = {
     "full": {},
 }
 CASES = (("step_up", 1), ("gap", 1), ("parkour", 2), ("parkour", 1))
+#: Torque-constraint form per back end: None keeps the cones, an int is a polygon.
+POLYGON = {"bnb": None, "scip": 12, "mosek": None, "gurobi": None}
 
 
-def bench_micp(runs: int = 1, size: str = "small", time_limit: float = 120.0,
-               solvers: tuple[str, ...] | None = None) -> dict:
-    """Solves every case with both formulations and each usable solver (``runs`` times,
-    median time).  Each entry: status, objective, gap, nodes, time (s), binaries."""
+def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0,
+               solvers: tuple[str, ...] | None = None,
+               cases: tuple[tuple[str, int], ...] = CASES,
+               formulations: tuple[str, ...] = ("bigm", "hull")) -> dict:
+    """Solves every case with each formulation and each usable solver (``runs`` times,
+    median times).  Each entry: status, objective, gap, nodes, wall and CPU time (s),
+    binaries, torque form, and the footholds' segments of the plan.
+
+    Raises:
+        ValueError: unknown size.
+    """
+    size = size or os.environ.get("PANTHER_MICP_SIZE", "small")
     if size not in SIZES:
         raise ValueError(f"size must be one of {', '.join(SIZES)}, got {size!r}")
     avail = available_solvers()
     names = solvers or tuple(s for s in ("bnb", "scip", "mosek", "gurobi") if avail[s])
     table = []
-    for terrain_name, jumps in CASES:
+    for terrain_name, jumps in cases:
         terrain = get_terrain(terrain_name)
-        for form in ("bigm", "hull"):
-            cfg = R1PlanConfig(n_jumps=jumps, formulation=form, objective="goal_l1",
-                               **SIZES[size])
+        for form in formulations:
             for solver in names:
-                times, last = [], None
+                cfg = R1PlanConfig(n_jumps=jumps, formulation=form, objective="goal_l1",
+                                   torque_polygon=POLYGON.get(solver), **SIZES[size])
+                scip = ScipOptions(params={"timing/clocktype": 1}) if solver == "scip" \
+                    else None
+                walls, cpus, last = [], [], None
                 for _ in range(max(1, runs)):
-                    _, res = plan_r1(terrain, cfg, solver=solver, time_limit=time_limit)
-                    times.append(res.mip.time_s)
+                    _, res = plan_r1(terrain, cfg, solver=solver, time_limit=time_limit,
+                                     scip=scip)
+                    walls.append(res.mip.time_s)
+                    cpus.append(res.mip.cpu_s if res.mip.cpu_s is not None else np.nan)
                     last = res
+                ver = last.verification or {}
                 table.append({"terrain": terrain_name, "jumps": jumps, "formulation": form,
-                              "solver": solver, "status": last.mip.status,
+                              "solver": solver, "torque": "cone" if cfg.torque_polygon is None
+                              else f"{cfg.torque_polygon}-gon",
+                              "status": last.mip.status,
                               "objective": last.mip.objective, "gap": last.mip.gap,
-                              "nodes": last.mip.nodes, "time_s": float(np.median(times)),
-                              "binaries": last.program_stats["binaries"]})
+                              "nodes": last.mip.nodes, "time_s": float(np.median(walls)),
+                              "cpu_s": float(np.median(cpus)),
+                              "binaries": last.program_stats["binaries"],
+                              "segments": ver.get("foothold_segments")})
     return {"size": size, "time_limit_s": time_limit, "results": table,
-            "machine": f"{platform.machine()} {platform.processor() or ''}".strip()}
+            "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+            "load_average": list(os.getloadavg())}

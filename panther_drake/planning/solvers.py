@@ -73,6 +73,9 @@ class MipResult:
     #: For ``status == "infeasible"``: how infeasibility was established.
     certificate: dict | None = None
     message: str = ""
+    #: CPU time of this process during the solve (s; SCIP and the commercial back ends;
+    #: on a shared machine the fairer measure than the wall-clock ``time_s``).
+    cpu_s: float | None = None
     _index: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -91,7 +94,7 @@ class MipResult:
         """JSON-able summary (no solution vector)."""
         return {"solver": self.solver, "status": self.status, "objective": self.objective,
                 "best_bound": self.best_bound, "gap": self.gap, "nodes": self.nodes,
-                "time_s": self.time_s, "certificate": self.certificate,
+                "time_s": self.time_s, "cpu_s": self.cpu_s, "certificate": self.certificate,
                 "message": self.message}
 
 
@@ -145,9 +148,30 @@ def resolve_solver(name: str, prog: MathematicalProgram | None = None) -> str:
     return name
 
 
+@dataclass
+class ScipOptions:
+    """Tuning of the SCIP back end (ignored by the others).
+
+    ``emphasis``: a SCIP emphasis setting (``"feasibility"``, ``"optimality"``,
+    ``"easycip"``, ``"hardlp"``, ...); ``presolve`` / ``heuristics``: ``"aggressive"``,
+    ``"fast"`` or ``"off"``; ``params``: raw SCIP parameters ``{name: value}``;
+    ``priorities``: branching priorities ``{drake variable id: int}`` (higher first);
+    ``start``: a (partial) starting solution ``{drake variable id: value}`` handed to SCIP
+    as a partial solution, which its heuristics complete; ``display``: show SCIP's log.
+    """
+
+    emphasis: str | None = None
+    presolve: str | None = None
+    heuristics: str | None = None
+    params: dict = field(default_factory=dict)
+    priorities: dict = field(default_factory=dict)
+    start: dict = field(default_factory=dict)
+    display: bool = False
+
+
 def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float = 60.0,
               rel_gap: float = 1e-4, memory_limit_gb: float = 3.0,
-              verbose: bool = False) -> MipResult:
+              verbose: bool = False, scip: ScipOptions | None = None) -> MipResult:
     """Solves ``prog`` with the chosen back end under a wall-clock ``time_limit`` (s).
 
     Raises:
@@ -159,12 +183,15 @@ def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float
     if not rel_gap >= 0:
         raise ValueError(f"rel_gap must be >= 0, got {rel_gap}")
     name = resolve_solver(solver, prog)
+    cpu0 = time.process_time()
     if name == "bnb":
         result = _solve_bnb(prog, time_limit, memory_limit_gb)
     elif name == "scip":
-        result = _solve_scip(prog, time_limit, rel_gap, verbose)
+        result = _solve_scip(prog, time_limit, rel_gap, verbose, scip)
     else:
         result = _solve_commercial(prog, name, time_limit, rel_gap)
+    if name != "bnb":  # B&B runs in a child process
+        result.cpu_s = time.process_time() - cpu0
     result._index = _index(prog)
     return result
 
@@ -331,12 +358,39 @@ def to_scip(prog: MathematicalProgram):
     return model, xs
 
 
+def _apply_scip_options(model, xs, idx: dict, opts: ScipOptions) -> None:
+    from pyscipopt import SCIP_PARAMEMPHASIS, SCIP_PARAMSETTING
+
+    if opts.emphasis:
+        key = opts.emphasis.upper()
+        if not hasattr(SCIP_PARAMEMPHASIS, key):
+            raise ValueError(f"unknown SCIP emphasis {opts.emphasis!r}")
+        model.setEmphasis(getattr(SCIP_PARAMEMPHASIS, key))
+    for name, setter in (("presolve", model.setPresolve), ("heuristics", model.setHeuristics)):
+        val = getattr(opts, name)
+        if val:
+            if val.upper() not in ("AGGRESSIVE", "FAST", "OFF", "DEFAULT"):
+                raise ValueError(f"SCIP {name} must be aggressive|fast|off|default, got {val!r}")
+            setter(getattr(SCIP_PARAMSETTING, val.upper()))
+    for k, v in opts.params.items():
+        model.setParam(k, v)
+    for vid, prio in opts.priorities.items():
+        model.chgVarBranchPriority(xs[idx[vid]], int(prio))
+    if opts.start:
+        sol = model.createPartialSol()
+        for vid, val in opts.start.items():
+            model.setSolVal(sol, xs[idx[vid]], float(val))
+        model.addSol(sol)
+
+
 def _solve_scip(prog: MathematicalProgram, time_limit: float, rel_gap: float,
-                verbose: bool) -> MipResult:
+                verbose: bool, opts: ScipOptions | None = None) -> MipResult:
     start = time.perf_counter()
     model, xs = to_scip(prog)
-    if not verbose:
+    if not (verbose or (opts is not None and opts.display)):
         model.hideOutput()
+    if opts is not None:
+        _apply_scip_options(model, xs, _index(prog), opts)
     model.setParam("limits/time", float(max(time_limit - (time.perf_counter() - start), 1.0)))
     model.setParam("limits/gap", float(rel_gap))
     model.setParam("parallel/maxnthreads", 1)

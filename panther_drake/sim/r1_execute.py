@@ -82,8 +82,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
                                     "torque_log")
     phase_log = plant_util.add_logger(builder, ctrl.GetOutputPort("phase"), 2e-3, "phase_log")
     if meshcat is not None:
-        plant_util.add_meshcat(builder, plant, scene_graph, meshcat, camera=(0.7, -2.5, 0.5),
-                               target=(0.7, 0.0, 0.3))
+        plant_util.add_meshcat(builder, plant, scene_graph, meshcat, *_camera(terrain))
         draw_terrain(meshcat, terrain)
     diagram = builder.Build()
 
@@ -112,10 +111,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     sim.AdvanceTo(duration)
     wall = time.perf_counter() - t0
     if meshcat is not None and record is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        Path(record).parent.mkdir(parents=True, exist_ok=True)
-        Path(record).write_text(meshcat.StaticHtml())
+        _write_recording(meshcat, record)
 
     data = log.FindLog(ctx)
     times, X = data.sample_times(), data.data().T
@@ -152,3 +148,107 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
         "com": com,
         "com_plan": ref,
     }
+
+
+def _camera(terrain: Terrain) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Meshcat camera position and target (world, m) framing the terrain from the side."""
+    x_lo, x_hi = terrain.x_range
+    z_hi = max(max(s.z_lo, s.z_hi) for s in terrain.segments)
+    if terrain.goal is not None:
+        z_hi = max(z_hi, float(terrain.goal.array()[:, 1].max()))
+    xc, zc = 0.5 * (x_lo + x_hi), 0.5 * z_hi
+    dist = max(1.2, 1.1 * (x_hi - x_lo), 1.6 * z_hi)
+    return (xc, -dist, zc + 0.15 * dist), (xc, 0.0, zc)
+
+
+def _write_recording(meshcat, record: str | Path) -> None:
+    """Stops the Meshcat recording and writes it as a standalone HTML file."""
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    Path(record).parent.mkdir(parents=True, exist_ok=True)
+    Path(record).write_text(meshcat.StaticHtml())
+
+
+def plan_pose(plan: JumpPlan, t: float, params: HopperR1Params,
+              swing_clearance: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Kinematic pose of R1 following ``plan`` at time ``t`` (s): hip position (world, m;
+    the plan's point mass, Table 4.1) and ``[q_hip, q_knee]`` (rad) by IK.
+
+    In stance the foot stays on the planned foothold; in flight it follows the
+    controller's retracting minimum-jerk swing (:meth:`R1JumpController.swing_target`).
+    The foot sphere's centre is ``foot_radius`` above the surface, like the simulation.
+    """
+    p = params
+    lift = np.array([0.0, p.foot_radius])
+    phase, j = plan.phase(t)
+    hip = plan.com_state(t)[0] + lift
+    if phase != "flight" or j >= len(plan.stances) - 1:
+        rel = plan.stances[max(j, 0)].foot + lift - hip
+    else:
+        ctrl = _swing_model(plan, p, swing_clearance)
+        rel = ctrl.swing_target(j, t - plan.stances[j].t_liftoff)[0]
+    r = np.linalg.norm(rel)
+    if r > 0.999 * p.reach:  # keep IK defined at (near) full extension
+        rel = rel * (0.999 * p.reach / r)
+    return hip, hopper_r1.inverse_kinematics(rel, p)
+
+
+def _swing_model(plan: JumpPlan, p: HopperR1Params, clearance: float) -> R1JumpController:
+    n = len(plan.stances)
+    return R1JumpController(plan, p, [np.array([0.0, 1.0])] * n, [1.0] * n,
+                            R1JumpControllerConfig(swing_clearance=clearance))
+
+
+def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,
+                       params: HopperR1Params | None = None, meshcat=None,
+                       fps: float = 64.0, hold: float = 0.5) -> dict:
+    """Writes a Meshcat HTML recording of the *planned* motion (no physics): the hip on the
+    planned CoM path, the legs by IK (:func:`plan_pose`), the terrain and goal drawn.
+
+    Returns ``{"frames": int, "duration_s": float, "file": str, "bytes": int}``.
+
+    Raises:
+        ValueError: for an empty plan, a mass mismatch or ``fps <= 0``.
+    """
+    if not plan.stances:
+        raise ValueError("record_plan_motion: the plan has no stance")
+    if not fps > 0:
+        raise ValueError(f"record_plan_motion: fps must be positive, got {fps}")
+    p = params or HopperR1Params(total_mass=plan.mass)
+    if abs(p.total_mass - plan.mass) > 1e-9:
+        raise ValueError(f"record_plan_motion: params mass {p.total_mass} differs from the "
+                         f"plan's {plan.mass} kg")
+    if meshcat is None:
+        from pydrake.geometry import Meshcat
+        meshcat = Meshcat()
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+
+    builder = DiagramBuilder()
+    pc = PlantConfig(ground=False)
+    plant, scene_graph = plant_util.add_plant(builder, pc)
+    plant_util.add_environment(plant, pc, terrain.to_boxes())
+    model = hopper_r1.load_hopper_r1(plant, p)
+    plant.Finalize()
+    camera, target = _camera(terrain)
+    meshcat.SetCameraPose(np.asarray(camera), np.asarray(target))
+    meshcat.SetProperty("/Grid", "visible", False)
+    MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                   MeshcatVisualizerParams(publish_period=1.0 / fps))
+    draw_terrain(meshcat, terrain)
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    idx = hopper_r1.position_indices(plant, model)
+    q = np.zeros(plant.num_positions())
+    duration = plan.duration + hold
+    times = np.arange(0.0, duration + 0.5 / fps, 1.0 / fps)
+    meshcat.StartRecording(frames_per_second=fps)
+    for t in times:
+        hip, qj = plan_pose(plan, min(float(t), plan.duration), p)
+        q[idx] = [hip[0], hip[1], qj[0], qj[1]]
+        plant.SetPositions(pctx, q)
+        ctx.SetTime(float(t))
+        diagram.ForcedPublish(ctx)
+    _write_recording(meshcat, record)
+    return {"frames": int(times.size), "duration_s": float(duration), "file": str(record),
+            "bytes": Path(record).stat().st_size}

@@ -56,10 +56,15 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--polygon", type=int, default=12,
                    help="torque ellipses as inscribed polygons with this many sides (a MILP, "
                         "which auto sends to SCIP); 0 keeps the cones (default 12)")
+    p.add_argument("--prioritize", action="store_true",
+                   help="SCIP branches on footholds, then flight times, then cells (faster; "
+                        "may pick another plan of equal objective)")
     p.add_argument("--small", action="store_true",
                    help="test-size program: 6 cells, 4 nodes, Bezier order 3, T_air grid 0.1 s")
     p.add_argument("--plot", metavar="FILE.png", help="terrain, CoM path, GRFs, torques")
-    p.add_argument("--record", metavar="FILE.html", help="Meshcat recording (with --execute)")
+    p.add_argument("--record", metavar="FILE.html",
+                   help="Meshcat HTML recording: of the simulation with --execute, else of "
+                        "the planned motion (kinematic playback)")
     p.add_argument("--metrics", metavar="FILE.json", help="solver report (+ tracking)")
     p.add_argument("--execute", action="store_true", help="run the plan on the Drake plant")
     p.set_defaults(handler=run)
@@ -86,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         extra["n_nodes"] = args.nodes
     cfg = R1PlanConfig(n_jumps=args.jumps, formulation=args.formulation, cspace=cs,
                        objective="goal_l1", torque_polygon=args.polygon or None, **extra)
-    plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit)
+    plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
+                           prioritize=args.prioritize)
     mip = result.mip
     print(f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
           f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
@@ -102,19 +108,27 @@ def run(args: argparse.Namespace) -> int:
         print(f"plan: footholds on {v['foothold_segments']}, max |tau| at nodes "
               f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final CoM "
               f"{[round(x, 3) for x in v['final_com']]} in goal: {v['final_in_goal']}")
-        if args.plot:
-            from panther_drake.planning.micp.plots import plot_plan
-            plot_plan(plan, terrain, cfg, args.plot)
-            print(f"plot: {Path(args.plot).resolve()}")
+        ex = None
         if args.execute:
             from panther_drake.sim.r1_execute import execute_plan
             ex = execute_plan(plan, terrain, cfg.params, record=args.record)
             metrics["execution"] = {k: v for k, v in ex.items()
                                     if k not in ("times", "com", "com_plan")}
             print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
-                  f"{ex['com_max_deviation_m']:.3f} m, reached goal: {ex['reached_goal']}")
-            if args.record:
-                print(f"recording: {Path(args.record).resolve()}")
+                  f"{ex['com_max_deviation_m']:.3f} m, max |tau| {ex['max_abs_torque']:.2f} "
+                  f"N m, stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
+                  f"{[round(x, 3) for x in ex['final_com']]}, reached goal: "
+                  f"{ex['reached_goal']}")
+        if args.plot:
+            from panther_drake.planning.micp.plots import plot_plan
+            plot_plan(plan, terrain, cfg, args.plot, executed=ex)
+            print(f"plot: {Path(args.plot).resolve()}")
+        if args.record and not args.execute:
+            from panther_drake.sim.r1_execute import record_plan_motion
+            rec = record_plan_motion(plan, terrain, args.record, cfg.params)
+            metrics["recording"] = rec
+        if args.record:
+            print(f"recording: {Path(args.record).resolve()}")
     if args.metrics:
         write_metrics(metrics, args.metrics)
         print(f"metrics: {Path(args.metrics).resolve()}")

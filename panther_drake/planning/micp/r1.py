@@ -100,6 +100,10 @@ class R1PlanConfig:
     foothold_margin: float = 0.04
     #: Start CoM height above the foot (m), at rest; None uses ``terrain.start``.
     start_height: float | None = None
+    #: With ``formulation="hull"``, also the segment disjunction (foothold on its segment,
+    #: friction cone) in convex-hull form instead of big-M (the hip clearance on slopes
+    #: stays big-M).
+    hull_footholds: bool = False
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
 
     def __post_init__(self) -> None:
@@ -292,9 +296,20 @@ def _build(terrain: Terrain, config: R1PlanConfig | None,
             q_nodes = Bq @ aq
         # Foothold on its segment (4.6)-(4.7), friction cone (4.20) on the coefficients.
         seg_choices = [(start_seg, 1.0)] if j == 0 else list(enumerate(b_fp))
+        hull_fp = (j > 0 and cfg.formulation == "hull" and cfg.hull_footholds
+                   and np.asarray(b_fp).dtype == object)
+        if hull_fp:  # convex hull of the segment disjunction (foothold, friction cone)
+            _foothold_hull(prog, cfg, segs, foot, au, b_fp, fmax, j)
         for s_idx, b in seg_choices:
             seg = segs[s_idx]
             big = (1.0 - b) if j > 0 else 0.0
+            if hull_fp:
+                if abs(seg.slope) > 1e-12:  # (4.4c) stays big-M (it couples q and foot)
+                    n = seg.normal
+                    for i in range(Nt):
+                        _add(prog, cfg.hip_clearance - n @ (q_nodes[i] - foot) - M_seg * big,
+                             "<=0")
+                continue
             if j > 0:
                 As, bs = seg.halfspaces()
                 bs = bs - np.array([0.0, 0.0, cfg.foothold_margin, cfg.foothold_margin])
@@ -426,6 +441,35 @@ def _cell_disjunction(prog, cfg: R1PlanConfig, ell: CellEllipsoids, ql, u, b, ta
         prog.AddLinearConstraint(uk[k, 0] - fmax * b[k] <= 0)
         prog.AddLinearConstraint(-uk[k, 0] - fmax * b[k] <= 0)
         _torque(prog, ell.L[k], uk[k], tau, b[k], polygon, 0.0)
+
+
+def _foothold_hull(prog, cfg: R1PlanConfig, segs, foot, au, b_fp, fmax, j) -> None:
+    """(4.6)-(4.8) and the friction cone (4.20) as the convex hull of the segment
+    disjunction: ``foot = sum_s f_s``, ``alpha_u = sum_s a_s``, ``A_s f_s <= b_s B_s``
+    (segment ``s`` with the foothold margin), ``a_s`` in segment ``s``'s friction cone and
+    in the GRF box scaled by ``B_s``; its relaxation is exact for the disjunction."""
+    Ns, K = len(segs), au.shape[0]
+    fs = prog.NewContinuousVariables(Ns, 2, f"p_fp_s{j}")
+    a_s = [prog.NewContinuousVariables(K, 2, f"alpha_u_s{j}_{s}") for s in range(Ns)]
+    for d in range(2):
+        prog.AddLinearEqualityConstraint(np.sum(fs[:, d]) - foot[d] == 0)
+        for k in range(K):
+            prog.AddLinearEqualityConstraint(sum(a[k, d] for a in a_s) - au[k, d] == 0)
+    for s, seg in enumerate(segs):
+        b = b_fp[s]
+        As, bs = seg.halfspaces()
+        bs = bs - np.array([0.0, 0.0, cfg.foothold_margin, cfg.foothold_margin])
+        for row, rhs in zip(As, bs, strict=True):
+            prog.AddLinearConstraint(row @ fs[s] - rhs * b <= 0)
+        n, t, mu = seg.normal, seg.tangent, seg.mu
+        for k in range(K):
+            un, ut = n @ a_s[s][k], t @ a_s[s][k]
+            prog.AddLinearConstraint(ut - mu * un <= 0)
+            prog.AddLinearConstraint(-ut - mu * un <= 0)
+            prog.AddLinearConstraint(a_s[s][k, 0] - fmax * b <= 0)
+            prog.AddLinearConstraint(-a_s[s][k, 0] - fmax * b <= 0)
+            prog.AddLinearConstraint(a_s[s][k, 1] - fmax * b <= 0)
+            prog.AddLinearConstraint(-a_s[s][k, 1] - fmax * b <= 0)
 
 
 def _torque(prog, L, u, tau, scale, polygon, slack) -> None:
@@ -608,18 +652,37 @@ def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
     return out
 
 
+def branch_priorities(rp: R1Program, order: tuple[str, ...] = ("b_fp", "b_mc", "b_cs")
+                      ) -> dict[int, int]:
+    """SCIP branching priorities ``{variable id: priority}``: the binaries named in
+    ``order`` first to last (footholds, then aerial times, then cells by default), so
+    that the search fixes the contact sequence before the C-space cells."""
+    out = {}
+    for rank, name in enumerate(order):
+        for arr in getattr(rp, name):
+            for v in np.asarray(arr, dtype=object).reshape(-1):
+                if isinstance(v, Variable):
+                    out[v.get_id()] = len(order) - rank
+    return out
+
+
 def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = "auto",
-            time_limit: float = 60.0, rel_gap: float = 1e-4, polish: bool = True
+            time_limit: float = 60.0, rel_gap: float = 1e-4, polish: bool = True,
+            scip: solvers.ScipOptions | None = None, prioritize: bool = False
             ) -> tuple[JumpPlan | None, R1PlanResult]:
     """Solves the MIQCP (4.19) on ``terrain``; returns ``(plan or None, result)``.
 
+    ``scip`` tunes the SCIP back end; ``prioritize`` adds :func:`branch_priorities`.
     ``plan`` is None when the solver proves infeasibility (``result.mip.certificate``) or
     finds no incumbent in ``time_limit`` seconds.  ``plan.info`` holds the solver report,
     program size, polish outcome and :func:`verify_plan` numbers.
     """
     cfg = config or R1PlanConfig()
     rp = build_program(terrain, cfg)
-    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap)
+    if prioritize:
+        scip = dataclasses.replace(scip or solvers.ScipOptions(),
+                                   priorities=branch_priorities(rp))
+    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap, scip=scip)
     stats = rp.stats()
     if not mip.has_solution:
         return None, R1PlanResult(mip.status, mip, None, stats)

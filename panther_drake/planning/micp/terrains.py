@@ -23,24 +23,38 @@ SLOPE_MU = 0.3
 
 
 def parkour() -> Terrain:
-    """Fig. 4.5: a start pedestal, a sloped platform (stepping stone) and the 0.66 m goal
-    platform.
+    """Fig. 4.5: R1 starts at rest on the ground, left of a sloped obstacle (the stepping
+    stone); the goal region is on the right obstacle, whose top is 0.66 m high.
 
-    The slope falls at 0.375 (20.6 deg) toward the goal with mu = 0.3 < tan(20.6 deg), so
-    standing on it statically is impossible (Section 4.3.4), but its forward-tilted normal
-    helps a forward push.  The goal platform's top is at 0.66 m (Section 4.3.4, Fig. 4.5);
-    the rest is chosen.  The start is a narrow pedestal: on a wide ground the planner finds
-    a different two-jump strategy (a preparatory hop on the ground, then one long jump).
-    One jump cannot reach the goal; two can.  Which stepping stone the optimum uses depends
-    on the discretization: the small test-size program (6 cells) lands on the slope, the
-    full one (24 cells, less conservative) jumps onto the platform's near end and hops on.
+    Geometry (Section 4.3.4: "the surface of the left platform is sloped, which prohibits
+    taking individual single jumps since the robot cannot stand statically on the slope";
+    the goal "on the right obstacle ... cannot be reached with a single jump due to the
+    torque limit"; "0.66 m high goal region"; the rest chosen):
+
+    - ``ground``: the floor the robot starts on, x in [-0.30, 0.25] m;
+    - ``slope``: the left obstacle's top, x in [0.35, 0.95] m, falling from 0.525 m to
+      0.30 m (slope 0.375, 20.6 deg) with mu = 0.3 < tan(20.6 deg), so R1 cannot stand on it
+      statically (Section 4.3.4); its near end is 0.10 m past the ground's end;
+    - ``platform``: the right obstacle's top at 0.66 m (Section 4.3.4), x in [1.75, 2.40] m,
+      beyond a pit between the obstacles (no foothold there);
+    - the goal: CoM in x [1.90, 2.15] m, 0.10-0.28 m above the platform.
+
+    Measured at full size (24 cells, hull, 12-gon torque polygons, SCIP): one jump is
+    infeasible; the two-jump optimum lands on the slope's upper end and leaves it at once
+    (Fig. 4.5).  Two jumps are also possible *without* the slope, by an in-place
+    countermovement hop on the ground followed by one 1.8 m leap, so the slope is the
+    optimum's choice among equally good plans (objective 0), not a necessity: with the
+    default SCIP settings the plan uses the slope, with branching priorities or
+    ``hull_footholds`` SCIP returns the ground hop.  Attempts to make the slope necessary by
+    geometry alone (platform farther away) made the slope route infeasible too (issue-5
+    notes in benchmarks/README.md).
     """
     return Terrain(
         name="parkour",
         segments=[
-            TerrainSegment(-0.05, 0.05, 0.0, 0.0, "pedestal", mu=0.8),  # chosen
+            TerrainSegment(-0.30, 0.25, 0.0, 0.0, "ground", mu=0.8),  # chosen
             TerrainSegment(0.35, 0.95, 0.525, 0.30, "slope", mu=SLOPE_MU),  # chosen
-            TerrainSegment(1.30, 2.40, 0.66, 0.66, "platform", mu=0.8),  # 0.66 m: Sec. 4.3.4
+            TerrainSegment(1.75, 2.40, 0.66, 0.66, "platform", mu=0.8),  # 0.66 m: Sec. 4.3.4
         ],
         goal=Region.box(1.90, 2.15, 0.66 + 0.10, 0.66 + 0.28, "goal"),  # chosen
         start=[0.0, 0.13],  # chosen: crouched at rest, CoM 0.13 m above the foot

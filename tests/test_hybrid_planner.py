@@ -110,6 +110,23 @@ def test_quasi_static_baseline():
     assert not res.success
 
 
+
+def test_quasi_static_certifies_with_its_to_config():
+    """``QuasiStaticConfig.to`` is the TO^1 that certifies the stances: on flat ground it
+    succeeds with the default, and without friction (mu = 0, no horizontal force) no jump
+    toward the goal can be certified."""
+    from dataclasses import replace
+
+    rmap = load_default_map()
+    flat = make_terrain("flat")
+    ok = plan_quasi_static(flat, rmap, QuasiStaticConfig(max_time=5.0, budget_clock="cpu"),
+                           seed=0)
+    assert ok.success and ok.stances
+    no_friction = replace(HybridConfig().to, mu=0.0)
+    res = plan_quasi_static(flat, rmap, QuasiStaticConfig(max_time=1.5, budget_clock="cpu",
+                                                          to=no_friction), seed=0)
+    assert not res.success
+
 def test_cli(tmp_path):
     from panther_drake.cli import main
 

@@ -1,5 +1,7 @@
 """Velocity reachability map (Section 5.2.2): sweep, hulls, save/load, resume, Dask, shipped map."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,8 @@ from panther_drake.planning.hybrid.reachability import (
     ReachabilityMap,
     build_reachability_map,
     load_default_map,
+    map_to_config,
+    probe_beyond_grid,
 )
 from panther_drake.planning.hybrid.stance_to import StanceSpec, solve_to1
 
@@ -138,3 +142,19 @@ def test_bad_grid():
         ReachabilityGrid(vin_z=(-1.0, 1.0, 3))
     with pytest.raises(ValueError):
         ReachabilityGrid(vout_x=(1.0, -1.0, 3))
+
+
+@pytest.mark.slow
+def test_shipped_grid_holds_what_to1_can_do():
+    """The shipped grid does not truncate R(v_in): with the joint speed limit TO^1 reaches
+    the grid's top/side boundary but no liftoff velocity one grid step beyond it (from
+    rest and from a fast touchdown), while without the limit it does (so the probe can
+    detect a truncating grid)."""
+    grid = load_default_map().grid
+    v_ins = [None, (grid.vin_x[1], -2.0)]
+    r = probe_beyond_grid(grid, v_ins)
+    assert r["edge_success"].sum(axis=1).min() >= 2
+    assert not r["outside_success"].any(), r["outside_v_out"][r["outside_success"].any(axis=0)]
+    free = probe_beyond_grid(grid, [None], config=dataclasses.replace(
+        map_to_config(), joint_speed_limit=False))
+    assert free["outside_success"].sum() >= 3

@@ -22,6 +22,7 @@ from __future__ import annotations
 import os
 import platform
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -40,18 +41,39 @@ SWEEP_W = (0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6)
 SWEEP_PLANNERS = ("hybrid", "quasi_static", "quasi_static_envelope")
 
 
+_MAPS: dict = {}
+
+
+def _sweep_map(path: str | None):
+    """The reachability map of a trial (None: the shipped one), loaded once per process."""
+    if path is None:
+        return None
+    if path not in _MAPS:
+        from panther_drake.planning.hybrid.reachability import ReachabilityMap
+
+        _MAPS[path] = ReachabilityMap.load(path)
+    return _MAPS[path]
+
+
 def _trial(task) -> dict:
-    """One planning run; ``task = (planner, terrain_name or (h, w), seed, max_time)``."""
-    planner, where, seed, max_time = task
+    """One planning run; ``task = (planner, terrain_name or (h, w), seed, max_time)`` or
+    ``(..., map_path, joint_speed_limit)``: another map (None: the shipped one) and
+    whether the planners' TO^1 enforces the joint speed limit (a study of Section 5.4.3,
+    whose (5.1) has none; default True)."""
+    planner, where, seed, max_time = task[:4]
+    map_path = task[4] if len(task) > 4 else None
+    speed_limit = task[5] if len(task) > 5 else True
+    rmap = _sweep_map(map_path)
     terrain = benchmark_terrain(*where) if isinstance(where, tuple) else make_terrain(where)
+    to = replace(HybridConfig().to, joint_speed_limit=bool(speed_limit))
     # CPU-time budgets: a loaded machine must not turn slow runs into failures.
     if planner == "hybrid":
-        res = plan_hybrid(terrain, config=HybridConfig(max_time=max_time, budget_clock="cpu"),
-                          seed=seed)
+        res = plan_hybrid(terrain, rmap, config=HybridConfig(
+            max_time=max_time, budget_clock="cpu", to=to), seed=seed)
     elif planner in ("quasi_static", "quasi_static_envelope"):
         control = "rest" if planner == "quasi_static" else "envelope"
-        res = plan_quasi_static(terrain, config=QuasiStaticConfig(
-            max_time=max_time, budget_clock="cpu", control_set=control), seed=seed)
+        res = plan_quasi_static(terrain, rmap, config=QuasiStaticConfig(
+            max_time=max_time, budget_clock="cpu", control_set=control, to=to), seed=seed)
     else:
         raise ValueError(f"unknown planner {planner!r}")
     m = res.metrics()
@@ -148,24 +170,30 @@ def _sweep_points() -> dict[str, list[tuple[float, float]]]:
 def run_sweeps(points: dict[str, list[tuple[float, float]]] | None = None,
                runs: dict[str, int] | None = None, micp: bool = True,
                max_time: float = 10.0, micp_time_limit: float = 60.0, workers: int = 1,
-               seed: int = 0, progress: bool = True) -> dict:
+               seed: int = 0, progress: bool = True, map_path: str | None = None,
+               joint_speed_limit: bool = True) -> dict:
     """The Fig. 5.7 sweeps: per point (h, w) and planner the success count and the
     time (wall and CPU; mean/std/median over all trials, failures at their budget).
 
     ``runs``: seeds per planner (default 10 hybrid, 5 for each quasi-static variant; 0
     skips a planner); ``max_time``: CPU budget of one sampling planner run (s);
-    ``micp``: one SCIP solve per point under ``micp_time_limit`` CPU seconds.
+    ``micp``: one SCIP solve per point under ``micp_time_limit`` CPU seconds;
+    ``map_path``: another reachability map (None: the shipped one) and
+    ``joint_speed_limit``: whether the sampling planners' TO^1 enforces it (a study; the
+    MICP is unaffected).
     """
     points = points or _sweep_points()
     runs = {"hybrid": 10, "quasi_static": 5, "quasi_static_envelope": 5, **(runs or {})}
-    out: dict = {"runs": runs, "max_time_s": max_time}
+    out: dict = {"runs": runs, "max_time_s": max_time, "map": map_path or "shipped",
+                 "joint_speed_limit": joint_speed_limit}
     for label, pts in points.items():
         section: dict = {}
         for planner in SWEEP_PLANNERS:
             n = runs.get(planner, 0)
             if n <= 0:
                 continue
-            tasks = [(planner, p, seed + k, max_time) for p in pts for k in range(n)]
+            tasks = [(planner, p, seed + k, max_time, map_path, joint_speed_limit)
+                     for p in pts for k in range(n)]
             res = run_tasks(_trial, tasks, workers=workers, progress=progress,
                             desc=f"{label} {planner}")
             section[planner] = [{"h": p[0], "w": p[1], **_summary(
@@ -306,13 +334,19 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--plot", metavar="FILE.png")
+    ap.add_argument("--map", metavar="FILE.npz", help="sweeps: another reachability map")
+    ap.add_argument("--no-joint-speed-limit", action="store_true",
+                    help="sweeps: TO^1 without the joint speed limit (a study; (5.1) has none)")
     a = ap.parse_args(argv)
+    if not a.sweeps_only and (a.map or a.no_joint_speed_limit):
+        raise ValueError("--map and --no-joint-speed-limit apply to --sweeps-only")
     if a.sweeps_only:
         res = {"load_average": list(os.getloadavg())}
         res["sweeps"] = run_sweeps(runs={"hybrid": a.sweep_runs, "quasi_static": a.qs_runs,
                                          "quasi_static_envelope": a.qs_runs},
                                    micp=not a.no_micp, max_time=a.max_time,
-                                   micp_time_limit=a.micp_time_limit, workers=a.workers)
+                                   micp_time_limit=a.micp_time_limit, workers=a.workers,
+                                   map_path=a.map, joint_speed_limit=not a.no_joint_speed_limit)
         res["load_average_end"] = list(os.getloadavg())
     else:
         res = bench_hybrid(runs=a.runs, sweep_runs=a.sweep_runs, micp=not a.no_micp,

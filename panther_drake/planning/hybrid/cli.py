@@ -5,6 +5,7 @@
     panther plan hybrid --terrain stairs_lrl --seed 3 --plot p.png --metrics m.json
     panther plan hybrid --terrain benchmark:h=0.5,w=0.5 --record plan.html --execute
     panther plan reachability --build --workers 2 [--scheduler tcp://host:8786]
+    panther plan reachability --probe-edges     # does the grid truncate R(v_in)?
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ def add_parser(plan_subparsers) -> None:
     re.add_argument("--out", metavar="FILE.npz", help="output map (default: the shipped map)")
     re.add_argument("--checkpoint", metavar="DIR", help="resumable checkpoint directory")
     re.add_argument("--plot", metavar="FILE.png", help="draw the map (Fig. 5.3)")
+    re.add_argument("--probe-edges", action="store_true",
+                    help="TO^1 on and one step beyond the map's liftoff grid: does it truncate?")
     re.set_defaults(handler=_cmd_reachability)
 
 
@@ -130,6 +133,15 @@ def _cmd_reachability(args) -> int:
         print(f"map {out}: {n_in} touchdown x {len(rmap.vout)} liftoff velocities, "
               f"{int(rmap.success.sum())} successes, {int((rmap.areas() > 0).sum())} of {n_in} "
               f"touchdown cells with a non-empty R(v_in)")
+    if args.probe_edges:
+        from panther_drake.planning.hybrid.reachability import probe_beyond_grid
+
+        r = probe_beyond_grid(rmap.grid, params=rmap.params, config=rmap.config)
+        for k, v in enumerate(r["v_in"]):
+            e, o = r["edge_success"][k], r["outside_success"][k]
+            beyond = ", ".join(f"({a:g}, {b:g})" for a, b in r["outside_v_out"][o]) or "none"
+            print(f"v_in {'rest' if v is None else v}: grid boundary {int(e.sum())}/{len(e)} "
+                  f"solved; one step outside {int(o.sum())}/{len(o)}: {beyond}")
     if args.plot:
         from panther_drake.planning.hybrid.plots import plot_map
 

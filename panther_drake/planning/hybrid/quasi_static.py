@@ -25,7 +25,7 @@ stances are not joined into one trajectory); ``result.stances`` holds them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from panther_drake.planning.hybrid.reachability import (
     load_default_map,
 )
 from panther_drake.planning.hybrid.rrt import RRTConfig
+from panther_drake.planning.hybrid.stance_to import StanceTOConfig
 from panther_drake.planning.terrain import Terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params
 
@@ -59,6 +60,8 @@ class QuasiStaticConfig:
     rrt: RRTConfig = field(default_factory=RRTConfig)
     max_time: float = 30.0
     budget_clock: str = "wall"
+    #: TO^1 of the certification; None: that of :class:`HybridConfig` (same stances).
+    to: StanceTOConfig | None = None
 
     def __post_init__(self) -> None:
         if self.v_max is not None and not self.v_max > 0:
@@ -133,6 +136,8 @@ def plan_quasi_static(terrain: Terrain, rmap: ReachabilityMap | None = None,
     rmap = rmap or load_default_map()
     hcfg = HybridConfig(rrt=cfg.rrt, max_time=cfg.max_time, budget_clock=cfg.budget_clock,
                         map_margin=cfg.map_margin)
+    if cfg.to is not None:
+        hcfg = replace(hcfg, to=cfg.to)
     if cfg.control_set == "rest":
         region = rmap.eroded("forward", rmap.vin_index(None), cfg.map_margin)
         if region is None:

@@ -41,6 +41,7 @@ __all__ = [
     "ReachabilityMap",
     "build_reachability_map",
     "load_default_map",
+    "probe_beyond_grid",
 ]
 
 DEFAULT_MAP_PATH = Path(__file__).resolve().parents[2] / "data" / "r1_reachability.npz"
@@ -381,6 +382,48 @@ def build_reachability_map(grid: ReachabilityGrid | None = None,
     success = np.vstack([rows[t.index] for t in tasks])
     n_workers = workers if workers is not None else 0
     return ReachabilityMap(grid, success, params, config, elapsed, int(n_workers or 0))
+
+
+def _grid_frame(grid: ReachabilityGrid) -> tuple[np.ndarray, np.ndarray]:
+    """The liftoff velocities on the boundary of ``grid``'s v_out rectangle and those one
+    grid step outside it (above the top row, beyond both side columns, the two upper
+    corners), each (n, 2) in m/s."""
+    xs, zs = grid._axis(grid.vout_x), grid._axis(grid.vout_z)
+    dx, dz = _steps(grid.vout_x, grid.vout_z)
+    edge = {(x, zs[-1]) for x in xs} | {(x, z) for x in (xs[0], xs[-1]) for z in zs}
+    xs_out = np.concatenate([[xs[0] - dx], xs, [xs[-1] + dx]])
+    out = {(x, zs[-1] + dz) for x in xs_out} | {(x, z) for x in (xs[0] - dx, xs[-1] + dx)
+                                                 for z in zs}
+    return np.array(sorted(edge)), np.array(sorted(out))
+
+
+def probe_beyond_grid(grid: ReachabilityGrid | None = None,
+                      v_ins: list[tuple[float, float] | None] | None = None,
+                      params: HopperR1Params | None = None,
+                      config: StanceTOConfig | None = None) -> dict:
+    """Does the grid truncate R(v_in)?  TO^1 at the liftoff velocities on the grid's
+    top/side boundary and one grid step outside it, for each ``v_in`` (None: at rest;
+    default: rest and four touchdown velocities of the grid).
+
+    Returns ``{"v_in": [...], "edge_v_out": (n_e, 2), "edge_success": (n_vin, n_e),
+    "outside_v_out": (n_o, 2), "outside_success": (n_vin, n_o)}`` (bool arrays).  If
+    successes on the edge are common but none occur outside, the grid holds what TO^1
+    can do (at this resolution); successes outside mean the grid cuts R(v_in) off.
+    """
+    grid = grid or ReachabilityGrid()
+    params = params or HopperR1Params.chapter5()
+    config = config or map_to_config()
+    if v_ins is None:
+        v_ins = [None, (0.0, -2.0), (0.0, -3.0), (grid.vin_x[0], -2.0), (grid.vin_x[1], -2.0)]
+    edge, outside = _grid_frame(grid)
+
+    def solve(v_in, pts) -> np.ndarray:
+        return np.array([solve_to1(StanceSpec(foot=np.zeros(2), v_in=v_in, v_out=v),
+                                   params, config).success for v in pts], dtype=bool)
+
+    return {"v_in": list(v_ins), "edge_v_out": edge, "outside_v_out": outside,
+            "edge_success": np.array([solve(v, edge) for v in v_ins]),
+            "outside_success": np.array([solve(v, outside) for v in v_ins])}
 
 
 _DEFAULT_CACHE: dict[str, ReachabilityMap] = {}

@@ -67,12 +67,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     cfg = controller or R1JumpControllerConfig(com_offset=p.foot_radius)
 
     builder = DiagramBuilder()
-    pc = PlantConfig(ground=False)
-    plant, scene_graph = plant_util.add_plant(builder, pc)
-    plant_util.add_environment(plant, pc, terrain.to_boxes())
-    model = hopper_r1.load_hopper_r1(plant, p)
-    plant.Finalize()
-    plant_util.exclude_self_collisions(plant, scene_graph, model)
+    plant, scene_graph, model = _r1_on_terrain(builder, terrain, p)
     ctrl = builder.AddNamedSystem("r1_jump_controller",
                                   R1JumpController(plan, p, normals, mus, cfg))
     builder.Connect(plant.get_state_output_port(model), ctrl.GetInputPort("state"))
@@ -150,6 +145,18 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     }
 
 
+def _r1_on_terrain(builder: DiagramBuilder, terrain: Terrain, p: HopperR1Params):
+    """R1 on a finalized discrete plant with ``terrain`` (no flat ground) in ``builder``;
+    returns ``(plant, scene_graph, model)``."""
+    pc = PlantConfig(ground=False)
+    plant, scene_graph = plant_util.add_plant(builder, pc)
+    plant_util.add_environment(plant, pc, terrain.to_boxes())
+    model = hopper_r1.load_hopper_r1(plant, p)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, model)
+    return plant, scene_graph, model
+
+
 def _camera(terrain: Terrain) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """Meshcat camera position and target (world, m) framing the terrain from the side."""
     x_lo, x_hi = terrain.x_range
@@ -224,11 +231,7 @@ def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
     builder = DiagramBuilder()
-    pc = PlantConfig(ground=False)
-    plant, scene_graph = plant_util.add_plant(builder, pc)
-    plant_util.add_environment(plant, pc, terrain.to_boxes())
-    model = hopper_r1.load_hopper_r1(plant, p)
-    plant.Finalize()
+    plant, scene_graph, model = _r1_on_terrain(builder, terrain, p)
     camera, target = _camera(terrain)
     meshcat.SetCameraPose(np.asarray(camera), np.asarray(target))
     meshcat.SetProperty("/Grid", "visible", False)

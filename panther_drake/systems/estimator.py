@@ -21,21 +21,14 @@ from panther_drake.estimation.complementary import (
 )
 from panther_drake.math.so3 import vec
 from panther_drake.robots.panther import PantherParams
-from panther_drake.systems.sensors import NQ, NV, quat_to_rotation
+from panther_drake.systems.sensors import NQ, NV
 
 BODY_STATE_SIZE = 18
 
 
 def rotation_from_quaternion(quat_wxyz: np.ndarray) -> np.ndarray:
     """``R_WB`` (3x3) from a (not necessarily unit) quaternion wxyz."""
-    q = np.asarray(quat_wxyz, dtype=float)
-    if q.shape != (4,):
-        raise ValueError(f"quaternion must be 4 finite numbers, not zero, got {q}")
-    w, x, y, z = q.tolist()
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if not math.isfinite(n) or n < 1e-9:
-        raise ValueError(f"quaternion must be 4 finite numbers, not zero, got {q}")
-    return quat_to_rotation((w / n, x / n, y / n, z / n))
+    return np.array(_rotation_rows(quat_wxyz))
 
 
 def body_state_from_plant_state(x: np.ndarray) -> np.ndarray:

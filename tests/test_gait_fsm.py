@@ -415,3 +415,137 @@ def test_scheduler_reports_the_phase_locked_swing_time():
     assert g[0] == 0.0  # FL in swing
     assert g[8] == pytest.approx(0.16 + 0.08, abs=1e-9)
     assert g[4] == pytest.approx(0.02 / 0.24, abs=0.01)
+
+
+# --- the float fast paths against the numpy reference functions -------------------------
+
+
+def random_fsm_states(gait, rng, n=40):
+    """States of the FSM run with random detections, plus random stretches."""
+    states = run(gait, 0.9, touchdown=lambda t, s: (rng.random(4) < 0.3).astype(float))
+    picks = [states[i] for i in rng.choice(len(states), n, replace=False)]
+    return [FsmState(s.mode, s.dwell, rng.uniform(-0.05, 0.05, 4) * (s.mode < 0.5))
+            for s in picks]
+
+
+FAST_GAITS = [gait_fsm.trot_walk(), gait_fsm.trot_run(), gait_fsm.bound_short_swing(),
+              gait_fsm.bound(event_based=False), gait_fsm.stand(),
+              gait_fsm.custom([0.2, 0.25, 0.3, 0.22], [0.1, 0.12, 0.0, 0.15],
+                              [0.0, 0.05, 0.31, 0.17], event_based=True)]
+
+
+@pytest.mark.parametrize("gait", FAST_GAITS, ids=lambda g: g.name)
+def test_fsm_float_paths_equal_the_reference_functions(gait):
+    rng = np.random.default_rng(11)
+    consts = gait_fsm.GaitConstants.of(gait)
+    for state in random_fsm_states(gait, rng):
+        lists = state.mode.tolist(), state.dwell.tolist(), state.stretch.tolist()
+        for touchdown in (None, rng.random(4).round()):
+            clock = float(rng.uniform(0.0, 3.0))
+            ref = gait_fsm.step(gait, state, DT, touchdown, clock=clock)
+            fast = gait_fsm.step_floats(consts, *lists, DT,
+                                        None if touchdown is None else touchdown.tolist(),
+                                        clock=clock)
+            assert np.array_equal(np.concatenate(fast), ref.to_vector())
+        contact, cycle = gait_fsm.timeline(gait, state, 0.025, 7)
+        fast_contact, fast_cycle = gait_fsm.timeline_floats(consts, *lists, 0.025, 7)
+        assert np.array_equal(np.reshape(fast_contact, (7, 4)), contact)
+        assert np.reshape(fast_cycle, (7, 4)) == pytest.approx(cycle, abs=1e-15)
+        g = gait_fsm.gait_state_floats(consts, *lists, started=True)
+        if not gait.is_stand:
+            assert g[4:8] == pytest.approx(gait_fsm.phase(gait, state), rel=1e-15)
+            assert g[8:] == pytest.approx(
+                gait_fsm.mode_duration(gait, state.mode, state.stretch), rel=1e-15)
+    with pytest.raises(ValueError, match="positive"):
+        gait_fsm.step_floats(consts, [1.0] * 4, [0.0] * 4, [0.0] * 4, 0.0)
+
+
+def test_phase_lock_is_exercised_by_the_float_step():
+    """The lift-off stretch of the float step equals the reference's (nonzero)."""
+    gait = gait_fsm.bound_short_swing()
+    consts = gait_fsm.GaitConstants.of(gait)
+    state = FsmState(np.ones(4), np.full(4, 0.1 - 0.5 * DT), np.zeros(4))
+    ref = gait_fsm.step(gait, state, DT, np.zeros(4), clock=0.137)
+    fast = gait_fsm.step_floats(consts, [1.0] * 4, state.dwell.tolist(), [0.0] * 4, DT,
+                                [0.0] * 4, clock=0.137)
+    assert np.all(ref.mode == 0.0) and np.any(ref.stretch != 0.0)
+    assert np.array_equal(np.concatenate(fast), ref.to_vector())
+
+
+def random_body_state(rng):
+    from panther_drake.math.so3 import rotation_from_euler_zyx
+
+    R = rotation_from_euler_zyx(*rng.uniform(-0.3, 0.3, 2), rng.uniform(-np.pi, np.pi))
+    return np.r_[rng.normal(scale=0.3, size=2), 0.2, rng.normal(scale=0.5, size=3),
+                 vec(R), rng.normal(size=3)]
+
+
+@pytest.mark.parametrize("gait, bounding, impulse", [
+    (gait_fsm.trot_walk(), False, False), (gait_fsm.trot_run(), False, True),
+    (gait_fsm.stand(), False, False), (gait_fsm.bound_short_swing(), True, False)],
+    ids=["trot-walk", "trot-run-impulse", "stand", "bound-bounding-reference"])
+def test_reference_float_paths_equal_the_numpy_reference(gait, bounding, impulse):
+    from panther_drake.reference.bounding import BoundingReference
+
+    rng = np.random.default_rng(5)
+    params = PantherParams()
+    bref = BoundingReference(t_stance=0.1, t_swing=0.16, height=0.2) if bounding else None
+    for state in random_fsm_states(gait, rng, n=15):
+        x18 = random_body_state(rng)
+        cmd = np.r_[rng.normal(scale=0.5, size=3), 0.19, rng.normal(scale=0.1, size=3)]
+        t_rem = rng.uniform(0.0, 0.3, 4)
+        t_st = np.asarray(gait.t_stance, dtype=float)
+        heading = float(rng.uniform(-np.pi, np.pi))
+        clip = 0.05  # small: the clip is exercised
+        assert gait_reference.footholds(x18, cmd, heading, t_rem, t_st, params, clip, 0.02) \
+            == pytest.approx(gait_reference.footholds_numpy(
+                x18, cmd, heading, t_rem, t_st, params, clip, 0.02), abs=1e-14)
+        schedule = gait_fsm.contact_schedule(gait, state, 0.025, 7)
+        feet = rng.normal(scale=0.2, size=(4, 3))
+        args = (x18, cmd, x18[:2] + 0.01, heading, schedule, state, gait, feet, 0.025, 5.5,
+                params, 0.15, 0.02, impulse, bref)
+        fast = gait_reference.build_reference(*args)
+        ref = gait_reference.build_reference_numpy(*args)
+        assert fast.shape == ref.shape
+        assert fast == pytest.approx(ref, rel=1e-13, abs=1e-13)
+    with pytest.raises(ValueError, match="command"):
+        gait_reference.footholds(x18, np.zeros(6), 0.0, t_rem, t_st, params, 0.1, 0.0)
+    with pytest.raises(ValueError, match="t_remaining"):
+        gait_reference.footholds(x18, cmd, 0.0, -t_rem, t_st, params, 0.1, 0.0)
+
+
+def test_scheduler_state_outputs_equal_the_reference_functions():
+    """contact_state, gait_state and contact_schedule (state output ports) are those of
+    the FSM's reference functions of the scheduler's state, at every step of a bound with
+    detections."""
+    params = PantherParams()
+    cfg = GaitSchedulerConfig(gait=gait_fsm.bound_short_swing(), start_time=0.02, horizon=7,
+                              dt_pred=0.025)
+    sched = GaitScheduler(params, cfg)
+    x18, joints = standing_inputs(params)
+    sim = Simulator(sched)
+    ctx = sim.get_mutable_context()
+    sched.GetInputPort("body_state").FixValue(ctx, x18)
+    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    detected = sched.GetInputPort("contact_detected").FixValue(ctx, np.zeros(4))
+    rng = np.random.default_rng(3)
+    seen_swing = False
+    for k in range(1, 200):
+        detected.GetMutableData().set_value(np.array((rng.random(4) < 0.2), dtype=float))
+        sim.AdvanceTo(k * 2e-3)
+        x = ctx.get_discrete_state(0).get_value()
+        state = FsmState.from_vector(x[:12])
+        started = x[12] > 0.5
+        gait = cfg.gait if started else gait_fsm.stand()
+        assert np.array_equal(sched.GetOutputPort("contact_state").Eval(ctx), state.mode)
+        assert np.array_equal(sched.GetOutputPort("contact_schedule").Eval(ctx),
+                              gait_fsm.contact_schedule(gait, state, 0.025, 7).ravel())
+        g = sched.GetOutputPort("gait_state").Eval(ctx)
+        if started:
+            assert g[4:8] == pytest.approx(gait_fsm.phase(cfg.gait, state), rel=1e-15)
+            assert g[8:] == pytest.approx(
+                gait_fsm.mode_duration(cfg.gait, state.mode, state.stretch), rel=1e-15)
+            seen_swing |= bool(np.any(state.mode < 0.5))
+        else:
+            assert np.array_equal(g, np.r_[np.ones(4), np.zeros(4), np.ones(4)])
+    assert seen_swing

@@ -17,6 +17,7 @@ from panther_drake.control.swing import (
     foot_placement,
     swing_leg_torque,
     swing_trajectory,
+    swing_trajectory_numpy,
     world_to_body_trajectory,
 )
 from panther_drake.math.so3 import hat, vec
@@ -56,6 +57,21 @@ def test_trajectory_derivatives_are_consistent():
         _, v, a = swing_trajectory(P0, P1, 0.1, T, s)
         assert (p_p - p_m) / (2 * h) == pytest.approx(v, rel=1e-6, abs=1e-6)
         assert (v_p - v_m) / (2 * h) == pytest.approx(a, rel=1e-5, abs=1e-4)
+
+
+def test_float_trajectory_equals_the_numpy_reference():
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        p0, p1 = rng.normal(scale=0.2, size=3), rng.normal(scale=0.2, size=3)
+        for s in (-0.1, 0.0, 0.13, 0.5, 0.77, 1.0, 1.3):
+            fast = swing_trajectory(p0, p1, 0.1, 0.15, s, 0.3)
+            ref = swing_trajectory_numpy(p0, p1, 0.1, 0.15, s, 0.3)
+            for a, b in zip(fast, ref, strict=True):
+                assert a == pytest.approx(b, rel=1e-15, abs=1e-15)
+    with pytest.raises(ValueError, match="3-vectors"):
+        swing_trajectory(np.zeros(2), p1, 0.1, 0.15, 0.5)
+    with pytest.raises(ValueError, match="3-vectors"):
+        swing_trajectory(np.full(3, np.nan), p1, 0.1, 0.15, 0.5)
 
 
 def test_foot_placement_closed_form():
@@ -115,6 +131,25 @@ def test_leg_dynamics_matches_kinematics(dynamics):
         # J_dot q_dot by finite differences of J along q_dot.
         Jdot = (terms_p[i].J - t.J) / h
         assert t.Jdot_qdot == pytest.approx(Jdot @ v[3 * i: 3 * i + 3], rel=1e-4, abs=1e-6)
+
+
+def test_leg_terms_from_the_kinematics_equal_the_plant_terms(dynamics):
+    """terms() takes p_BF and J from the closed-form kinematics (leg_kinematics), the
+    reference terms_plant() from the plant: the same to rounding."""
+    params = PantherParams()
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q = params.nominal_joint_angles() + rng.uniform(-0.5, 0.5, 12)
+        v = rng.normal(scale=3.0, size=12)
+        legs = rng.random(4) < 0.6
+        fast, ref = dynamics.terms(q, v, legs), dynamics.terms_plant(q, v, legs)
+        for a, b, asked in zip(fast, ref, legs, strict=True):
+            assert (a is None) == (b is None) == (not asked)
+            if a is None:
+                continue
+            for name in ("D", "h", "J", "Jdot_qdot", "p_BF", "v_BF"):
+                assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-14,
+                                                         abs=1e-14), name
 
 
 def test_swing_torque_realises_the_workspace_acceleration(dynamics):

@@ -24,10 +24,14 @@ swing is stretched by ``-phase_lock * e`` (clipped to ``+-max_swing_stretch T_sw
 its next touchdown is aimed at the nominal time again.  The stance keeps ``T_st``.
 
 Everything here is a pure function of numpy arrays: :class:`FsmState` is the value the
-:class:`~panther_drake.systems.gait.GaitScheduler` keeps in its discrete state.
+:class:`~panther_drake.systems.gait.GaitScheduler` keeps in its discrete state.  The
+float fast paths at the end (:func:`step_floats`, :func:`timeline_floats`,
+:func:`gait_state_floats`) do the same arithmetic per leg on Python floats for the 1 kHz
+update; the numpy functions are their reference (tests/test_gait_fsm.py).
 """
 
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -325,3 +329,121 @@ def contact_schedule(gait: GaitParams, state: FsmState, dt_pred: float,
     """Predicted contact flags over the MPC horizon, shape ``(horizon, 4)`` (the first
     output of :func:`timeline`)."""
     return timeline(gait, state, dt_pred, horizon)[0]
+
+
+# ---------------------------------------------------------------------------------------
+# Float fast paths (the GaitScheduler's 1 kHz update; ``panther bench sim``)
+# ---------------------------------------------------------------------------------------
+# The functions above are the reference: numpy on (4,) arrays, a few microseconds per
+# call each.  Below, the same arithmetic per leg on Python floats (tests/test_gait_fsm.py
+# checks them against :func:`step`, :func:`phase` and :func:`timeline`).
+
+
+@dataclass(frozen=True)
+class GaitConstants:
+    """The numbers of a :class:`GaitParams` as tuples of floats, for the fast paths."""
+
+    t_stance: tuple[float, ...]
+    t_swing: tuple[float, ...]
+    period: tuple[float, ...]
+    offset: tuple[float, ...]
+    is_stand: bool
+    event_based: bool
+    early_touchdown_phase: float
+    late_touchdown_phase: float
+    phase_lock: float
+    max_swing_stretch: float
+
+    @staticmethod
+    def of(gait: GaitParams) -> "GaitConstants":
+        gait.validate()
+        t_st = tuple(float(t) for t in gait.t_stance)
+        t_sw = tuple(float(t) for t in gait.t_swing)
+        return GaitConstants(t_st, t_sw, tuple(float(p) for p in gait.period),
+                             tuple(float(c) for c in gait.offset), gait.is_stand,
+                             bool(gait.event_based), float(gait.early_touchdown_phase),
+                             float(gait.late_touchdown_phase), float(gait.phase_lock),
+                             float(gait.max_swing_stretch))
+
+
+def step_floats(g: GaitConstants, mode: list[float], dwell: list[float],
+                stretch: list[float], dt: float, touchdown: list[float] | None = None,
+                clock: float | None = None) -> tuple[list[float], list[float], list[float]]:
+    """:func:`step` on per-leg lists of floats: returns the next ``(mode, dwell,
+    stretch)``.  Guard ``t_bar >= T_j`` (``T_j`` with the stretch), reset ``t_bar = 0``;
+    event-based swings end on a detection past ``early_touchdown_phase`` or at
+    ``late_touchdown_phase``; a lift-off gets the phase-lock stretch (module docstring)."""
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"FSM time step must be positive, got {dt}")
+    if g.is_stand:
+        return [1.0] * 4, [d + dt for d in dwell], [0.0] * 4
+    events = g.event_based and touchdown is not None
+    if events and len(touchdown) != 4:
+        raise ValueError(f"touchdown must have 4 entries, got {len(touchdown)}")
+    lock = clock is not None and g.phase_lock > 0.0
+    new_mode, new_dwell, new_stretch = [], [], []
+    for i in range(4):
+        m, d = mode[i], dwell[i] + dt
+        stance = m > 0.5
+        T = (g.t_stance[i] if stance else g.t_swing[i]) + stretch[i]
+        done = d >= T - _EPS
+        if events and not stance:
+            s = d / (T if T > 0.0 else 1.0)
+            done = (touchdown[i] > 0.5 and s >= g.early_touchdown_phase) or \
+                s >= g.late_touchdown_phase - _EPS
+        if done:
+            st = 0.0
+            if lock and stance:  # lift-off: stretch the swing towards the gait clock
+                period = g.period[i]
+                c = (clock + g.offset[i] - g.t_stance[i]) % period
+                late = c - period if c >= 0.5 * period else c
+                bound_ = g.max_swing_stretch * g.t_swing[i]
+                st = min(max(-g.phase_lock * late, -bound_), bound_)
+            new_mode.append(1.0 - m)
+            new_dwell.append(0.0)
+            new_stretch.append(st)
+        else:
+            new_mode.append(m)
+            new_dwell.append(d)
+            new_stretch.append(stretch[i])
+    return new_mode, new_dwell, new_stretch
+
+
+def timeline_floats(g: GaitConstants, mode: list[float], dwell: list[float],
+                    stretch: list[float], dt_pred: float,
+                    horizon: int) -> tuple[list[float], list[float]]:
+    """:func:`timeline` on floats: the contact flags and cycle positions, each a flat
+    row-major ``(horizon, 4)`` list (row ``k`` at ``t + k dt_pred``)."""
+    if g.is_stand:
+        return [1.0] * (4 * horizon), [0.0] * (4 * horizon)
+    c0 = []
+    for i in range(4):  # cycle_position
+        t_st, period = g.t_stance[i], g.period[i]
+        stance = mode[i] > 0.5
+        remaining = (t_st if stance else g.t_swing[i]) + stretch[i] - dwell[i]
+        if stance:
+            c0.append(t_st - min(max(remaining, _EPS), t_st))
+        else:
+            c0.append(period - min(max(remaining, _EPS), period - t_st))
+    contact = [1.0 if m > 0.5 else 0.0 for m in mode]
+    cycle = []
+    for k in range(horizon):
+        t = k * dt_pred
+        for i in range(4):
+            c = (c0[i] + t + _EPS) % g.period[i]
+            if k > 0:
+                contact.append(1.0 if c < g.t_stance[i] else 0.0)
+            cycle.append(max(c - _EPS, 0.0))
+    return contact, cycle
+
+
+def gait_state_floats(g: GaitConstants, mode: list[float], dwell: list[float],
+                      stretch: list[float], started: bool) -> list[float]:
+    """``[mode (4), phase s (4), mode duration T_j (4)]``: :func:`phase` and
+    :func:`mode_duration` (with the stretch) on floats; while standing (or not started)
+    phase 0 and duration 1 s."""
+    if not started or g.is_stand:
+        return list(mode) + [0.0] * 4 + [1.0] * 4
+    T = [(g.t_stance[i] if mode[i] > 0.5 else g.t_swing[i]) + stretch[i] for i in range(4)]
+    s = [dwell[i] / T[i] if T[i] > 0.0 else 0.0 for i in range(4)]
+    return list(mode) + s + T

@@ -10,6 +10,7 @@ of Table 2.2 that the URDF carries).  Units SI.
 """
 
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,8 +19,14 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from panther_drake.control.foot_placement import foot_placement as placement_2_17
-from panther_drake.control.leg_kinematics import cross
-from panther_drake.robots.panther import JOINT_NAMES_PER_LEG, LEG_NAMES, PantherParams, load_panther
+from panther_drake.control.leg_kinematics import cross, feet_and_jacobians
+from panther_drake.robots.panther import (
+    JOINT_NAMES_PER_LEG,
+    LEG_NAMES,
+    LEG_SIGNS,
+    PantherParams,
+    load_panther,
+)
 
 GRAVITY = 9.81  # m/s^2
 
@@ -81,10 +88,11 @@ class SwingConfig:
 # ---------------------------------------------------------------------------------------
 
 
-def swing_trajectory(p0: np.ndarray, p1: np.ndarray, apex_height: float, t_swing: float,
-                     s: float, touchdown_speed: float = 0.0
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Foot position, velocity and acceleration (W) at swing phase ``s``.
+def swing_trajectory_numpy(p0: np.ndarray, p1: np.ndarray, apex_height: float,
+                           t_swing: float, s: float, touchdown_speed: float = 0.0
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Foot position, velocity and acceleration (W) at swing phase ``s``: the reference
+    implementation (numpy) of :func:`swing_trajectory`.
 
     Horizontal: the cubic Bezier blend ``b(s) = 3 s^2 - 2 s^3`` (control points 0, 0, 1, 1)
     from ``p0`` to ``p1``.  Vertical: the same blend plus a bump ``16 h s^2 (1 - s)^2`` of
@@ -121,6 +129,42 @@ def swing_trajectory(p0: np.ndarray, p1: np.ndarray, apex_height: float, t_swing
     p = p0 + b * d + h * bump * e_z
     v = (db * d + h * dbump * e_z) / t_swing
     a = (ddb * d + h * ddbump * e_z) / t_swing**2
+    return p, v, a
+
+
+def swing_trajectory(p0: np.ndarray, p1: np.ndarray, apex_height: float, t_swing: float,
+                     s: float, touchdown_speed: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Foot position, velocity and acceleration (W) at swing phase ``s``::
+
+        p(s) = p0 + b(s) (p1 - p0) + h bump(s) e_z,   b = 3 s^2 - 2 s^3,
+        bump = 16 s^2 (1 - s)^2,   h = apex + max(z0, z1) - (z0 + z1) / 2,
+        v = p'(s) / T_sw,   a = p''(s) / T_sw^2
+
+    and for ``s > 1`` the descent at ``touchdown_speed`` below ``p1``.  The float fast
+    path of :func:`swing_trajectory_numpy` (the reference, which documents the
+    arguments; tests/test_swing.py compares them).
+    """
+    P0 = np.asarray(p0, dtype=float).tolist()
+    P1 = np.asarray(p1, dtype=float).tolist()
+    if len(P0) != 3 or len(P1) != 3 or not all(math.isfinite(x) for x in P0 + P1) or \
+            np.ndim(p0) != 1 or np.ndim(p1) != 1:
+        raise ValueError("swing_trajectory: p0 and p1 must be finite 3-vectors")
+    if not (math.isfinite(t_swing) and t_swing > 0.0) or not math.isfinite(s):
+        raise ValueError(f"swing_trajectory: need t_swing > 0 and finite s, got {t_swing}, {s}")
+    s = max(float(s), 0.0)
+    if s > 1.0:
+        return (np.array([P1[0], P1[1], P1[2] - touchdown_speed * (s - 1.0) * t_swing]),
+                np.array([0.0, 0.0, -touchdown_speed]), np.zeros(3))
+    b, db, ddb = 3 * s**2 - 2 * s**3, 6 * s - 6 * s**2, 6 - 12 * s
+    h = apex_height + max(P0[2], P1[2]) - 0.5 * (P0[2] + P1[2])
+    bump, dbump, ddbump = (16 * s**2 * (1 - s) ** 2, 32 * s * (1 - s) * (1 - 2 * s),
+                           32 * (1 - 6 * s + 6 * s**2))
+    d0, d1, d2 = P1[0] - P0[0], P1[1] - P0[1], P1[2] - P0[2]
+    T2 = t_swing**2
+    p = np.array([P0[0] + b * d0, P0[1] + b * d1, P0[2] + b * d2 + h * bump])
+    v = np.array([db * d0 / t_swing, db * d1 / t_swing, (db * d2 + h * dbump) / t_swing])
+    a = np.array([ddb * d0 / T2, ddb * d1 / T2, (ddb * d2 + h * ddbump) / T2])
     return p, v, a
 
 
@@ -209,11 +253,64 @@ class LegDynamics:
                                   for n in names])
         self._v_index = np.array([plant.GetJointByName(n, model).velocity_start()
                                   for n in names])
+        # The welded plant's coordinates are the 12 joints in leg order (checked): then
+        # ``terms`` sets them in one call and slices the leg blocks.
+        self._identity_order = bool(
+            plant.num_positions() == 12 and plant.num_velocities() == 12
+            and np.array_equal(self._q_index, np.arange(12))
+            and np.array_equal(self._v_index, np.arange(12)))
 
     def terms(self, q: np.ndarray, v: np.ndarray,
               legs: np.ndarray | None = None) -> list[LegTerms | None]:
         """Per-leg terms (FL, FR, HL, HR) for the 12 joint angles (rad) and rates (rad/s);
-        with a mask ``legs`` (4, truthy), ``None`` for the legs not asked for."""
+        with a mask ``legs`` (4, truthy), ``None`` for the legs not asked for.
+
+        ``D`` and ``h`` come from the plant; ``p_BF`` and ``J`` from the closed-form
+        kinematics :func:`~panther_drake.control.leg_kinematics.feet_and_jacobians` (the
+        same foot-sphere centres), which the other 1 kHz systems have already evaluated
+        for the same encoder sample, and ``J_dot q_dot`` from its closed form
+        :func:`foot_bias_accelerations`; all equal to the plant's to rounding
+        (tests/test_swing.py).  :meth:`terms_plant` is the reference that takes every
+        term from the plant.
+        """
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (12,) or v.shape != (12,) or not np.isfinite(q + v).all():
+            raise ValueError("LegDynamics.terms: q and v must be 12 finite numbers each")
+        plant, ctx = self._plant, self._context
+        if self._identity_order:
+            plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+        else:
+            q_full = np.zeros(plant.num_positions())
+            v_full = np.zeros(plant.num_velocities())
+            q_full[self._q_index] = q
+            v_full[self._v_index] = v
+            plant.SetPositions(ctx, q_full)
+            plant.SetVelocities(ctx, v_full)
+        M = plant.CalcMassMatrix(ctx)
+        h_full = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+        p_BF, J_all = feet_and_jacobians(q, self.params)
+        Jdv_all = foot_bias_accelerations(q, v, self.params)
+        out: list[LegTerms | None] = []
+        for i in range(4):
+            if legs is not None and not legs[i]:
+                out.append(None)
+                continue
+            iv = self._v_index[3 * i: 3 * i + 3]
+            J = J_all[i]
+            if self._identity_order:
+                D = M[3 * i: 3 * i + 3, 3 * i: 3 * i + 3]
+                h = h_full[3 * i: 3 * i + 3]
+            else:
+                D, h = M[np.ix_(iv, iv)], h_full[iv]
+            out.append(LegTerms(D, h, J, np.array(Jdv_all[i]), p_BF[i],
+                                J @ v[3 * i: 3 * i + 3]))
+        return out
+
+    def terms_plant(self, q: np.ndarray, v: np.ndarray,
+                    legs: np.ndarray | None = None) -> list[LegTerms | None]:
+        """The reference of :meth:`terms`: every term, ``p_BF`` and ``J`` too, from the
+        plant."""
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if q.shape != (12,) or v.shape != (12,) or not np.isfinite(q + v).all():
@@ -242,6 +339,45 @@ class LegDynamics:
             out.append(LegTerms(M[np.ix_(iv, iv)], h_full[iv], J, Jdv.ravel(), p_BF,
                                 J @ v[3 * i: 3 * i + 3]))
         return out
+
+
+def foot_bias_accelerations(q: np.ndarray, v: np.ndarray,
+                            params: PantherParams) -> list[list[float]]:
+    """``J_dot q_dot`` (4 x 3, m/s^2, B frame) of every foot: the second time derivative
+    of the foot position of :mod:`panther_drake.control.leg_kinematics` at ``q_ddot = 0``.
+
+    With ``x_s = -l1 s1 - l2 s12``, ``z_s = -l1 c1 - l2 c12`` (sagittal chain), the ABAD
+    offset ``d_y = +-d`` and ``p = [x_a + x_s, y_a + c_a d_y - s_a z_s, z_a + s_a d_y +
+    c_a z_s]``::
+
+        z_s' = l1 s1 w1 + l2 s12 w12,   x_s'' = l1 s1 w1^2 + l2 s12 w12^2,
+        z_s'' = l1 c1 w1^2 + l2 c12 w12^2   (w12 = w1 + w2)
+        a_x = x_s''
+        a_y = -c_a w_a^2 d_y + s_a w_a^2 z_s - 2 c_a w_a z_s' - s_a z_s''
+        a_z = -s_a w_a^2 d_y - c_a w_a^2 z_s - 2 s_a w_a z_s' + c_a z_s''
+
+    ``q`` (12, rad), ``v`` (12, rad/s), leg-major FL, FR, HL, HR x ABAD, HIP, KNEE.
+    """
+    l1, l2 = float(params.thigh_length), float(params.shank_length)
+    qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
+    cos, sin = math.cos, math.sin
+    out = []
+    for i, name in enumerate(LEG_NAMES):
+        d_y = LEG_SIGNS[name][1] * float(params.abad_offset)
+        qa, q1, q2 = qs[3 * i: 3 * i + 3]
+        wa, w1, w2 = vs[3 * i: 3 * i + 3]
+        w12 = w1 + w2
+        c1, s1, c12, s12 = cos(q1), sin(q1), cos(q1 + q2), sin(q1 + q2)
+        ca, sa = cos(qa), sin(qa)
+        z_s = -l1 * c1 - l2 * c12
+        dz_s = l1 * s1 * w1 + l2 * s12 * w12
+        ddx_s = l1 * s1 * w1 * w1 + l2 * s12 * w12 * w12
+        ddz_s = l1 * c1 * w1 * w1 + l2 * c12 * w12 * w12
+        wa2 = wa * wa
+        out.append([ddx_s,
+                    -ca * wa2 * d_y + sa * wa2 * z_s - 2.0 * ca * wa * dz_s - sa * ddz_s,
+                    -sa * wa2 * d_y - ca * wa2 * z_s - 2.0 * sa * wa * dz_s + ca * ddz_s])
+    return out
 
 
 def damped_inverse(J: np.ndarray, damping: float) -> np.ndarray:

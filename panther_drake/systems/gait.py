@@ -5,6 +5,7 @@ and :mod:`panther_drake.control.gait_reference` (``X_d``, ``U_d``, footholds).
 """
 
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -123,14 +124,16 @@ class GaitScheduler(LeafSystem):
         ``reference`` (18 (N+1) + 24 N): ``X_d``, ``U_d`` and foot positions, see
             :mod:`panther_drake.control.gait_reference` (direct feedthrough from
             ``body_state``, ``joint_state``, ``command``).
-        ``contact_state`` (4): current stance (1) / swing (0) per leg (from the state).
-        ``gait_state`` (12): ``[mode (4), phase s (4), mode duration T_j (4, s)]`` (state;
-            ``T_j`` includes the phase-lock stretch; while standing: phase 0 and duration
-            1 s).
+        ``contact_state`` (4): current stance (1) / swing (0) per leg (a state port).
+        ``gait_state`` (12): ``[mode (4), phase s (4), mode duration T_j (4, s)]`` (a state
+            port; ``T_j`` includes the phase-lock stretch; while standing: phase 0 and
+            duration 1 s).
 
-    Discrete state (17): FSM mode (4), dwell (4) and stretch (4) (:class:`FsmState`),
-    started flag, initialized flag, desired x, y (2) and heading (1).  Periodic update at
-    ``config.rate``; the gait clock of the phase lock is ``t - start_time``.
+    Discrete state: group 0 (17): FSM mode (4), dwell (4) and stretch (4)
+    (:class:`FsmState`), started flag, initialized flag, desired x, y (2) and heading (1);
+    groups 1 (4) and 2 (12): the ``contact_state`` and ``gait_state`` outputs of group 0
+    (state output ports, see :meth:`derived_outputs`).  Periodic update at
+    ``config.rate``, on floats; the gait clock of the phase lock is ``t - start_time``.
     """
 
     def __init__(self, params: PantherParams | None = None,
@@ -159,14 +162,26 @@ class GaitScheduler(LeafSystem):
                 height=cfg.nominal_height, shape=tuple(cfg.bounding_shape), mass=cfg.mass,
                 half_length=float(self._params.hip_position("FL")[0]))
         self._state = self.DeclareDiscreteState(x0)
+        # ``contact_state`` and ``gait_state``, pure functions of the FSM state read by
+        # 1 kHz systems, are kept in discrete state groups of their own, written by the
+        # same update (state output ports: no Python callback per evaluation).  Initial
+        # values: those of ``x0`` (standing, not started); whoever sets the main group by
+        # hand must set them from :meth:`derived_outputs` (the update does).  The
+        # contact schedule, read only at the MPC rate, stays a cached output of the state.
+        self._consts = gait_fsm.GaitConstants.of(cfg.gait)
+        self._stand_consts = gait_fsm.GaitConstants.of(self._stand)
+        contact0, gait0 = self.derived_outputs(x0)
+        self._contact_group = self.DeclareDiscreteState(contact0)
+        self._gait_group = self.DeclareDiscreteState(gait0)
         self._dt = 1.0 / cfg.rate
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
-        ticket = {self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("contact_schedule", 4 * n, self._calc_schedule, ticket)
+        self._schedule_port = self.DeclareVectorOutputPort(
+            "contact_schedule", 4 * n, self._calc_schedule,
+            {self.discrete_state_ticket(self._state)})
         self.DeclareVectorOutputPort("reference", gait_reference.reference_size(n),
                                      self._calc_reference)
-        self.DeclareVectorOutputPort("contact_state", 4, self._calc_contact, ticket)
-        self.DeclareVectorOutputPort("gait_state", 12, self._calc_gait_state, ticket)
+        self.DeclareStateOutputPort("contact_state", self._contact_group)
+        self.DeclareStateOutputPort("gait_state", self._gait_group)
 
     @property
     def config(self) -> "GaitSchedulerConfig":
@@ -192,62 +207,83 @@ class GaitScheduler(LeafSystem):
         return x18
 
     # --- update -----------------------------------------------------------------------------
+    def derived_outputs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``contact_state`` (4) and ``gait_state`` (12) of a value ``x`` (17) of the main
+        state group (float fast paths; the reference functions are ``mode > 0.5`` and
+        :func:`~panther_drake.control.gait_fsm.phase` with
+        :func:`~panther_drake.control.gait_fsm.mode_duration`)."""
+        xs = np.asarray(x, dtype=float).tolist()
+        mode, dwell, stretch = xs[0:4], xs[4:8], xs[8:12]
+        contact = [1.0 if m > 0.5 else 0.0 for m in mode]
+        g = gait_fsm.gait_state_floats(self._consts, mode, dwell, stretch,
+                                       xs[_STARTED] > 0.5)
+        return np.array(contact), np.array(g)
+
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """One FSM step at ``config.rate`` on floats: the desired x, y integrated from the
+        commanded velocity (clipped to ``max_position_error`` around the estimate), the
+        heading from the yaw rate (clipped to ``max_yaw_error``), then
+        :func:`~panther_drake.control.gait_fsm.step_floats` (the reference is
+        :func:`~panther_drake.control.gait_fsm.step`) and the derived outputs."""
         cfg = self._config
-        x = context.get_discrete_state(self._state).get_value().copy()
-        x18 = self._body_value(context)
-        cmd = self._command_value(context)
-        R = x18[6:15].reshape(3, 3, order="F")
+        x = context.get_discrete_state(self._state).get_value().tolist()
+        xb = self._body.Eval(context).tolist()
+        if not all(math.isfinite(v) for v in xb):
+            raise ValueError("GaitScheduler: body_state contains NaN or inf")
+        cmd = (gait_reference.command_floats(self._command.Eval(context))
+               if self._command.HasValue(context)
+               else gait_reference.default_command(cfg.nominal_height).tolist())
+        yaw_body = math.atan2(xb[7], xb[6])  # yaw_of(R): R[1, 0], R[0, 0] (column-major)
         if x[_INIT] < 0.5:
-            x[_PXY] = x18[:2]
-            x[_YAW] = gait_reference.yaw_of(R) - cmd[6]  # heading without the yaw offset
+            x[14], x[15] = xb[0], xb[1]
+            x[_YAW] = yaw_body - cmd[6]  # heading without the yaw offset
             x[_INIT] = 1.0
         else:  # integrate the commanded velocity, kept near the estimate
-            v_W = gait_reference.rot_z(x[_YAW]) @ np.array([cmd[0], cmd[1], 0.0])
-            p_d = x[_PXY] + v_W[:2] * self._dt
-            err = p_d - x18[:2]
-            norm = np.linalg.norm(err)
+            dt = self._dt
+            c, s_ = math.cos(x[_YAW]), math.sin(x[_YAW])
+            p0 = x[14] + (c * cmd[0] - s_ * cmd[1]) * dt
+            p1 = x[15] + (s_ * cmd[0] + c * cmd[1]) * dt
+            e0, e1 = p0 - xb[0], p1 - xb[1]
+            norm = math.sqrt(e0 * e0 + e1 * e1)
             if norm > cfg.max_position_error:
-                p_d = x18[:2] + err * (cfg.max_position_error / norm)
-            x[_PXY] = p_d
+                scale = cfg.max_position_error / norm
+                p0, p1 = xb[0] + e0 * scale, xb[1] + e1 * scale
+            x[14], x[15] = p0, p1
             # The heading state excludes the commanded yaw offset (the reference adds
             # it back), so compare it with the estimated yaw less that offset.
-            yaw = gait_reference.yaw_of(R) - cmd[6]
-            yaw_err = np.angle(np.exp(1j * (x[_YAW] + cmd[2] * self._dt - yaw)))
-            x[_YAW] = yaw + np.clip(yaw_err, -cfg.max_yaw_error, cfg.max_yaw_error)
+            yaw = yaw_body - cmd[6]
+            a = x[_YAW] + cmd[2] * dt - yaw
+            yaw_err = math.atan2(math.sin(a), math.cos(a))  # wrapped to (-pi, pi]
+            x[_YAW] = yaw + min(max(yaw_err, -cfg.max_yaw_error), cfg.max_yaw_error)
         t = context.get_time()
-        state = FsmState.from_vector(x[_FSM])
         if x[_STARTED] < 0.5:
             if t >= cfg.start_time - 1e-9:
-                state = gait_fsm.initial_state(cfg.gait)
+                x[_FSM] = gait_fsm.initial_state(cfg.gait).to_vector().tolist()
                 x[_STARTED] = 1.0
         else:
-            touchdown = (self._detected.Eval(context) if self._detected.HasValue(context)
-                         else None)
-            state = gait_fsm.step(cfg.gait, state, self._dt, touchdown,
-                                  clock=t - cfg.start_time)
-        x[_FSM] = state.to_vector()
-        discrete_state.set_value(self._state, x)
+            touchdown = (self._detected.Eval(context).tolist()
+                         if self._detected.HasValue(context) else None)
+            mode, dwell, stretch = gait_fsm.step_floats(
+                self._consts, x[0:4], x[4:8], x[8:12], self._dt, touchdown,
+                clock=t - cfg.start_time)
+            x[_FSM] = mode + dwell + stretch
+        value = np.array(x)
+        discrete_state.set_value(self._state, value)
+        contact, g = self.derived_outputs(value)
+        discrete_state.set_value(self._contact_group, contact)
+        discrete_state.set_value(self._gait_group, g)
 
     # --- outputs ---------------------------------------------------------------------------
     def _calc_schedule(self, context: Context, output: BasicVector) -> None:
-        _, state, gait = self._fsm(context)
-        output.SetFromVector(
-            gait_fsm.contact_schedule(gait, state, self._config.dt_pred, self._n).ravel())
-
-    def _calc_contact(self, context: Context, output: BasicVector) -> None:
-        x = context.get_discrete_state(self._state).get_value()
-        output.SetFromVector((x[0:4] > 0.5).astype(float))
-
-    def _calc_gait_state(self, context: Context, output: BasicVector) -> None:
-        x = context.get_discrete_state(self._state).get_value()
-        mode, dwell, stretch = x[0:4], x[4:8], x[8:12]
-        if x[_STARTED] > 0.5 and not self._config.gait.is_stand:
-            T = np.where(mode > 0.5, self._t_stance, self._t_swing) + stretch
-            s = np.where(T > 0.0, dwell / np.where(T > 0.0, T, 1.0), 0.0)
-        else:  # the stand: T_st of the stand gait, phase 0
-            T, s = np.ones(4), np.zeros(4)
-        output.SetFromVector(np.concatenate([mode, s, T]))
+        """The contact schedule (N, 4) row-major:
+        :func:`~panther_drake.control.gait_fsm.timeline_floats` (the reference is
+        :func:`~panther_drake.control.gait_fsm.contact_schedule`), the stand's before the
+        gait starts."""
+        xs = context.get_discrete_state(self._state).get_value().tolist()
+        consts = self._consts if xs[_STARTED] > 0.5 else self._stand_consts
+        schedule, _ = gait_fsm.timeline_floats(consts, xs[0:4], xs[4:8], xs[8:12],
+                                               float(self._config.dt_pred), self._n)
+        output.SetFromVector(np.array(schedule))
 
     def _calc_reference(self, context: Context, output: BasicVector) -> None:
         cfg = self._config
@@ -261,7 +297,7 @@ class GaitScheduler(LeafSystem):
             p_d_xy, yaw_d = x[_PXY], float(x[_YAW])
         else:
             p_d_xy, yaw_d = x18[:2], gait_reference.yaw_of(R)
-        schedule = gait_fsm.contact_schedule(gait, state, cfg.dt_pred, self._n)
+        schedule = self._schedule_port.Eval(context).reshape(self._n, 4)
         output.SetFromVector(gait_reference.build_reference(
             x18, self._command_value(context), p_d_xy, yaw_d, schedule, state, gait, feet_W,
             cfg.dt_pred, cfg.mass, self._params, cfg.step_clip,

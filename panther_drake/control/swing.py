@@ -277,18 +277,7 @@ class LegDynamics:
         v = np.asarray(v, dtype=float)
         if q.shape != (12,) or v.shape != (12,) or not np.isfinite(q + v).all():
             raise ValueError("LegDynamics.terms: q and v must be 12 finite numbers each")
-        plant, ctx = self._plant, self._context
-        if self._identity_order:
-            plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
-        else:
-            q_full = np.zeros(plant.num_positions())
-            v_full = np.zeros(plant.num_velocities())
-            q_full[self._q_index] = q
-            v_full[self._v_index] = v
-            plant.SetPositions(ctx, q_full)
-            plant.SetVelocities(ctx, v_full)
-        M = plant.CalcMassMatrix(ctx)
-        h_full = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+        M, h_full = self._mass_and_bias(q, v)
         p_BF, J_all = feet_and_jacobians(q, self.params)
         Jdv_all = foot_bias_accelerations(q, v, self.params)
         out: list[LegTerms | None] = []
@@ -307,6 +296,22 @@ class LegDynamics:
                                 J @ v[3 * i: 3 * i + 3]))
         return out
 
+    def _mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The legged model's mass matrix ``M`` and ``h = C v - g`` at the joint state
+        ``(q, v)`` (the fixed base's coordinates, if any, at zero)."""
+        plant, ctx = self._plant, self._context
+        if self._identity_order:
+            plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+        else:
+            q_full = np.zeros(plant.num_positions())
+            v_full = np.zeros(plant.num_velocities())
+            q_full[self._q_index] = q
+            v_full[self._v_index] = v
+            plant.SetPositions(ctx, q_full)
+            plant.SetVelocities(ctx, v_full)
+        M = plant.CalcMassMatrix(ctx)
+        return M, plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+
     def terms_plant(self, q: np.ndarray, v: np.ndarray,
                     legs: np.ndarray | None = None) -> list[LegTerms | None]:
         """The reference of :meth:`terms`: every term, ``p_BF`` and ``J`` too, from the
@@ -315,15 +320,8 @@ class LegDynamics:
         v = np.asarray(v, dtype=float)
         if q.shape != (12,) or v.shape != (12,) or not np.isfinite(q + v).all():
             raise ValueError("LegDynamics.terms: q and v must be 12 finite numbers each")
+        M, h_full = self._mass_and_bias(q, v)
         plant, ctx = self._plant, self._context
-        q_full = np.zeros(plant.num_positions())
-        v_full = np.zeros(plant.num_velocities())
-        q_full[self._q_index] = q
-        v_full[self._v_index] = v
-        plant.SetPositions(ctx, q_full)
-        plant.SetVelocities(ctx, v_full)
-        M = plant.CalcMassMatrix(ctx)
-        h_full = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
         out: list[LegTerms | None] = []
         for i, foot in enumerate(self._feet):
             if legs is not None and not legs[i]:

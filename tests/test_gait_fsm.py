@@ -148,6 +148,20 @@ def standing_inputs(params, height=0.2):
     return x18, np.r_[q, np.zeros(12)]
 
 
+def standing_scheduler(gait, start_time: float, horizon: int, dt_pred: float):
+    """A GaitScheduler in a Simulator, its body and joint inputs fixed to the level
+    nominal stance; returns ``(scheduler, simulator, context)``."""
+    params = PantherParams()
+    sched = GaitScheduler(params, GaitSchedulerConfig(gait=gait, start_time=start_time,
+                                                      horizon=horizon, dt_pred=dt_pred))
+    x18, joints = standing_inputs(params)
+    sim = Simulator(sched)
+    ctx = sim.get_mutable_context()
+    sched.GetInputPort("body_state").FixValue(ctx, x18)
+    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    return sched, sim, ctx
+
+
 def test_scheduler_ports():
     sched = GaitScheduler(config=GaitSchedulerConfig(horizon=6))
     sizes = {sched.get_input_port(i).get_name(): sched.get_input_port(i).size()
@@ -161,15 +175,8 @@ def test_scheduler_ports():
 
 
 def test_scheduler_runs_the_fsm_and_reference():
-    params = PantherParams()
-    cfg = GaitSchedulerConfig(gait=gait_fsm.trot_walk(), start_time=0.1, horizon=6,
-                              dt_pred=0.08)
-    sched = GaitScheduler(params, cfg)
-    x18, joints = standing_inputs(params)
-    sim = Simulator(sched)
-    ctx = sim.get_mutable_context()
-    sched.GetInputPort("body_state").FixValue(ctx, x18)
-    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    sched, sim, ctx = standing_scheduler(gait_fsm.trot_walk(), 0.1, 6, 0.08)
+    cfg, params = sched.config, PantherParams()
     cmd = np.array([0.5, 0.0, 0.3, 0.19, 0.0, 0.05, 0.0])
     sched.GetInputPort("command").FixValue(ctx, cmd)
     sim.AdvanceTo(0.05)
@@ -400,15 +407,7 @@ def test_scheduler_reports_the_phase_locked_swing_time():
     early; the next lift-off is then 80 ms early against the gait clock and that swing is
     stretched by the clipped 0.5 x 0.16 s = 80 ms, which gait_state reports (the swing
     controller's timing)."""
-    params = PantherParams()
-    cfg = GaitSchedulerConfig(gait=gait_fsm.bound_short_swing(), start_time=0.0, horizon=7,
-                              dt_pred=0.025)
-    sched = GaitScheduler(params, cfg)
-    x18, joints = standing_inputs(params)
-    sim = Simulator(sched)
-    ctx = sim.get_mutable_context()
-    sched.GetInputPort("body_state").FixValue(ctx, x18)
-    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    sched, sim, ctx = standing_scheduler(gait_fsm.bound_short_swing(), 0.0, 7, 0.025)
     sched.GetInputPort("contact_detected").FixValue(ctx, np.ones(4))
     sim.AdvanceTo(0.30)  # FL: stance [0, 0.1), swing to 0.18, stance to 0.28, then swing
     g = sched.GetOutputPort("gait_state").Eval(ctx)
@@ -518,15 +517,8 @@ def test_scheduler_state_outputs_equal_the_reference_functions():
     """contact_state, gait_state and contact_schedule (state output ports) are those of
     the FSM's reference functions of the scheduler's state, at every step of a bound with
     detections."""
-    params = PantherParams()
-    cfg = GaitSchedulerConfig(gait=gait_fsm.bound_short_swing(), start_time=0.02, horizon=7,
-                              dt_pred=0.025)
-    sched = GaitScheduler(params, cfg)
-    x18, joints = standing_inputs(params)
-    sim = Simulator(sched)
-    ctx = sim.get_mutable_context()
-    sched.GetInputPort("body_state").FixValue(ctx, x18)
-    sched.GetInputPort("joint_state").FixValue(ctx, joints)
+    sched, sim, ctx = standing_scheduler(gait_fsm.bound_short_swing(), 0.02, 7, 0.025)
+    cfg = sched.config
     detected = sched.GetInputPort("contact_detected").FixValue(ctx, np.zeros(4))
     rng = np.random.default_rng(3)
     seen_swing = False

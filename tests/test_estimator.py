@@ -17,7 +17,8 @@ from panther_drake.estimation.complementary import (
     rolling_velocities,
 )
 from panther_drake.math.so3 import vec
-from panther_drake.robots.panther import PantherParams, load_panther
+from panther_drake.robots.loading import load_panther
+from panther_drake.robots.panther import PantherParams
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.panther_sim import JOINT_NAMES, crouch_joint_angles, standing_feedforward
 from panther_drake.sim.scenario import PantherScenario

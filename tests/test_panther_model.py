@@ -5,13 +5,12 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
-from panther_drake.resources import MODELS_DIR
 from panther_drake.robots import actuator, leg, panther_kinematics
+from panther_drake.robots.loading import MODELS_DIR, load_panther
 from panther_drake.robots.panther import (
     JOINT_NAMES_PER_LEG,
     LEG_NAMES,
     PantherParams,
-    load_panther,
     panther_urdf,
 )
 

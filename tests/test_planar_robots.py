@@ -7,10 +7,10 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from panther_drake.resources import MODELS_DIR
-from panther_drake.robots import actuator, biped_r2, hopper_r1
+from panther_drake.robots import actuator, biped_r2, hopper_r1, loading
 from panther_drake.robots.biped_r2 import BipedR2Params
 from panther_drake.robots.hopper_r1 import HopperR1Params
+from panther_drake.robots.loading import MODELS_DIR
 
 N_RANDOM = 20
 
@@ -24,12 +24,12 @@ def _plant(load, params=None):
 
 @pytest.fixture(scope="module")
 def r1():
-    return _plant(hopper_r1.load_hopper_r1)
+    return _plant(loading.load_hopper_r1)
 
 
 @pytest.fixture(scope="module")
 def r2():
-    return _plant(biped_r2.load_biped_r2)
+    return _plant(loading.load_biped_r2)
 
 
 def _foot_xz(plant, context, body_name):
@@ -101,10 +101,10 @@ def test_committed_urdf_is_generated(filename, generate):
 @pytest.mark.parametrize(
     "load, params, expected",
     [
-        (hopper_r1.load_hopper_r1, None, 0.91),  # package:// file
-        (hopper_r1.load_hopper_r1, HopperR1Params.chapter5(), 1.1),  # generated string
-        (biped_r2.load_biped_r2, None, 2.56),
-        (biped_r2.load_biped_r2, BipedR2Params(total_mass=3.1), 3.1),
+        (loading.load_hopper_r1, None, 0.91),  # package:// file
+        (loading.load_hopper_r1, HopperR1Params.chapter5(), 1.1),  # generated string
+        (loading.load_biped_r2, None, 2.56),
+        (loading.load_biped_r2, BipedR2Params(total_mass=3.1), 3.1),
     ],
 )
 def test_total_mass(load, params, expected):
@@ -113,7 +113,7 @@ def test_total_mass(load, params, expected):
 
 
 def test_chapter5_mass_string_path_differs_from_file():
-    plant, _, context = _plant(hopper_r1.load_hopper_r1, HopperR1Params.chapter5())
+    plant, _, context = _plant(loading.load_hopper_r1, HopperR1Params.chapter5())
     assert abs(plant.CalcTotalMass(context) - 1.1) < 1e-12
     assert abs(plant.GetBodyByName("base").default_mass() - 1.04) < 1e-12
 
@@ -123,7 +123,7 @@ def test_r1_structure_and_link_lengths(r1):
     plant, instance, _ = r1
     p = HopperR1Params()
     assert plant.num_positions() == plant.num_velocities() == 4
-    assert list(hopper_r1.position_indices(plant, instance)) == [0, 1, 2, 3]
+    assert list(loading.position_indices(plant, instance, hopper_r1.JOINT_NAMES)) == [0, 1, 2, 3]
     assert plant.GetBodyByName("x_slider").default_mass() == 0.0
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, np.array([0.3, 0.5, 0.0, 0.0]))
@@ -141,7 +141,7 @@ def test_r2_structure_and_link_lengths(r2):
     plant, instance, _ = r2
     p = BipedR2Params()
     assert plant.num_positions() == plant.num_velocities() == 7
-    assert list(biped_r2.position_indices(plant, instance)) == list(range(7))
+    assert list(loading.position_indices(plant, instance, biped_r2.JOINT_NAMES)) == list(range(7))
     ctx = plant.CreateDefaultContext()
     for name, sign in (("front", 1.0), ("back", -1.0)):
         hip = plant.GetFrameByName(f"{name}_thigh").CalcPoseInWorld(ctx).translation()
@@ -183,7 +183,7 @@ def test_limits_and_actuators(robot, request):
 
 @pytest.mark.parametrize(
     "load, params",
-    [(hopper_r1.load_hopper_r1, HopperR1Params()), (biped_r2.load_biped_r2, BipedR2Params())],
+    [(loading.load_hopper_r1, HopperR1Params()), (loading.load_biped_r2, BipedR2Params())],
 )
 def test_reflected_inertia_in_mass_matrix(load, params):
     plant, instance, context = _plant(load, params)
@@ -195,7 +195,7 @@ def test_reflected_inertia_in_mass_matrix(load, params):
     plant0.SetPositions(context0, q)
     dM = plant.CalcMassMatrix(context) - plant0.CalcMassMatrix(context0)
     expected = np.zeros(plant.num_velocities())
-    for name in (hopper_r1.ACTUATED_JOINTS if load is hopper_r1.load_hopper_r1
+    for name in (hopper_r1.ACTUATED_JOINTS if load is loading.load_hopper_r1
                  else biped_r2.ACTUATED_JOINTS):
         key = "knee" if name.endswith("knee") else "hip"
         expected[plant.GetJointByName(name, instance).velocity_start()] = actuator.J_OUT[key]

@@ -20,12 +20,12 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from panther_drake.control.foot_placement import foot_placement as placement_2_17
 from panther_drake.control.leg_kinematics import cross, feet_and_jacobians
+from panther_drake.robots.loading import load_panther
 from panther_drake.robots.panther import (
     JOINT_NAMES_PER_LEG,
     LEG_NAMES,
     LEG_SIGNS,
     PantherParams,
-    load_panther,
 )
 
 GRAVITY = 9.81  # m/s^2

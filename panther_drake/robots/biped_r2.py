@@ -24,7 +24,7 @@ the torso's x-z plane (y = 0); only the feet carry collision geometry, so the
 two feet can touch each other but the shanks pass through each other.
 
 :class:`BipedR2Params` is the single source of every number in
-``panther_drake/models/biped_r2.urdf``.  Thesis values are cited; values the
+``models/biped_r2.urdf``.  Thesis values are cited; values the
 thesis does not give are marked ``chosen`` with their reason, here only.
 """
 
@@ -33,11 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
 
-from panther_drake.resources import model_url, register_package
 from panther_drake.robots import leg as leg_kinematics
 from panther_drake.robots.actuator import GEAR_RATIO, J_OUT
 from panther_drake.robots.hopper_r1 import (
@@ -203,28 +199,6 @@ def biped_r2_urdf(params: BipedR2Params | None = None) -> str:
         x, z = p.hip_offset(name)
         write_planar_leg(w, p, "base", (x, 0.0, z), prefix=f"{name}_")
     return w.to_string()
-
-
-def load_biped_r2(plant: MultibodyPlant, params: BipedR2Params | None = None,
-                  parser: Parser | None = None) -> ModelInstanceIndex:
-    """Adds R2 to ``plant`` (before ``Finalize``) and returns its model instance.
-
-    Default parameters load ``package://panther_drake/models/biped_r2.urdf``;
-    any other parameters load the URDF generated for them.
-    """
-    parser = parser or Parser(plant)
-    register_package(parser)
-    if params is None or params == BipedR2Params():
-        (instance,) = parser.AddModels(url=model_url(URDF_FILENAME))
-    else:
-        (instance,) = parser.AddModelsFromString(biped_r2_urdf(params), "urdf")
-    return instance
-
-
-def position_indices(plant: MultibodyPlant, instance: ModelInstanceIndex) -> np.ndarray:
-    """Indices into the plant's ``q`` (and, all joints being 1-DoF, ``v``) of
-    ``q_full``'s entries: ``q_plant[idx] = q_full``."""
-    return np.array([plant.GetJointByName(n, instance).position_start() for n in JOINT_NAMES])
 
 
 # --- kinematics --------------------------------------------------------------

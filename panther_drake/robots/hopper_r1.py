@@ -18,7 +18,7 @@ Leg angles follow :mod:`panther_drake.robots.leg`: both joints rotate about
 +y, zero is the leg straight down, the knee bends backward (``q_knee < 0``).
 
 :class:`HopperR1Params` is the single source of every number in
-``panther_drake/models/hopper_r1.urdf``.  Thesis values are cited; values the
+``models/hopper_r1.urdf``.  Thesis values are cited; values the
 thesis does not give are marked ``chosen`` with their reason, here only.
 """
 
@@ -28,11 +28,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
 
-from panther_drake.resources import model_url, register_package
 from panther_drake.robots import leg
 from panther_drake.robots.actuator import GEAR_RATIO, J_OUT
 from panther_drake.robots.urdf import ContactMaterial, UrdfWriter, box_inertia, rod_inertia_z
@@ -264,29 +260,6 @@ def hopper_r1_urdf(params: HopperR1Params | None = None) -> str:
     w.joint("z", "prismatic", "x_slider", "base", axis=(0, 0, 1))
     write_planar_leg(w, p, "base", (0.0, 0.0, 0.0))
     return w.to_string()
-
-
-def load_hopper_r1(plant: MultibodyPlant, params: HopperR1Params | None = None,
-                   parser: Parser | None = None) -> ModelInstanceIndex:
-    """Adds R1 to ``plant`` (before ``Finalize``) and returns its model instance.
-
-    Default parameters load ``package://panther_drake/models/hopper_r1.urdf``;
-    any other parameters (e.g. :meth:`HopperR1Params.chapter5`) load the URDF
-    generated for them.  Pass ``parser`` to control naming (e.g. auto-renaming).
-    """
-    parser = parser or Parser(plant)
-    register_package(parser)
-    if params is None or params == HopperR1Params():
-        (instance,) = parser.AddModels(url=model_url(URDF_FILENAME))
-    else:
-        (instance,) = parser.AddModelsFromString(hopper_r1_urdf(params), "urdf")
-    return instance
-
-
-def position_indices(plant: MultibodyPlant, instance: ModelInstanceIndex) -> np.ndarray:
-    """Indices into the plant's ``q`` (and, all joints being 1-DoF, ``v``) of
-    ``[x, z, q_hip, q_knee]``: ``q_plant[idx] = q``."""
-    return np.array([plant.GetJointByName(n, instance).position_start() for n in JOINT_NAMES])
 
 
 # --- kinematics --------------------------------------------------------------

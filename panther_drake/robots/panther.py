@@ -1,7 +1,7 @@
 """Panther's parameters (Table 2.1) and its URDF model.
 
 :class:`PantherParams` is the single source of every number in
-``panther_drake/models/panther.urdf``.  Thesis values are cited; where the
+``models/panther.urdf``.  Thesis values are cited; where the
 thesis is silent the value is marked ``chosen`` with its reason, in this file
 only.
 
@@ -32,11 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
 
-from panther_drake.resources import model_url, register_package
 from panther_drake.robots import actuator, leg
 from panther_drake.robots.urdf import ContactMaterial, UrdfWriter, box_inertia, rod_inertia_z
 
@@ -315,19 +311,3 @@ def panther_urdf(params: PantherParams | None = None) -> str:
         for joint, module in ((abad, "abad"), (hip, "hip"), (knee, "knee")):
             w.actuator(joint, rotor_inertia=actuator.J_OUT[module] / gear**2, gear_ratio=gear)
     return w.to_string()
-
-
-def load_panther(plant: MultibodyPlant, params: PantherParams | None = None,
-                 parser: Parser | None = None) -> ModelInstanceIndex:
-    """Adds Panther to ``plant`` and returns its model instance.
-
-    Default parameters load ``package://panther_drake/models/panther.urdf``;
-    other parameters load the URDF generated for them.
-    """
-    parser = parser or Parser(plant)
-    register_package(parser)
-    if params is None or params == PantherParams():
-        (instance,) = parser.AddModels(url=model_url("panther.urdf"))
-    else:
-        (instance,) = parser.AddModelsFromString(panther_urdf(params), "urdf")
-    return instance

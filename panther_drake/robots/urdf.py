@@ -1,7 +1,7 @@
 """A small URDF writer, so that each robot's URDF is generated from its parameters.
 
 The parameter dataclasses in this package are the single source of every
-number in the models; ``panther_drake/models/*.urdf`` are the output of the
+number in the models; ``models/*.urdf`` are the output of the
 ``*_urdf()`` generators, committed so they can be opened without Python, and a
 test checks that the committed files equal the generated ones.  Regenerate with
 ``python -m panther_drake.robots.write_models``.

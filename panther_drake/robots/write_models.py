@@ -1,4 +1,4 @@
-"""Regenerates ``panther_drake/models/*.urdf`` from the parameter dataclasses.
+"""Regenerates ``models/*.urdf`` from the parameter dataclasses.
 
 Run ``python -m panther_drake.robots.write_models`` after changing a parameter;
 a test fails while a committed URDF differs from its generator's output.
@@ -10,9 +10,9 @@ import sys
 
 import numpy as np
 
-from panther_drake.resources import MODELS_DIR
 from panther_drake.robots.biped_r2 import biped_r2_urdf
 from panther_drake.robots.hopper_r1 import hopper_r1_urdf
+from panther_drake.robots.loading import MODELS_DIR
 from panther_drake.robots.panther import PantherParams, panther_urdf
 
 GENERATORS = {

@@ -23,7 +23,8 @@ from pydrake.systems.primitives import VectorLogSink
 
 from panther_drake.control import gait_fsm, gait_reference
 from panther_drake.dynamics.srb import SrbParams
-from panther_drake.robots.panther import PantherParams, load_panther
+from panther_drake.robots.loading import load_panther
+from panther_drake.robots.panther import PantherParams
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.balance import Platform, PlatformConfig, add_platform, connect_platform
 from panther_drake.sim.control_stack import ControlStack, ControlStackConfig, add_control_stack

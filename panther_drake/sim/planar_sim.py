@@ -12,7 +12,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from panther_drake.control.joint_pd import stance_feedforward
-from panther_drake.robots import biped_r2, hopper_r1, leg
+from panther_drake.robots import biped_r2, hopper_r1, leg, loading
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PlanarScenario
 from panther_drake.sim.stand import add_stand_controller
@@ -64,10 +64,10 @@ def make_planar_diagram(scenario: PlanarScenario | None = None,
     scenario = (scenario or PlanarScenario()).validate()
     if scenario.robot == "r1":
         params = hopper_r1.HopperR1Params()
-        load, actuated, legs = hopper_r1.load_hopper_r1, hopper_r1.ACTUATED_JOINTS, 1
+        load, actuated, legs = loading.load_hopper_r1, hopper_r1.ACTUATED_JOINTS, 1
     else:
         params = biped_r2.BipedR2Params()
-        load, actuated, legs = biped_r2.load_biped_r2, biped_r2.ACTUATED_JOINTS, 2
+        load, actuated, legs = loading.load_biped_r2, biped_r2.ACTUATED_JOINTS, 2
     if scenario.mass is not None:
         params = params.replace(total_mass=scenario.mass)
     reach = params.thigh_length + params.shank_length

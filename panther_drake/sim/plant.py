@@ -66,7 +66,7 @@ def add_panther(builder: DiagramBuilder, config: PlantConfig, params,
     configured ground and ``terrain``, finalized, self-collisions filtered.  With
     ``base_height`` (m) the base is welded level at that height above the world origin
     (a hanging or propped robot for tests); otherwise it floats."""
-    from panther_drake.robots.panther import load_panther
+    from panther_drake.robots.loading import load_panther
 
     plant, scene_graph = add_plant(builder, config)
     add_environment(plant, config, terrain)

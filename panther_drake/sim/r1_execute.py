@@ -14,7 +14,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from panther_drake.planning.plan import JumpPlan
 from panther_drake.planning.terrain import Terrain, draw_terrain
-from panther_drake.robots import hopper_r1
+from panther_drake.robots import hopper_r1, loading
 from panther_drake.robots.hopper_r1 import HopperR1Params
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PlantConfig
@@ -87,7 +87,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     s0 = plan.stances[0]
     com0 = s0.com_touchdown + np.array([0.0, p.foot_radius])
     qj = hopper_r1.inverse_kinematics(s0.foot + np.array([0.0, p.foot_radius]) - com0, p)
-    idx = hopper_r1.position_indices(plant, model)
+    idx = loading.position_indices(plant, model, hopper_r1.JOINT_NAMES)
     q = np.zeros(plant.num_positions())
     q[idx] = [com0[0], com0[1], qj[0], qj[1]]
     plant.SetPositions(pctx, q)
@@ -151,7 +151,7 @@ def _r1_on_terrain(builder: DiagramBuilder, terrain: Terrain, p: HopperR1Params)
     pc = PlantConfig(ground=False)
     plant, scene_graph = plant_util.add_plant(builder, pc)
     plant_util.add_environment(plant, pc, terrain.to_boxes())
-    model = hopper_r1.load_hopper_r1(plant, p)
+    model = loading.load_hopper_r1(plant, p)
     plant.Finalize()
     plant_util.exclude_self_collisions(plant, scene_graph, model)
     return plant, scene_graph, model
@@ -241,7 +241,7 @@ def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     pctx = plant.GetMyMutableContextFromRoot(ctx)
-    idx = hopper_r1.position_indices(plant, model)
+    idx = loading.position_indices(plant, model, hopper_r1.JOINT_NAMES)
     q = np.zeros(plant.num_positions())
     duration = plan.duration + hold
     times = np.arange(0.0, duration + 0.5 / fps, 1.0 / fps)

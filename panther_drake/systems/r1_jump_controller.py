@@ -37,14 +37,14 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 
 from panther_drake.estimation.contact import MomentumObserver, detect_contact, observer_step
 from panther_drake.planning.plan import A_G, GRAVITY, JumpPlan
+from panther_drake.robots import hopper_r1
 from panther_drake.robots.hopper_r1 import (
     HopperR1Params,
     foot_jacobian,
     foot_position,
     knee_position,
-    load_hopper_r1,
-    position_indices,
 )
+from panther_drake.robots.loading import load_hopper_r1, position_indices
 
 STANCE, FLIGHT = 0.0, 1.0
 
@@ -230,7 +230,7 @@ class _PlantModel:
         model = load_hopper_r1(plant, params)
         plant.Finalize()
         self._ctx = plant.CreateDefaultContext()
-        self._idx = position_indices(plant, model)
+        self._idx = position_indices(plant, model, hopper_r1.JOINT_NAMES)
         self._foot = plant.GetFrameByName("foot", model)
         self._world = plant.world_frame()
         self._models = [model]

@@ -10,6 +10,7 @@ once :func:`register_package` has run on a parser.  This is the only module of
 
 from __future__ import annotations
 
+import functools
 import importlib.resources
 from pathlib import Path
 
@@ -21,7 +22,8 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from panther_drake.robots import biped_r2, hopper_r1
 from panther_drake.robots.biped_r2 import BipedR2Params, biped_r2_urdf
 from panther_drake.robots.hopper_r1 import HopperR1Params, hopper_r1_urdf
-from panther_drake.robots.panther import PantherParams, panther_urdf
+from panther_drake.robots.panther import PantherParams, panther_description, panther_urdf
+from panther_drake.robots.quadruped import LegGeometry, QuadrupedDescription, QuadrupedModel
 
 PACKAGE_NAME = "panther_drake"
 #: The directory holding the URDFs (``models/`` of the source tree, or
@@ -98,3 +100,176 @@ def position_indices(plant: MultibodyPlant, instance: ModelInstanceIndex,
     joints are 1-DoF, so these index ``v`` too): ``q_plant[idx] = q``, with ``q`` in the
     order of ``joint_names`` (e.g. :data:`panther_drake.robots.hopper_r1.JOINT_NAMES`)."""
     return np.array([plant.GetJointByName(n, instance).position_start() for n in joint_names])
+
+
+# --- a quadruped's model, derived from its URDF ---------------------------------------------
+
+
+def _check_parallel(X, what: str) -> np.ndarray:
+    if not np.allclose(X.rotation().matrix(), np.eye(3), atol=1e-9):
+        raise ValueError(f"{what}: the joint frames must be parallel to the body frame at zero "
+                         "angles (URDF joint origins with rpy = 0)")
+    return X.translation().copy()
+
+
+def _axis_sign(joint, axis: int, what: str) -> float:
+    a = np.asarray(joint.revolute_axis(), dtype=float)
+    e = np.zeros(3)
+    e[axis] = 1.0
+    for sign in (1.0, -1.0):
+        if np.allclose(a, sign * e, atol=1e-9):
+            return sign
+    raise ValueError(f"{what}: joint {joint.name()!r} turns about {a}; an abduction-hip-knee "
+                     f"leg needs {'xyy'[axis]} there")
+
+
+def _spatial_inertia(plant: MultibodyPlant, context, frame, bodies) -> tuple[float, np.ndarray,
+                                                                             np.ndarray]:
+    """(mass, CoM in ``frame``, rotational inertia about the CoM in ``frame``'s axes) of
+    ``bodies`` at ``context``."""
+    M = plant.CalcSpatialInertia(context, frame, [b.index() for b in bodies])
+    mass = float(M.get_mass())
+    com = np.asarray(M.get_com(), dtype=float).copy() if mass > 0.0 else np.zeros(3)
+    inertia = (M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3() if mass > 0.0
+               else np.zeros((3, 3)))
+    return mass, com, inertia
+
+
+def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
+    """The :class:`~panther_drake.robots.quadruped.QuadrupedModel` of ``description``,
+    derived from its URDF through a MultibodyPlant (see that module's docstring).
+
+    Raises:
+        ValueError: a link or joint the description names is missing, a leg that is not
+            abduction-hip-knee with parallel joint frames, feet without a sphere, or a
+            nominal stance out of the legs' reach.
+    """
+    from pydrake.geometry import SceneGraph, Sphere
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.multibody.tree import RevoluteJoint
+    from pydrake.systems.framework import DiagramBuilder
+
+    from panther_drake.robots.kinematics import inverse_kinematics
+
+    d = description.validate()
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    assert isinstance(scene_graph, SceneGraph)
+    parser = Parser(plant)
+    register_package(parser)
+    if d.urdf.startswith("package://"):
+        (instance,) = parser.AddModels(url=d.urdf)
+    else:
+        (instance,) = parser.AddModels(d.urdf)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+
+    def joint(name: str):
+        if not plant.HasJointNamed(name, instance):
+            raise ValueError(f"robot description {d.name!r}: no joint {name!r} in {d.urdf}")
+        j = plant.GetJointByName(name, instance)
+        if not isinstance(j, RevoluteJoint):
+            raise ValueError(f"robot description {d.name!r}: joint {name!r} is not revolute")
+        return j
+
+    def body(name: str):
+        if not plant.HasBodyNamed(name, instance):
+            raise ValueError(f"robot description {d.name!r}: no link {name!r} in {d.urdf}")
+        return plant.GetBodyByName(name, instance)
+
+    base = body(d.base_link)
+    actuators = {plant.get_joint_actuator(a).joint().index(): plant.get_joint_actuator(a)
+                 for a in plant.GetJointActuatorIndices(instance)}
+    offsets = np.zeros((4, 4, 3))
+    signs = np.ones((4, 3))
+    link_mass, link_com = np.zeros((4, 3)), np.zeros((4, 3, 3))
+    link_inertia, rotor = np.zeros((4, 3, 3, 3)), np.zeros((4, 3))
+    effort, speed = np.zeros(12), np.zeros(12)
+    lower, upper = np.zeros(12), np.zeros(12)
+    foot_radii = []
+    inspector = scene_graph.model_inspector()
+    for i in range(4):
+        chain = [joint(n) for n in d.joint_names[3 * i: 3 * i + 3]]
+        parent = base
+        for j, jt in enumerate(chain):
+            what = f"robot description {d.name!r}, leg {i}"
+            if jt.parent_body().index() != parent.index():
+                raise ValueError(f"{what}: joint {jt.name()!r} does not follow "
+                                 f"{parent.name()!r}")
+            offsets[i, j] = _check_parallel(jt.frame_on_parent().GetFixedPoseInBodyFrame(),
+                                            what)
+            _check_parallel(jt.frame_on_child().GetFixedPoseInBodyFrame(), what)
+            signs[i, j] = _axis_sign(jt, 0 if j == 0 else 1, what)
+            k = 3 * i + j
+            lower[k], upper[k] = jt.position_lower_limits()[0], jt.position_upper_limits()[0]
+            speed[k] = jt.velocity_upper_limits()[0]
+            actuator = actuators.get(jt.index())
+            if actuator is None:
+                raise ValueError(f"{what}: joint {jt.name()!r} has no actuator")
+            effort[k] = actuator.effort_limit()
+            rotor[i, j] = actuator.default_gear_ratio() ** 2 * actuator.default_rotor_inertia()
+            parent = jt.child_body()
+        foot = body(d.foot_links[i])
+        shank = parent
+        X_SF = plant.CalcRelativeTransform(context, shank.body_frame(), foot.body_frame())
+        offsets[i, 3] = X_SF.translation()
+        # The links' inertias; bodies welded to the shank (the foot) count as the shank.
+        welded_to_shank = [b for b in plant.GetBodiesWeldedTo(shank)]
+        for j, link in enumerate((chain[0].child_body(), chain[1].child_body(), shank)):
+            bodies = welded_to_shank if j == 2 else [link]
+            link_mass[i, j], link_com[i, j], link_inertia[i, j] = _spatial_inertia(
+                plant, context, link.body_frame(), bodies)
+        spheres = [inspector.GetShape(g) for g in plant.GetCollisionGeometriesForBody(foot)]
+        spheres = [s for s in spheres if isinstance(s, Sphere)]
+        if spheres:
+            foot_radii.append(spheres[0].radius())
+    if d.foot_radius is not None:
+        foot_radius = float(d.foot_radius)
+    elif len(foot_radii) == 4 and np.ptp(foot_radii) < 1e-9:
+        foot_radius = float(foot_radii[0])
+    else:
+        raise ValueError(f"robot description {d.name!r}: the feet have no (equal) sphere "
+                         "collision geometry; give foot_radius")
+    legs = LegGeometry(offsets[:, 0].copy(), offsets[:, 1].copy(), offsets[:, 2].copy(),
+                       offsets[:, 3].copy(), signs, link_mass, link_com, link_inertia, rotor)
+
+    # The nominal stance: feet straight below the hips, the spheres on the ground.
+    q_nominal = np.zeros(12)
+    for i in range(4):
+        target = legs.abad_origin[i] + legs.hip_origin[i]
+        target[2] = -(d.nominal_height - foot_radius)
+        knee0 = -1.0 if not np.isfinite(lower[3 * i + 2]) or lower[3 * i + 2] < -1.0 \
+            else 0.5 * (lower[3 * i + 2] + upper[3 * i + 2])
+        q0 = np.array([0.0, -0.5 * knee0, knee0])
+        try:
+            q_nominal[3 * i: 3 * i + 3] = inverse_kinematics(legs, i, target, q0)
+        except ValueError as e:
+            raise ValueError(f"robot description {d.name!r}: nominal_height "
+                             f"{d.nominal_height} m is out of the legs' reach ({e})") from None
+    for name, q in zip(d.joint_names, q_nominal, strict=True):
+        plant.GetJointByName(name, instance).set_angle(context, q)
+    bodies = [plant.get_body(b) for b in plant.GetBodyIndices(instance)]
+    mass, com_B, inertia_B = _spatial_inertia(plant, context, base.body_frame(), bodies)
+    if d.srb_inertia is None:
+        srb_inertia = inertia_B.copy()
+    else:
+        s = np.asarray(d.srb_inertia, dtype=float)
+        srb_inertia = np.diag(s) if s.size == 3 else s.reshape(3, 3)
+    arrays = (com_B, inertia_B, srb_inertia, q_nominal, effort, speed, lower, upper,
+              *legs)
+    for a in arrays:
+        a.setflags(write=False)
+    return QuadrupedModel(
+        name=d.name, joint_names=tuple(d.joint_names), mass=mass, com_B=com_B,
+        inertia_B=inertia_B, srb_inertia_B=srb_inertia, legs=legs, foot_radius=foot_radius,
+        nominal_height=float(d.nominal_height), nominal_joint_angles=q_nominal,
+        effort_limit=effort, velocity_limit=speed, position_lower=lower, position_upper=upper)
+
+
+@functools.lru_cache(maxsize=4)
+def panther_model(params: PantherParams | None = None) -> QuadrupedModel:
+    """Panther's :class:`~panther_drake.robots.quadruped.QuadrupedModel`, from
+    ``models/panther.urdf`` (or the URDF generated for ``params``) and
+    :func:`~panther_drake.robots.panther.panther_description`.  Memoized: the model is
+    immutable and a pure function of ``params``."""
+    return quadruped_model(panther_description(params))

@@ -34,10 +34,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from panther_drake.robots import actuator, leg
+from panther_drake.robots.quadruped import JOINTS_PER_LEG as JOINT_NAMES_PER_LEG
+from panther_drake.robots.quadruped import LEG_NAMES, QuadrupedDescription
 from panther_drake.robots.urdf import ContactMaterial, UrdfWriter, box_inertia, rod_inertia_z
 
-LEG_NAMES: tuple[str, ...] = ("FL", "FR", "HL", "HR")
-JOINT_NAMES_PER_LEG: tuple[str, ...] = ("abad", "hip", "knee")
 #: (sign_x, sign_y) of each leg: front +x, left +y.
 LEG_SIGNS: dict[str, tuple[float, float]] = {
     "FL": (1.0, 1.0),
@@ -311,3 +311,31 @@ def panther_urdf(params: PantherParams | None = None) -> str:
         for joint, module in ((abad, "abad"), (hip, "hip"), (knee, "knee")):
             w.actuator(joint, rotor_inertia=actuator.J_OUT[module] / gear**2, gear_ratio=gear)
     return w.to_string()
+
+
+def panther_description(params: PantherParams | None = None) -> QuadrupedDescription:
+    """What Panther's URDF does not hold: its nominal stance height and the inertia of
+    Table 2.1 for the MPC's single rigid body (a deliberate model mismatch: no rigid body
+    has it, see the module docstring; the plant carries the closest valid one).  The
+    URDF is ``models/panther.urdf``, or the one generated for ``params``."""
+    p = params or PantherParams()
+    if params is None or params == PantherParams():
+        urdf = "package://panther_drake/models/panther.urdf"
+    else:
+        urdf = _write_generated(p)
+    return QuadrupedDescription(name="panther", urdf=urdf, nominal_height=p.nominal_height,
+                                srb_inertia=list(p.inertia_table))
+
+
+def _write_generated(p: PantherParams) -> str:
+    """The URDF of ``p`` in a temporary file (named by its content), for parsing."""
+    import hashlib
+    import tempfile
+    from pathlib import Path
+
+    text = panther_urdf(p)
+    digest = hashlib.sha1(text.encode()).hexdigest()[:16]
+    path = Path(tempfile.gettempdir()) / f"panther_drake_panther_{digest}.urdf"
+    if not path.is_file():
+        path.write_text(text)
+    return str(path)

@@ -1,0 +1,188 @@
+"""Forward kinematics of the abduction-hip-knee legs of a quadruped, in the body frame B.
+
+Leg ``i`` (:class:`~panther_drake.robots.quadruped.LegGeometry`) with joint angles
+``q = [q_a, q_h, q_k]``::
+
+    R_A = Rx(s_a q_a),  R_T = R_A Ry(s_h q_h),  R_S = R_T Ry(s_k q_k)
+    p_H = p_A + R_A o_H,   p_K = p_H + R_T o_K,   p_F = p_K + R_S o_F
+
+(``p_A`` the ABAD origin, ``o_H``, ``o_K``, ``o_F`` the offsets of the hip, knee and foot
+centre in the frame before them, ``s`` the axes' signs; Panther's Fig. 2.7 leg is
+``o_H = [0, +-d, 0]``, ``o_K = [0, 0, -l1]``, ``o_F = [0, 0, -l2]``).  With the joint axes in
+B, ``z_a = s_a e_x``, ``z_h = z_k = s R_A e_y``, the foot velocity relative to B is
+``v_F = J q_dot`` with the columns ``J_j = z_j x (p_F - p_j)``, and its bias acceleration
+(the ``J_dot q_dot`` of (2.14)) is
+
+    J_dot q_dot = sum_j q_dot_j [ (w_{j-1} x z_j) x (p_F - p_j) + z_j x (v_F - v_j) ],
+
+``w_j`` the angular velocity of the link after joint ``j`` and ``v_j`` the velocity of
+joint ``j``'s origin (both relative to B).  The tests check all of it against
+MultibodyPlant.  Positions are of the foot-sphere centre; units m, rad, s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from panther_drake.jit import njit
+from panther_drake.robots.quadruped import LegGeometry
+
+#: Layout of the vector :func:`leg_kinematics` fills: foot positions ``p_BF`` (4 x 3),
+#: Jacobians ``J`` (4 x 3 x 3, row-major), foot velocities ``v_BF = J q_dot`` (4 x 3), bias
+#: accelerations ``J_dot q_dot`` (4 x 3) and the shanks' angular velocities ``w_BS``
+#: (4 x 3), all relative to B and in B.
+P_BF = slice(0, 12)
+JACOBIAN = slice(12, 48)
+V_BF = slice(48, 60)
+JDOT_V = slice(60, 72)
+W_BS = slice(72, 84)
+KINEMATICS_SIZE = 84
+
+
+@njit
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+@njit
+def _rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+@njit
+def leg_frames(legs: LegGeometry, i: int, q: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint origins, link rotations and joint axes of leg ``i`` at its angles ``q`` (3).
+
+    Returns ``(p, R, z)``: ``p`` (4, 3) the ABAD, HIP, KNEE origins and the foot centre;
+    ``R`` (3, 3, 3) the rotations of the ABAD link, thigh and shank; ``z`` (3, 3) the
+    three joint axes; all in B.
+    """
+    s = legs.joint_sign[i]
+    R_A = _rot_x(s[0] * q[0])
+    R_T = R_A @ _rot_y(s[1] * q[1])
+    R_S = R_T @ _rot_y(s[2] * q[2])
+    p = np.empty((4, 3))
+    p[0] = legs.abad_origin[i]
+    p[1] = p[0] + R_A @ legs.hip_origin[i]
+    p[2] = p[1] + R_T @ legs.knee_origin[i]
+    p[3] = p[2] + R_S @ legs.foot_origin[i]
+    R = np.empty((3, 3, 3))
+    R[0], R[1], R[2] = R_A, R_T, R_S
+    z = np.empty((3, 3))
+    z[0] = np.array([s[0], 0.0, 0.0])
+    z[1] = s[1] * R_A[:, 1]
+    z[2] = s[2] * R_A[:, 1]
+    return p, R, z
+
+
+@njit
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+@njit
+def foot_positions(legs: LegGeometry, q: np.ndarray) -> np.ndarray:
+    """Foot-centre positions ``p_BF`` (4, 3) for the 12 joint angles ``q`` (rad)."""
+    out = np.empty((4, 3))
+    for i in range(4):
+        p, _, _ = leg_frames(legs, i, q[3 * i: 3 * i + 3])
+        out[i] = p[3]
+    return out
+
+
+@njit
+def leg_kinematics(legs: LegGeometry, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """Fills ``out`` (:data:`KINEMATICS_SIZE`) with ``p_BF``, ``J``, ``v_BF``,
+    ``J_dot q_dot`` and ``w_BS`` of the four legs (module docstring) for the joint angles
+    ``q`` (12, rad) and rates ``v`` (12, rad/s)."""
+    for i in range(4):
+        qi, vi = q[3 * i: 3 * i + 3], v[3 * i: 3 * i + 3]
+        p, _, z = leg_frames(legs, i, qi)
+        foot = p[3]
+        J = np.empty((3, 3))
+        for j in range(3):
+            J[:, j] = _cross(z[j], foot - p[j])
+        v_F = J @ vi
+        # Angular velocities w_j of the links and velocities v_j of the joint origins.
+        w = np.zeros(3)
+        v_j = np.zeros(3)
+        bias = np.zeros(3)
+        for j in range(3):
+            if j > 0:
+                v_j = v_j + _cross(w, p[j] - p[j - 1])
+            bias += vi[j] * (_cross(_cross(w, z[j]), foot - p[j]) + _cross(z[j], v_F - v_j))
+            w = w + z[j] * vi[j]
+        out[3 * i: 3 * i + 3] = foot
+        out[12 + 9 * i: 12 + 9 * i + 9] = J.ravel()
+        out[48 + 3 * i: 48 + 3 * i + 3] = v_F
+        out[60 + 3 * i: 60 + 3 * i + 3] = bias
+        out[72 + 3 * i: 72 + 3 * i + 3] = w
+
+
+def unpack_kinematics(k: np.ndarray) -> dict[str, np.ndarray]:
+    """The fields of a :func:`leg_kinematics` vector as arrays (views): ``p_BF``, ``v_BF``,
+    ``jdot_v``, ``w_BS`` (4, 3) and ``J`` (4, 3, 3)."""
+    k = np.asarray(k, dtype=float)
+    if k.shape != (KINEMATICS_SIZE,):
+        raise ValueError(f"leg kinematics must have {KINEMATICS_SIZE} entries, got {k.shape}")
+    return {"p_BF": k[P_BF].reshape(4, 3), "J": k[JACOBIAN].reshape(4, 3, 3),
+            "v_BF": k[V_BF].reshape(4, 3), "jdot_v": k[JDOT_V].reshape(4, 3),
+            "w_BS": k[W_BS].reshape(4, 3)}
+
+
+def compute_leg_kinematics(legs: LegGeometry, q: np.ndarray,
+                           v: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """:func:`leg_kinematics` with its inputs checked, unpacked (see
+    :func:`unpack_kinematics`); ``v`` defaults to zero."""
+    q = np.asarray(q, dtype=float)
+    v = np.zeros(12) if v is None else np.asarray(v, dtype=float)
+    if q.shape != (12,) or v.shape != (12,) or not np.isfinite(q).all() \
+            or not np.isfinite(v).all():
+        raise ValueError(f"joint angles and rates must be 12 finite numbers each, got shapes "
+                         f"{q.shape}, {v.shape}")
+    out = np.empty(KINEMATICS_SIZE)
+    leg_kinematics(legs, q, v, out)
+    return unpack_kinematics(out)
+
+
+@njit
+def _leg_ik(legs: LegGeometry, i: int, target: np.ndarray, q0: np.ndarray,
+            iterations: int) -> tuple[np.ndarray, float]:
+    q = q0.copy()
+    err = 0.0
+    for _ in range(iterations):
+        p, _, z = leg_frames(legs, i, q)
+        e = target - p[3]
+        err = math.sqrt(e @ e)
+        if err < 1e-12:
+            break
+        J = np.empty((3, 3))
+        for j in range(3):
+            J[:, j] = _cross(z[j], p[3] - p[j])
+        # Damped least squares: robust near the workspace boundary.
+        q = q + J.T @ np.linalg.solve(J @ J.T + 1e-8 * np.eye(3), e)
+    return q, err
+
+
+def inverse_kinematics(legs: LegGeometry, i: int, p_BF: np.ndarray, q0: np.ndarray,
+                       tol: float = 1e-9) -> np.ndarray:
+    """Joint angles (3) of leg ``i`` placing its foot centre at ``p_BF`` (B, m), by Newton's
+    method from ``q0`` (which picks the branch, e.g. the knee bent backward).
+
+    Raises:
+        ValueError: the target is out of reach (no convergence to ``tol``).
+    """
+    target = np.asarray(p_BF, dtype=float)
+    if target.shape != (3,) or not np.isfinite(target).all():
+        raise ValueError(f"foot position must be a finite 3-vector, got {p_BF!r}")
+    q, err = _leg_ik(legs, int(i), target, np.asarray(q0, dtype=float), 100)
+    if not err <= tol:
+        raise ValueError(f"foot position {target} of leg {i} is out of reach "
+                         f"(residual {err:.3g} m)")
+    return q

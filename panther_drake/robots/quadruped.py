@@ -1,0 +1,177 @@
+"""What the controllers and estimators know of a 12-DoF quadruped: :class:`QuadrupedModel`.
+
+A quadruped is described by its URDF plus the few facts a URDF does not hold
+(:class:`QuadrupedDescription`: which links are the feet, the joint order, the nominal
+stance height, an optional inertia for the MPC's single rigid body).  Everything else is
+*derived* from the URDF through a MultibodyPlant by
+:func:`panther_drake.robots.loading.quadruped_model`: mass, CoM and composite inertia in
+the nominal stance, the legs' joint origins and axes, link inertias, reflected rotor
+inertias, foot radius and joint limits.  The result, :class:`QuadrupedModel`, is plain
+data (numpy arrays); this module imports nothing from Drake, so the control laws that
+take a model stay pure.
+
+Conventions.  Body frame B = the base link's frame, x forward, z up.  Legs in the order
+FL, FR, HL, HR; each leg is ABAD (about the base's x axis), HIP and KNEE (about the y
+axis of the link before them); joint angles are leg-major, ``q[3 i + j]``.  At zero
+joint angles every joint frame is parallel to B (checked when the model is derived), so
+a leg's kinematics are fixed by four offsets, see :class:`LegGeometry` and
+:mod:`panther_drake.robots.kinematics`.  Units SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+GRAVITY = 9.81  # m/s^2, the plants' and models' gravity
+LEG_NAMES: tuple[str, ...] = ("FL", "FR", "HL", "HR")
+JOINTS_PER_LEG: tuple[str, ...] = ("abad", "hip", "knee")
+
+
+class LegGeometry(NamedTuple):
+    """The four legs as arrays, for the compiled laws (a NamedTuple numba can take).
+
+    A leg ``i`` is the chain B -ABAD-> A -HIP-> T (thigh) -KNEE-> S (shank) -> F (foot-sphere
+    centre); each frame is parallel to its parent's at zero angle, and each joint turns
+    about ``sign * axis`` with axis x for ABAD and y for HIP and KNEE.
+
+    Attributes:
+        abad_origin: (4, 3) ABAD joint origin in B (m).
+        hip_origin: (4, 3) HIP joint origin in the ABAD link frame A (m).
+        knee_origin: (4, 3) KNEE joint origin in the thigh frame T (m).
+        foot_origin: (4, 3) foot-sphere centre in the shank frame S (m).
+        joint_sign: (4, 3) +1 or -1: the sign of each joint's axis.
+        link_mass: (4, 3) masses of the ABAD link, thigh and shank (kg; the foot's
+            mass, if any, is lumped into the shank).
+        link_com: (4, 3, 3) each link's CoM in its own frame (m).
+        link_inertia: (4, 3, 3, 3) each link's rotational inertia about its CoM, in its
+            frame (kg m^2).
+        rotor_inertia: (4, 3) reflected rotor inertia of each joint, ``gear_ratio^2
+            rotor_inertia`` (kg m^2): what Drake adds to the mass matrix's diagonal.
+    """
+
+    abad_origin: np.ndarray
+    hip_origin: np.ndarray
+    knee_origin: np.ndarray
+    foot_origin: np.ndarray
+    joint_sign: np.ndarray
+    link_mass: np.ndarray
+    link_com: np.ndarray
+    link_inertia: np.ndarray
+    rotor_inertia: np.ndarray
+
+
+@dataclass
+class QuadrupedDescription:
+    """The facts of a quadruped that its URDF does not hold (plain data).
+
+    Attributes:
+        name: label.
+        urdf: ``package://`` URL or file path of the URDF.
+        base_link: the floating base's link.
+        joint_names: the 12 leg joints, leg-major FL, FR, HL, HR x ABAD, HIP, KNEE (the
+            controllers' order; the actuators must follow it).
+        foot_links: the links (FL, FR, HL, HR) whose frame origin is the centre of the
+            spherical foot.
+        foot_radius: radius of the feet (m); ``None`` reads it from the foot links'
+            sphere collision geometry.
+        nominal_height: height of the base frame above flat ground in the nominal
+            stance (feet straight below the hips) (m).
+        srb_inertia: the rotational inertia (kg m^2, about the CoM, B axes) the MPC's
+            single rigid body uses: 3 numbers (a diagonal) or 9 (row-major); ``None``
+            uses the composite inertia derived from the URDF.
+    """
+
+    name: str = "quadruped"
+    urdf: str = ""
+    base_link: str = "base"
+    joint_names: list[str] = field(default_factory=lambda: [
+        f"{leg}_{joint}" for leg in LEG_NAMES for joint in JOINTS_PER_LEG])
+    foot_links: list[str] = field(default_factory=lambda: [f"{leg}_foot" for leg in LEG_NAMES])
+    foot_radius: float | None = None
+    nominal_height: float = 0.2
+    srb_inertia: list[float] | None = None
+
+    def validate(self) -> QuadrupedDescription:
+        if not self.urdf:
+            raise ValueError(f"robot description {self.name!r}: urdf is empty")
+        if len(self.joint_names) != 12 or len(set(self.joint_names)) != 12:
+            raise ValueError(f"robot description {self.name!r}: joint_names must be 12 "
+                             f"distinct names, got {self.joint_names}")
+        if len(self.foot_links) != 4:
+            raise ValueError(f"robot description {self.name!r}: foot_links must name 4 "
+                             f"links, got {self.foot_links}")
+        if not (np.isfinite(self.nominal_height) and self.nominal_height > 0.0):
+            raise ValueError(f"robot description {self.name!r}: nominal_height must be "
+                             f"positive, got {self.nominal_height}")
+        if self.foot_radius is not None and not self.foot_radius > 0.0:
+            raise ValueError(f"robot description {self.name!r}: foot_radius must be "
+                             f"positive, got {self.foot_radius}")
+        if self.srb_inertia is not None and len(self.srb_inertia) not in (3, 9):
+            raise ValueError(f"robot description {self.name!r}: srb_inertia must have 3 or "
+                             f"9 numbers, got {self.srb_inertia}")
+        return self
+
+
+@dataclass(frozen=True, eq=False)
+class QuadrupedModel:
+    """A 12-DoF quadruped as the controllers see it, derived from its URDF.
+
+    Attributes:
+        name: label.
+        joint_names: the 12 leg joints in the controllers' order (leg-major).
+        mass: total mass (kg).
+        com_B: CoM in B in the nominal stance (m).
+        inertia_B: composite rotational inertia about the CoM in the nominal stance, B
+            axes (kg m^2).
+        srb_inertia_B: the inertia of the MPC's single rigid body (kg m^2):
+            ``inertia_B`` unless the description gives one.
+        legs: the legs' geometry and inertias (:class:`LegGeometry`).
+        foot_radius: radius of the spherical feet (m).
+        nominal_height: base height above flat ground in the nominal stance (m).
+        nominal_joint_angles: (12,) joint angles of the nominal stance (rad).
+        effort_limit, velocity_limit: (12,) joint torque (N m) and speed (rad/s) limits.
+        position_lower, position_upper: (12,) joint ranges (rad; +-inf if unlimited).
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    mass: float
+    com_B: np.ndarray
+    inertia_B: np.ndarray
+    srb_inertia_B: np.ndarray
+    legs: LegGeometry
+    foot_radius: float
+    nominal_height: float
+    nominal_joint_angles: np.ndarray
+    effort_limit: np.ndarray
+    velocity_limit: np.ndarray
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+
+    @property
+    def weight(self) -> float:
+        """``m g`` (N)."""
+        return self.mass * GRAVITY
+
+    @property
+    def hip_positions_B(self) -> np.ndarray:
+        """(4, 3) HIP joint origins in B with the ABAD joints at zero (m)."""
+        return self.legs.abad_origin + self.legs.hip_origin
+
+    @property
+    def thigh_lengths(self) -> np.ndarray:
+        """(4,) HIP-to-KNEE distances (m)."""
+        return np.linalg.norm(self.legs.knee_origin, axis=1)
+
+    @property
+    def shank_lengths(self) -> np.ndarray:
+        """(4,) KNEE-to-foot-centre distances (m)."""
+        return np.linalg.norm(self.legs.foot_origin, axis=1)
+
+    @property
+    def knee_rotor_inertia(self) -> np.ndarray:
+        """(4,) reflected rotor inertia of the knees (kg m^2), the ``I^kn`` of (2.18)."""
+        return self.legs.rotor_inertia[:, 2].copy()

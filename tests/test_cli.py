@@ -90,3 +90,33 @@ def test_planar_scenarios_run(tmp_path):
         metrics = json.loads((tmp_path / f"{name}.json").read_text())
         assert metrics["fell"] is False
         assert metrics["final_base_height_m"] == pytest.approx(0.20, abs=0.02)
+
+
+def test_catalog_names_equal_the_registries():
+    """The command line checks names against panther_drake.catalog without importing the
+    registries; each registry has exactly those names."""
+    from panther_drake import benchmarks, catalog
+    from panther_drake.planning import solvers
+    from panther_drake.planning.hybrid.terrains import TERRAINS as HYBRID
+    from panther_drake.planning.micp.terrains import TERRAINS as MICP
+    from panther_drake.sim.scenarios import SCENARIOS
+    from panther_drake.studies import STUDIES
+
+    assert list(SCENARIOS) == list(catalog.SCENARIOS)
+    assert {k: v.description for k, v in SCENARIOS.items()} == catalog.SCENARIOS
+    assert list(STUDIES) == list(catalog.STUDIES)
+    assert tuple(MICP) == catalog.MICP_TERRAINS
+    assert tuple(HYBRID) == catalog.HYBRID_TERRAINS
+    assert solvers.SOLVERS == catalog.MIP_SOLVERS
+    assert all(callable(benchmarks.get(n)) for n in catalog.BENCHMARKS)
+
+
+def test_help_and_rejected_arguments_do_not_import_pydrake():
+    code = ("import sys\nfrom panther_drake.cli import main\n"
+            "for argv in (['--help'], ['sim', 'nope'], ['bench', 'nope'], ['study', 'nope'],"
+            " ['sim', 'trot-walk', '--duration', '-1']):\n"
+            "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+            "print(sorted(m for m in sys.modules if m.startswith(('pydrake', 'numba'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"

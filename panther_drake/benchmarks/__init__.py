@@ -1,23 +1,33 @@
 """Speed benchmarks run by ``panther bench NAME``; each returns a JSON-able dict.
 
 Results measured on the project's reference machine are kept in
-``benchmarks/README.md`` at the top of the repository.
+``benchmarks/README.md`` at the top of the repository.  The benchmark modules are
+imported when one runs (:func:`get`), not with this package.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 
-from panther_drake.benchmarks.hybrid import bench_hybrid
-from panther_drake.benchmarks.micp import bench_micp
-from panther_drake.benchmarks.mpc import bench_mpc
-from panther_drake.benchmarks.sim import bench_sim
-from panther_drake.benchmarks.stand import bench_stand
+from panther_drake import catalog
 
-BENCHMARKS: dict[str, Callable[..., dict]] = {
-    "stand": bench_stand,
-    "micp": bench_micp,
-    "mpc": bench_mpc,
-    "hybrid": bench_hybrid,
-    "sim": bench_sim,
+#: Benchmark name -> ``(module, function)``; the keys are :data:`catalog.BENCHMARKS`.
+_FUNCTIONS: dict[str, tuple[str, str]] = {
+    "stand": ("panther_drake.benchmarks.stand", "bench_stand"),
+    "micp": ("panther_drake.benchmarks.micp", "bench_micp"),
+    "mpc": ("panther_drake.benchmarks.mpc", "bench_mpc"),
+    "hybrid": ("panther_drake.benchmarks.hybrid", "bench_hybrid"),
+    "sim": ("panther_drake.benchmarks.sim", "bench_sim"),
+    "startup": ("panther_drake.benchmarks.startup", "bench_startup"),
 }
+assert tuple(_FUNCTIONS) == catalog.BENCHMARKS
+
+
+def get(name: str) -> Callable[..., dict]:
+    """The benchmark function of ``name`` (one of :data:`catalog.BENCHMARKS`)."""
+    if name not in _FUNCTIONS:
+        raise ValueError(f"unknown benchmark {name!r}; choose one of "
+                         f"{', '.join(catalog.BENCHMARKS)}")
+    module, function = _FUNCTIONS[name]
+    return getattr(importlib.import_module(module), function)

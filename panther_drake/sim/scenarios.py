@@ -7,6 +7,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from panther_drake import catalog
 from panther_drake.sim.scenario import (
     PantherScenario,
     PlanarScenario,
@@ -233,41 +234,28 @@ def _run_planar(scenario, meshcat, record, realtime_rate):
                            realtime_rate=realtime_rate)
 
 
+#: The scenarios by name; names and descriptions are :data:`panther_drake.catalog.SCENARIOS`.
 SCENARIOS: dict[str, ScenarioEntry] = {
-    "stand": ScenarioEntry(
-        "Panther drops from 5 cm in a crouch, stands up to its nominal height and holds it",
-        PantherScenario, _run_panther),
+    "stand": ScenarioEntry(catalog.SCENARIOS["stand"], PantherScenario, _run_panther),
     "r1-stand": ScenarioEntry(
-        "R1 (one leg on a boom) drops in a crouch and stands to a 0.20 m hip height",
+        catalog.SCENARIOS["r1-stand"],
         lambda: PlanarScenario(name="r1-stand", robot="r1"), _run_planar),
     "r2-stand": ScenarioEntry(
-        "R2 (two legs, torso pitch, on a boom) drops in a crouch and stands",
+        catalog.SCENARIOS["r2-stand"],
         lambda: PlanarScenario(name="r2-stand", robot="r2"), _run_planar),
-    "trot-walk": ScenarioEntry(
-        "Panther trots (walking trot, Table B.2) at 0.5 m/s in x on the full control stack "
-        "with the RF-MPC (Fig. 3.11)", _trot_walk, _run_locomotion),
+    "trot-walk": ScenarioEntry(catalog.SCENARIOS["trot-walk"], _trot_walk, _run_locomotion),
     "trot-walk-sideways": ScenarioEntry(
-        "Panther trots sideways at 0.3 m/s (walking trot, Table B.2) with the RF-MPC",
+        catalog.SCENARIOS["trot-walk-sideways"],
         lambda: _trot_walk("trot-walk-sideways", (0.0, 0.3, 0.0)), _run_locomotion),
     "trot-walk-turn": ScenarioEntry(
-        "Panther trots at 0.3 m/s in x while turning at 0.5 rad/s (walking trot, Table B.2; "
-        "speed and yaw rate chosen) with the RF-MPC",
+        catalog.SCENARIOS["trot-walk-turn"],
         lambda: _trot_walk("trot-walk-turn", TURN_COMMAND), _run_locomotion),
-    "trot-run": ScenarioEntry(
-        "Panther runs a trot with a full aerial phase (Table B.2, Exp. TrotRun) at 0.5 m/s "
-        "(Fig. 3.12)", _trot_run, _run_locomotion),
-    "bound": ScenarioEntry(
-        "Panther bounds at 1 m/s (Table B.2, Exp. Bound; the bounding reference of Section "
-        "3.3.5) with touchdowns from the contact observer (Fig. 3.13)", _bound,
-        _run_locomotion),
-    "pose": ScenarioEntry(
-        "Panther stands and tracks commanded height, pitch and yaw steps (Table B.2, "
-        "Exp. Pose) (Fig. 3.9)", _pose, _run_locomotion),
-    "balance": ScenarioEntry(
-        "Panther stands on a platform pivoted on a sphere that tilts in roll and pitch "
-        "(0.2 rad) and keeps its body level (Table B.2, Exp. Balance) (Fig. 3.10)",
-        _balance, _run_locomotion),
+    "trot-run": ScenarioEntry(catalog.SCENARIOS["trot-run"], _trot_run, _run_locomotion),
+    "bound": ScenarioEntry(catalog.SCENARIOS["bound"], _bound, _run_locomotion),
+    "pose": ScenarioEntry(catalog.SCENARIOS["pose"], _pose, _run_locomotion),
+    "balance": ScenarioEntry(catalog.SCENARIOS["balance"], _balance, _run_locomotion),
 }
+assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
 
 
 #: Simulated time of a teleoperated run without ``--duration`` (s).

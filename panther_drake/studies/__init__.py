@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from panther_drake import catalog
+
 __all__ = ["STUDIES", "run_study"]
 
 
@@ -71,21 +73,21 @@ def _robustness(fast: bool, plot: str | Path | None) -> dict:
     return m
 
 
-#: name -> (function(fast, plot_path) -> metrics, one-line description)
-STUDIES: dict[str, tuple[Callable[[bool, str | Path | None], dict], str]] = {
-    "singularity": (_singularity, "pose control near the Euler-angle singularity (Fig. 3.1)"),
-    "trot": (_trot, "walking trot to 0.5 m/s (Fig. 3.3)"),
-    "bound": (_bound, "bounding to 2.5 m/s, periodic orbit (Fig. 3.4)"),
-    "linearization": (_linearization, "scheme 1 vs 2 under a 27 N push (Fig. 3.6)"),
-    "twist-jump": (_twist_jump, "backflip with a twist off a 45 deg slope (Fig. 3.5); "
-                   "solves a SNOPT TO first (about a minute; cached on disk)"),
-    "robustness": (_robustness, "full-stack trot-walk, 20 seeded trials with a random "
-                   "lateral push of up to 27 N and a +-10 % mass error (minutes)"),
+#: name -> function(fast, plot_path) -> metrics; the names and their descriptions are
+#: :data:`panther_drake.catalog.STUDIES`.
+STUDIES: dict[str, Callable[[bool, str | Path | None], dict]] = {
+    "singularity": _singularity,
+    "trot": _trot,
+    "bound": _bound,
+    "linearization": _linearization,
+    "twist-jump": _twist_jump,
+    "robustness": _robustness,
 }
+assert tuple(STUDIES) == tuple(catalog.STUDIES)
 
 
 def run_study(name: str, fast: bool = False, plot: str | Path | None = None) -> dict:
     """Run study ``name``; writes the PNG to ``plot`` if given; returns the metrics."""
     if name not in STUDIES:
         raise ValueError(f"unknown study {name!r}; choose one of {', '.join(STUDIES)}")
-    return STUDIES[name][0](fast, plot)
+    return STUDIES[name](fast, plot)

@@ -13,7 +13,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from panther_drake.planning.solvers import SOLVERS
+from panther_drake import catalog
 
 
 def _positive(text: str) -> float:
@@ -38,15 +38,13 @@ def _count(text: str) -> int:
 
 def add_parser(plan_subparsers) -> None:
     """Adds ``r1`` to ``panther plan``."""
-    from panther_drake.planning.micp.terrains import TERRAINS
-
     p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)")
     p.add_argument("--terrain", default="parkour",
-                   help=f"one of {', '.join(TERRAINS)} or a terrain YAML file")
+                   help=f"one of {', '.join(catalog.MICP_TERRAINS)} or a terrain YAML file")
     p.add_argument("--jumps", type=_count, default=2, help="number of jumps (default 2)")
     p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",
                    help="cell disjunction: thesis big-M or convex hull (default)")
-    p.add_argument("--solver", choices=SOLVERS, default="auto")
+    p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
     p.add_argument("--time-limit", type=_positive, default=600.0,
                    help="wall clock (s, default 600)")
     p.add_argument("--cells", type=_count, default=None,
@@ -71,10 +69,10 @@ def add_parser(plan_subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from panther_drake.outputs import write_metrics
     from panther_drake.planning.micp.cspace import CSpaceConfig
     from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
     from panther_drake.planning.micp.terrains import get_terrain
-    from panther_drake.sim.run import write_metrics
 
     terrain = get_terrain(args.terrain)
     cs = CSpaceConfig()

@@ -15,14 +15,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from panther_drake.outputs import write_metrics
-from panther_drake.planning.hybrid.terrains import TERRAINS
+from panther_drake import catalog
 
 
 def add_parser(plan_subparsers) -> None:
     hy = plan_subparsers.add_parser("hybrid", help="hybrid sampling/optimization planner (Ch. 5)")
     hy.add_argument("--terrain", required=True,
-                    help=f"one of {', '.join(TERRAINS)}, benchmark:h=H,w=W, or a YAML file")
+                    help=f"one of {', '.join(catalog.HYBRID_TERRAINS)}, benchmark:h=H,w=W, "
+                         "or a YAML file")
     hy.add_argument("--seed", type=int, default=0, help="RRT seed (default 0)")
     hy.add_argument("--plot", metavar="FILE.png", help="plot terrain, tree, path and stances")
     hy.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
@@ -67,6 +67,7 @@ def _terrain(name: str):
 
 
 def _cmd_hybrid(args) -> int:
+    from panther_drake.outputs import write_metrics
     from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
     from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
     from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map

@@ -7,17 +7,19 @@ import json
 import os
 from pathlib import Path
 
+from panther_drake import catalog
+from panther_drake.cli.common import choice
+
 __all__ = ["add_parser"]
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``study`` subcommand (a :mod:`panther_drake.cli` plugin)."""
-    from panther_drake.studies import STUDIES
-
-    lines = "; ".join(f"{k}: {v[1]}" for k, v in STUDIES.items())
+    """Adds the ``study`` subcommand."""
+    lines = "; ".join(f"{k}: {v}" for k, v in catalog.STUDIES.items())
     p = subparsers.add_parser("study", help="simulation studies of Chapter 3",
                               description=f"Studies: {lines}.")
-    p.add_argument("name", help=f"one of: {', '.join(STUDIES)}")
+    p.add_argument("name", type=choice("study", tuple(catalog.STUDIES)),
+                   help=f"one of: {', '.join(catalog.STUDIES)}")
     p.add_argument("--plot", metavar="FILE.png", help="write the figure")
     p.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
     p.add_argument("--fast", action="store_true",
@@ -26,11 +28,9 @@ def add_parser(subparsers) -> None:
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from panther_drake.studies import STUDIES, run_study
+    from panther_drake.studies import run_study
     from panther_drake.studies.common import json_ready, write_metrics
 
-    if args.name not in STUDIES:
-        raise ValueError(f"unknown study {args.name!r}; choose one of {', '.join(STUDIES)}")
     fast = args.fast or os.environ.get("PANTHER_FAST", "") not in ("", "0")
     metrics = run_study(args.name, fast=fast, plot=args.plot)
     if args.metrics:

@@ -1,0 +1,63 @@
+"""What the ``panther`` command line offers, by name, with no imports.
+
+The command line checks names against these tables before it imports anything heavy
+(pydrake, numba), so ``panther --help`` and a rejected argument answer at once.  Each
+registry that does the work (the scenarios of :mod:`panther_drake.sim.scenario`, the
+studies of :mod:`panther_drake.studies`, the terrains of
+:mod:`panther_drake.planning.terrains`, the benchmarks, the MIP back ends of
+:mod:`panther_drake.planning.solvers`) has exactly these keys (``tests/test_cli.py``).
+"""
+
+from __future__ import annotations
+
+#: ``panther sim NAME``: name -> one-line description.
+SCENARIOS: dict[str, str] = {
+    "stand": "Panther drops from 5 cm in a crouch, stands up to its nominal height and "
+             "holds it",
+    "r1-stand": "R1 (one leg on a boom) drops in a crouch and stands to a 0.20 m hip height",
+    "r2-stand": "R2 (two legs, torso pitch, on a boom) drops in a crouch and stands",
+    "trot-walk": "Panther trots (walking trot, Table B.2) at 0.5 m/s in x on the full control "
+                 "stack with the RF-MPC (Fig. 3.11)",
+    "trot-walk-sideways": "Panther trots sideways at 0.3 m/s (walking trot, Table B.2) with "
+                          "the RF-MPC",
+    "trot-walk-turn": "Panther trots at 0.3 m/s in x while turning at 0.5 rad/s (walking "
+                      "trot, Table B.2; speed and yaw rate chosen) with the RF-MPC",
+    "trot-run": "Panther runs a trot with a full aerial phase (Table B.2, Exp. TrotRun) at "
+                "0.5 m/s (Fig. 3.12)",
+    "bound": "Panther bounds at 1 m/s (Table B.2, Exp. Bound; the bounding reference of "
+             "Section 3.3.5) with touchdowns from the contact observer (Fig. 3.13)",
+    "pose": "Panther stands and tracks commanded height, pitch and yaw steps (Table B.2, "
+            "Exp. Pose) (Fig. 3.9)",
+    "balance": "Panther stands on a platform pivoted on a sphere that tilts in roll and "
+               "pitch (0.2 rad) and keeps its body level (Table B.2, Exp. Balance) "
+               "(Fig. 3.10)",
+}
+
+#: The scenarios that run the full control stack (``--plot`` and ``--teleop`` apply).
+LOCOMOTION_SCENARIOS: tuple[str, ...] = (
+    "trot-walk", "trot-walk-sideways", "trot-walk-turn", "trot-run", "bound", "pose",
+    "balance")
+
+#: ``panther study NAME``: name -> one-line description.
+STUDIES: dict[str, str] = {
+    "singularity": "pose control near the Euler-angle singularity (Fig. 3.1)",
+    "trot": "walking trot to 0.5 m/s (Fig. 3.3)",
+    "bound": "bounding to 2.5 m/s, periodic orbit (Fig. 3.4)",
+    "linearization": "scheme 1 vs 2 under a 27 N push (Fig. 3.6)",
+    "twist-jump": "backflip with a twist off a 45 deg slope (Fig. 3.5); solves a SNOPT TO "
+                  "first (about a minute; cached on disk)",
+    "robustness": "full-stack trot-walk, 20 seeded trials with a random lateral push of up "
+                  "to 27 N and a +-10 % mass error (minutes)",
+}
+
+#: ``panther bench NAME``.
+BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "startup")
+
+#: ``panther plan r1 --terrain NAME`` (Chapter 4).
+MICP_TERRAINS: tuple[str, ...] = ("parkour", "gap", "step_up")
+
+#: ``panther plan hybrid --terrain NAME`` (Chapter 5).
+HYBRID_TERRAINS: tuple[str, ...] = ("flat", "stairs_lrr", "gap", "stairs_lrl", "nine_jump")
+
+#: ``panther plan r1 --solver NAME``: the mixed-integer back ends.
+MIP_SOLVERS: tuple[str, ...] = ("auto", "bnb", "scip", "mosek", "gurobi")

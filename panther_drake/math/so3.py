@@ -1,6 +1,6 @@
 """SO(3) helpers for the representation-free MPC (Chapter 3).
 
-Conventions (see ``DESIGN.md``):
+Conventions:
 
 - ``R`` (``R_WB``) maps vectors expressed in the body frame B to the world
   (inertial) frame W, called {S} in the thesis.  World z is up.
@@ -10,8 +10,12 @@ Conventions (see ``DESIGN.md``):
 - Euler angles follow the Z-Y-X body sequence of (3.1),
   ``R = Rz(yaw) Ry(pitch) Rx(roll)``, which is Drake's ``RollPitchYaw``.
 
-Everything here is plain numpy except the Euler-angle conversions, which
-delegate to :class:`pydrake.math.RollPitchYaw`.
+The maps are written once, as numba kernels without validation (:func:`hat3`,
+:func:`exp3`, :func:`log3`, :func:`right_jacobian_inverse3`, and the small helpers
+:func:`cross3`, :func:`vee_skew3`, :func:`mm`, :func:`mv`) that the compiled control
+laws call; the public functions (:func:`hat`, :func:`exp_so3`, :func:`log_so3`,
+:func:`right_jacobian_inverse`) validate their input and call them.  The Euler-angle
+conversions delegate to :class:`pydrake.math.RollPitchYaw`.
 """
 
 from __future__ import annotations
@@ -21,23 +25,175 @@ import math
 import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
 
+from panther_drake.jit import njit
+
 __all__ = [
     "N_MATRIX",
     "N_PINV",
+    "cross3",
     "euler_rate_matrix",
     "euler_rate_matrix_inverse",
     "euler_zyx_from_rotation",
+    "exp3",
     "exp_so3",
     "hat",
+    "hat3",
     "kappa_inv",
+    "log3",
     "log_so3",
+    "mm",
+    "mv",
     "orthonormalize",
     "right_jacobian_inverse",
+    "right_jacobian_inverse3",
     "rotation_from_euler_zyx",
     "unvec",
     "vec",
     "vee",
+    "vee_skew3",
 ]
+
+
+# --------------------------------------------------------------------------
+# Compiled kernels (no validation): the one implementation of each map
+# --------------------------------------------------------------------------
+_SMALL_ANGLE = 1e-4  # rad; below this the Taylor series are exact to double precision
+# Below this |sin(angle)| the skew part of R is round-off; both +-angle*axis then
+# reproduce R to ~1e-13, and log_so3 returns the canonical sign.
+_PI_SIGN_TOL = 1e-13
+# Beyond pi - this (rad) the axis of log_so3 comes from the symmetric part of R.
+_NEAR_PI = 1e-2
+# Below this angle (rad) J_r^{-1} uses the Taylor series of its coefficient.
+_SMALL_ANGLE_JR = 1e-3
+
+
+@njit
+def mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The product ``a @ b`` of small matrices (loops: below about 10 x 10 they beat a
+    call into BLAS, which is what ``@`` compiles to)."""
+    n, m, q = a.shape[0], a.shape[1], b.shape[1]
+    c = np.zeros((n, q))
+    for i in range(n):
+        for k in range(m):
+            aik = a[i, k]
+            for j in range(q):
+                c[i, j] += aik * b[k, j]
+    return c
+
+
+@njit
+def mv(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The product ``a @ x`` of a small matrix and a vector (see :func:`mm`)."""
+    y = np.zeros(a.shape[0])
+    for i in range(a.shape[0]):
+        for k in range(a.shape[1]):
+            y[i] += a[i, k] * x[k]
+    return y
+
+
+@njit
+def hat3(v: np.ndarray) -> np.ndarray:
+    """Hat map of one 3-vector: ``hat3(a) @ b == cross(a, b)`` (Section 3.2.1)."""
+    S = np.zeros((3, 3))  # entry by entry: a nested-list literal is slow in numba
+    S[0, 1], S[0, 2] = -v[2], v[1]
+    S[1, 0], S[1, 2] = v[2], -v[0]
+    S[2, 0], S[2, 1] = -v[1], v[0]
+    return S
+
+
+@njit
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of 3-vectors."""
+    c = np.empty(3)
+    c[0] = a[1] * b[2] - a[2] * b[1]
+    c[1] = a[2] * b[0] - a[0] * b[2]
+    c[2] = a[0] * b[1] - a[1] * b[0]
+    return c
+
+
+@njit
+def vee_skew3(M: np.ndarray) -> np.ndarray:
+    """``vee((M - M^T) / 2)``: the rotation-vector part of a 3x3 matrix."""
+    w = np.empty(3)
+    w[0] = 0.5 * (M[2, 1] - M[1, 2])
+    w[1] = 0.5 * (M[0, 2] - M[2, 0])
+    w[2] = 0.5 * (M[1, 0] - M[0, 1])
+    return w
+
+
+@njit
+def _hat_rows(v: np.ndarray) -> np.ndarray:
+    """:func:`hat3` of each row of ``v`` (K, 3): (K, 3, 3)."""
+    S = np.empty((v.shape[0], 3, 3))
+    for k in range(v.shape[0]):
+        S[k] = hat3(v[k])
+    return S
+
+
+@njit
+def exp3(xi: np.ndarray) -> np.ndarray:
+    """``exp(hat(xi))`` by Rodrigues' formula, ``xi`` (rad) a rotation vector; the
+    coefficients ``sin(t)/t`` and ``(1 - cos t)/t^2`` by their Taylor series below
+    1e-4 rad (exact to round-off at and near zero)."""
+    x, y, z = xi[0], xi[1], xi[2]
+    theta = math.sqrt(x * x + y * y + z * z)
+    if theta < _SMALL_ANGLE:
+        t2 = theta * theta
+        a, b = 1.0 - t2 / 6.0 + t2 * t2 / 120.0, 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    else:
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / (theta * theta)
+    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - b * (yy + zz), b * xy - a * z, b * xz + a * y
+    R[1, 0], R[1, 1], R[1, 2] = b * xy + a * z, 1.0 - b * (xx + zz), b * yz - a * x
+    R[2, 0], R[2, 1], R[2, 2] = b * xz - a * y, b * yz + a * x, 1.0 - b * (xx + yy)
+    return R
+
+
+@njit
+def log3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector ``xi`` (rad), ``|xi| <= pi``, with ``exp3(xi) = R``.
+
+    The angle is ``atan2(|vee(R - R^T)|/2, (tr R - 1)/2)`` (accurate near 0 and pi,
+    where ``arccos`` loses half the digits); near 0 ``t / sin t`` is its Taylor
+    series; near pi the axis comes from the symmetric part
+    ``(R + R^T)/2 - cos(t) I = (1 - cos t) a a^T`` with the sign of the skew part
+    ``vee(R - R^T) = 2 sin(t) a``, and at pi (skew part at round-off) the axis has
+    its largest-magnitude component positive.
+    """
+    w = vee_skew3(R)  # sin(t) a
+    s = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    theta = math.atan2(s, c)
+    if theta < _SMALL_ANGLE:
+        t2 = theta * theta
+        return (1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0) * w  # t/sin(t) series
+    if theta < math.pi - _NEAR_PI:
+        return (theta / s) * w
+    B = 0.5 * (R + R.T) - c * np.eye(3)  # = (1 - c) a a^T
+    i = int(np.argmax(np.diag(B)))
+    a = B[:, i] / math.sqrt(max(B[i, i], 0.0) * (1.0 - c))
+    a = a / math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    if s > _PI_SIGN_TOL:
+        if a[0] * w[0] + a[1] * w[1] + a[2] * w[2] < 0.0:
+            a = -a
+    elif a[int(np.argmax(np.abs(a)))] < 0.0:
+        a = -a
+    return theta * a
+
+
+@njit
+def right_jacobian_inverse3(xi: np.ndarray) -> np.ndarray:
+    """``J_r^{-1}(xi) = I + hat(xi)/2 + g(t) hat(xi)^2``, ``t = |xi| < 2 pi``, with
+    ``g = 1/t^2 - (1 + cos t) / (2 t sin t)`` (its Taylor series below 1e-3 rad)."""
+    theta = math.sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
+    if theta < _SMALL_ANGLE_JR:
+        t2 = theta * theta
+        g = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    else:
+        g = 1.0 / (theta * theta) - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
+    K = hat3(xi)
+    return np.eye(3) + 0.5 * K + g * mm(K, K)
 
 
 # --------------------------------------------------------------------------
@@ -51,14 +207,7 @@ def hat(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     if v.shape[-1:] != (3,):
         raise ValueError(f"hat expects a (..., 3) array, got shape {v.shape}")
-    S = np.zeros((*v.shape[:-1], 3, 3))
-    S[..., 0, 1] = -v[..., 2]
-    S[..., 0, 2] = v[..., 1]
-    S[..., 1, 0] = v[..., 2]
-    S[..., 1, 2] = -v[..., 0]
-    S[..., 2, 0] = -v[..., 1]
-    S[..., 2, 1] = v[..., 0]
-    return S
+    return _hat_rows(np.ascontiguousarray(v.reshape(-1, 3))).reshape((*v.shape[:-1], 3, 3))
 
 
 def vee(S: np.ndarray, atol: float | None = 1e-6) -> np.ndarray:
@@ -127,63 +276,25 @@ N_PINV.setflags(write=False)
 # --------------------------------------------------------------------------
 # exp / log
 # --------------------------------------------------------------------------
-_SMALL_ANGLE = 1e-4  # rad; below this the Taylor series are exact to double precision
-# Below this |sin(angle)| the skew part of R is round-off; both +-angle*axis then
-# reproduce R to ~1e-13, and log_so3 returns the canonical sign.
-_PI_SIGN_TOL = 1e-13
-
-
-def _exp_coeffs(theta: float) -> tuple[float, float]:
-    """``(sin(t)/t, (1 - cos(t))/t^2)`` robust at small ``t``."""
-    if theta < _SMALL_ANGLE:
-        t2 = theta * theta
-        return 1.0 - t2 / 6.0 + t2 * t2 / 120.0, 0.5 - t2 / 24.0 + t2 * t2 / 720.0
-    return math.sin(theta) / theta, (1.0 - math.cos(theta)) / (theta * theta)
-
-
-def _exp_so3_unchecked(x: float, y: float, z: float) -> np.ndarray:
-    """Rodrigues' formula on a rotation vector given as floats (fast path)."""
-    theta = math.sqrt(x * x + y * y + z * z)
-    a, b = _exp_coeffs(theta)
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    return np.array(
-        [
-            [1.0 - b * (yy + zz), b * xy - a * z, b * xz + a * y],
-            [b * xy + a * z, 1.0 - b * (xx + zz), b * yz - a * x],
-            [b * xz - a * y, b * yz + a * x, 1.0 - b * (xx + yy)],
-        ]
-    )
-
-
 def exp_so3(xi: np.ndarray) -> np.ndarray:
     """Exponential map so(3) -> SO(3): ``exp(hat(xi))`` by Rodrigues' formula.
 
     ``xi`` (rad) is a rotation vector (axis times angle).  Uses Taylor series
     of ``sin(t)/t`` and ``(1 - cos t)/t^2`` for angles below 1e-4 rad, so the
-    result is exact to round-off at and near zero.
+    result is exact to round-off at and near zero (:func:`exp3`).
     """
     xi = np.asarray(xi, dtype=float)
     if xi.shape != (3,):
         raise ValueError(f"exp_so3 expects a 3-vector, got shape {xi.shape}")
     if not np.all(np.isfinite(xi)):
         raise ValueError("exp_so3: non-finite rotation vector")
-    return _exp_so3_unchecked(float(xi[0]), float(xi[1]), float(xi[2]))
+    return exp3(xi)
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:
     """Logarithm map SO(3) -> R^3: the rotation vector ``xi`` with ``exp_so3(xi) = R``.
 
-    The result has ``|xi| <= pi``.  Numerically robust everywhere:
-
-    - the angle is ``atan2(|vee(R - R^T)|/2, (tr R - 1)/2)``, accurate near 0
-      and near pi (``arccos`` alone loses half the digits near both ends);
-    - near 0 the Taylor series of ``t / sin t`` is used;
-    - near pi the axis comes from the symmetric part
-      ``(R + R^T)/2 - cos(t) I = (1 - cos t) a a^T``; its sign is chosen to
-      agree with the skew part ``vee(R - R^T) = 2 sin(t) a``.  At pi (skew
-      part at round-off level, ``|sin t| < 1e-13``) both signs are valid; the
-      axis is then chosen with its largest-magnitude component positive.
-
+    The result has ``|xi| <= pi``; robust near 0 and at pi (see :func:`log3`).
     ``R`` should be a rotation matrix (orthonormal, det +1); it is not
     projected, so pass ``orthonormalize(R)`` for noisy inputs.
     """
@@ -192,27 +303,7 @@ def log_so3(R: np.ndarray) -> np.ndarray:
         raise ValueError(f"log_so3 expects a 3x3 matrix, got shape {R.shape}")
     if not np.all(np.isfinite(R)):
         raise ValueError("log_so3: non-finite matrix")
-    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin(t) a
-    s = float(np.linalg.norm(w))
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    theta = math.atan2(s, c)
-    if theta < _SMALL_ANGLE:
-        t2 = theta * theta
-        return (1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0) * w  # t/sin(t) series
-    if theta < math.pi - 1e-2:
-        return (theta / s) * w
-    # Near pi: axis from the symmetric part.
-    B = 0.5 * (R + R.T) - c * np.eye(3)  # = (1 - c) a a^T
-    one_minus_c = 1.0 - c
-    i = int(np.argmax(np.diag(B)))
-    a = B[:, i] / math.sqrt(max(B[i, i], 0.0) * one_minus_c)
-    a /= np.linalg.norm(a)
-    if s > _PI_SIGN_TOL:
-        if float(a @ w) < 0.0:
-            a = -a
-    elif a[int(np.argmax(np.abs(a)))] < 0.0:
-        a = -a
-    return theta * a
+    return log3(R)
 
 
 def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
@@ -223,14 +314,9 @@ def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
     :mod:`panther_drake.dynamics.srb`.  Valid for ``|xi| < 2 pi``.
     """
     xi = np.asarray(xi, dtype=float)
-    theta = float(np.linalg.norm(xi))
-    K = hat(xi)
-    if theta < 1e-3:
-        t2 = theta * theta
-        g = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
-    else:
-        g = 1.0 / (theta * theta) - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
-    return np.eye(3) + 0.5 * K + g * (K @ K)
+    if xi.shape != (3,):
+        raise ValueError(f"right_jacobian_inverse expects a 3-vector, got shape {xi.shape}")
+    return right_jacobian_inverse3(xi)
 
 
 # --------------------------------------------------------------------------

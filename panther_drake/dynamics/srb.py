@@ -17,6 +17,10 @@ inverse right Jacobian, i.e. the exact ``dexp^{-1}``), and classical RK4 runs on
 the Euclidean vector ``(p, v, theta, w_B)`` with ``theta(t_k) = 0``.  Forces and
 foot positions are held constant over a step (zero-order hold), while the
 lever arms ``r_i = p_i^f - p`` follow the CoM through the RK stages.
+
+The wrench (3.7), the dynamics (3.8) and the integrator are numba kernels
+(:func:`_wrench`, :func:`_srb_dynamics`, :func:`_rkmk4`); the public functions
+validate their input at the boundary and call them.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from panther_drake.math.so3 import hat, vec
+from panther_drake.jit import njit
+from panther_drake.math.so3 import cross3, exp3, hat3, mm, mv, right_jacobian_inverse3, vec
 
 __all__ = [
     "SrbParams",
@@ -94,9 +99,9 @@ class SrbParams:
         Note: Ixx + Izz = 0.101 < Iyy = 0.112 violates the triangle inequality,
         so no physical rigid body has this inertia (Drake's parser would
         replace it).  That is harmless for the SRB model (3.8), which only
-        needs a symmetric positive definite matrix, and DESIGN.md lets the
-        MPC model keep the thesis values (a realistic model mismatch against
-        the URDF's valid inertia).
+        needs a symmetric positive definite matrix, so the MPC model keeps the
+        thesis values (a realistic model mismatch against the URDF's valid
+        inertia).
         """
         return cls(mass=5.5, inertia_B=np.diag([0.026, 0.112, 0.075]), gravity=gravity)
 
@@ -121,7 +126,7 @@ def _vec3(a: np.ndarray, name: str) -> np.ndarray:
 
 
 def _forces(forces: np.ndarray) -> np.ndarray:
-    f = np.asarray(forces, dtype=float)
+    f = np.ascontiguousarray(forces, dtype=float)
     if f.shape == (12,):
         f = f.reshape(4, 3)
     elif f.shape != (4, 3):
@@ -132,7 +137,7 @@ def _forces(forces: np.ndarray) -> np.ndarray:
 
 
 def _feet(p_feet: np.ndarray) -> np.ndarray:
-    pf = np.asarray(p_feet, dtype=float)
+    pf = np.ascontiguousarray(p_feet, dtype=float)
     if pf.shape == (12,):
         pf = pf.reshape(4, 3)
     elif pf.shape != (4, 3):
@@ -143,7 +148,7 @@ def _feet(p_feet: np.ndarray) -> np.ndarray:
 
 
 def _state(x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
     if x.shape != (18,):
         raise ValueError(f"SRB state must have shape (18,), got {x.shape}")
     if not np.all(np.isfinite(x)):
@@ -151,11 +156,11 @@ def _state(x: np.ndarray) -> np.ndarray:
     return x
 
 
-def _wrench6(w: np.ndarray | None) -> np.ndarray | None:
-    """Validated external wrench ``[force_W, torque_W]`` (6,), or None."""
+def _wrench6(w: np.ndarray | None) -> np.ndarray:
+    """Validated external wrench ``[force_W, torque_W]`` (6,); zeros for None."""
     if w is None:
-        return None
-    w = np.asarray(w, dtype=float)
+        return np.zeros(6)
+    w = np.ascontiguousarray(w, dtype=float)
     if w.shape != (6,):
         raise ValueError(
             f"external_wrench must be [force_W (N), torque_W (N m)] of shape (6,), got {w.shape}"
@@ -194,6 +199,53 @@ def unpack(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 # --------------------------------------------------------------------------
 # Wrench (3.7) and dynamics (3.8)
 # --------------------------------------------------------------------------
+@njit
+def _wrench(p: np.ndarray, feet: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(3.7): total force ``F = sum u_i`` (N) and torque ``tau = sum r_i x u_i`` (N m)
+    about the CoM ``p``, ``r_i = p_i^f - p``; all world frame, ``feet`` and ``u`` (4, 3)."""
+    F = np.zeros(3)
+    tau = np.zeros(3)
+    r = np.empty(3)
+    for i in range(4):
+        for j in range(3):
+            r[j] = feet[i, j] - p[j]
+            F[j] += u[i, j]
+        tau += cross3(r, u[i])
+    return F, tau
+
+
+@njit
+def _rotation(x: np.ndarray) -> np.ndarray:
+    """``R_WB`` from the column-major ``vec(R)`` in ``x[6:15]`` of the state (3.6)."""
+    return np.ascontiguousarray(x[6:15].reshape((3, 3)).T)
+
+
+@njit
+def _angular_acceleration(R: np.ndarray, w: np.ndarray, tau: np.ndarray, inertia: np.ndarray,
+                          inertia_inv: np.ndarray) -> np.ndarray:
+    """Last row of (3.8): ``I^-1 (R^T tau - w x I w)`` (rad/s^2, body frame), ``tau`` the
+    world torque about the CoM."""
+    return mv(inertia_inv, mv(R.T, tau) - cross3(w, mv(inertia, w)))
+
+
+@njit
+def _srb_dynamics(x: np.ndarray, u: np.ndarray, feet: np.ndarray, ext: np.ndarray,
+                  inertia: np.ndarray, inertia_inv: np.ndarray, mass: float,
+                  a_g: np.ndarray) -> np.ndarray:
+    """(3.8): ``x_dot`` of the state (3.6) under the foot forces ``u`` (4, 3) at ``feet``
+    (4, 3) and the external wrench ``ext = [force_W, torque_W about the CoM]``."""
+    R, w = _rotation(x), x[15:18]
+    F, tau = _wrench(x[0:3], feet, u)
+    R_dot = mm(R, hat3(w))
+    xdot = np.empty(18)
+    xdot[0:3] = x[3:6]
+    xdot[3:6] = (F + ext[0:3]) / mass + a_g
+    for j in range(3):  # vec(R hat(w)), column-major
+        xdot[6 + 3 * j:9 + 3 * j] = R_dot[:, j]
+    xdot[15:18] = _angular_acceleration(R, w, tau + ext[3:6], inertia, inertia_inv)
+    return xdot
+
+
 def wrench_from_forces(p_com: np.ndarray, p_feet: np.ndarray, forces: np.ndarray) -> np.ndarray:
     """Net wrench (3.7) of the ground reaction forces on the body.
 
@@ -206,11 +258,9 @@ def wrench_from_forces(p_com: np.ndarray, p_feet: np.ndarray, forces: np.ndarray
         ``[F; tau]`` (6,): total world force (N) and world torque about the
         CoM (N m), ``F = sum u_i``, ``tau = sum (p_i^f - p) x u_i``.
     """
-    p = _finite_array(p_com, (3,), "p_com")
-    pf = _feet(p_feet)
-    f = _forces(forces)
-    r = pf - p[None, :]
-    return np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
+    p = np.ascontiguousarray(_finite_array(p_com, (3,), "p_com"))
+    F, tau = _wrench(p, _feet(p_feet), _forces(forces))
+    return np.concatenate([F, tau])
 
 
 def srb_dynamics(
@@ -226,210 +276,56 @@ def srb_dynamics(
     with ``(F, tau)`` from (3.7) plus the optional ``external_wrench``
     ``[force_W, torque_W about the CoM]`` (6,).
     """
-    x = _state(x18)
-    f = _forces(u12)
-    pf = _feet(p_feet)
-    ext = _wrench6(external_wrench)
-    p, v, w = x[0:3], x[3:6], x[15:18]
-    R = x[6:15].reshape(3, 3, order="F")
-    wrench = wrench_from_forces(p, pf, f)
-    if ext is not None:
-        wrench = wrench + ext
-    I = params.inertia_B
-    w_dot = params.inertia_B_inv @ (R.T @ wrench[3:] - np.cross(w, I @ w))
-    return np.concatenate(
-        [v, wrench[:3] / params.mass + params.a_g, vec(R @ hat(w)), w_dot]
-    )
+    return _srb_dynamics(_state(x18), _forces(u12), _feet(p_feet), _wrench6(external_wrench),
+                         params.inertia_B, params.inertia_B_inv, params.mass, params.a_g)
 
 
 # --------------------------------------------------------------------------
 # RKMK4 integrator
-#
-# The inner loop works on Python floats (3-tuples for vectors, row-major
-# 9-tuples for matrices): for 3x3 algebra that is several times faster than
-# numpy, whose per-call overhead dominates at this size.
 # --------------------------------------------------------------------------
-Vec3 = tuple[float, float, float]
-Mat3 = tuple[float, float, float, float, float, float, float, float, float]
+@njit
+def _chart_rates(y: np.ndarray, R0: np.ndarray, acc: np.ndarray, u: np.ndarray,
+                 feet: np.ndarray, ext_torque: np.ndarray, inertia: np.ndarray,
+                 inertia_inv: np.ndarray) -> np.ndarray:
+    """(3.8) in the chart ``R = R0 exp(hat(theta))`` of one step: the rates of
+    ``y = [p, v, theta, w_B]``, with ``theta_dot = J_r^{-1}(theta) w_B`` (exact
+    ``dexp^{-1}``) and the linear acceleration ``acc`` held (constant forces)."""
+    p, theta, w = y[0:3], y[6:9], y[9:12]
+    _, tau = _wrench(p, feet, u)  # the lever arms follow the CoM
+    dy = np.empty(12)
+    dy[0:3] = y[3:6]
+    dy[3:6] = acc
+    dy[6:9] = mv(right_jacobian_inverse3(theta), w)
+    dy[9:12] = _angular_acceleration(mm(R0, exp3(theta)), w, tau + ext_torque, inertia,
+                                     inertia_inv)
+    return dy
 
 
-def _cr(a: Vec3, b: Vec3) -> Vec3:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _mv(M: Mat3, x: Vec3) -> Vec3:
-    return (
-        M[0] * x[0] + M[1] * x[1] + M[2] * x[2],
-        M[3] * x[0] + M[4] * x[1] + M[5] * x[2],
-        M[6] * x[0] + M[7] * x[1] + M[8] * x[2],
-    )
-
-
-def _mtv(M: Mat3, x: Vec3) -> Vec3:
-    return (
-        M[0] * x[0] + M[3] * x[1] + M[6] * x[2],
-        M[1] * x[0] + M[4] * x[1] + M[7] * x[2],
-        M[2] * x[0] + M[5] * x[1] + M[8] * x[2],
-    )
-
-
-def _mm(A: Mat3, B: Mat3) -> Mat3:
-    a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
-    b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
-    return (
-        a0 * b0 + a1 * b3 + a2 * b6,
-        a0 * b1 + a1 * b4 + a2 * b7,
-        a0 * b2 + a1 * b5 + a2 * b8,
-        a3 * b0 + a4 * b3 + a5 * b6,
-        a3 * b1 + a4 * b4 + a5 * b7,
-        a3 * b2 + a4 * b5 + a5 * b8,
-        a6 * b0 + a7 * b3 + a8 * b6,
-        a6 * b1 + a7 * b4 + a8 * b7,
-        a6 * b2 + a7 * b5 + a8 * b8,
-    )
-
-
-def _axpy(x: Vec3, a: float, y: Vec3) -> Vec3:
-    """``x + a y``."""
-    return (x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2])
-
-
-def _scale(a: float, y: Vec3) -> Vec3:
-    return (a * y[0], a * y[1], a * y[2])
-
-
-def _rk_sum(x: Vec3, s: float, k1: Vec3, k2: Vec3, k3: Vec3, k4: Vec3) -> Vec3:
-    """``x + s (k1 + 2 k2 + 2 k3 + k4)``."""
-    return (
-        x[0] + s * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
-        x[1] + s * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
-        x[2] + s * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
-    )
-
-
-def _expm(th: Vec3) -> Mat3:
-    """Rodrigues' formula, ``exp(hat(th))`` row-major (Taylor series below 1e-4 rad)."""
-    x, y, z = th
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-8:
-        a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
-        b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
-    else:
-        t = math.sqrt(t2)
-        a = math.sin(t) / t
-        b = (1.0 - math.cos(t)) / t2
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    return (
-        1.0 - b * (yy + zz), b * xy - a * z, b * xz + a * y,
-        b * xy + a * z, 1.0 - b * (xx + zz), b * yz - a * x,
-        b * xz - a * y, b * yz + a * x, 1.0 - b * (xx + yy),
-    )  # fmt: skip
-
-
-def _dexpinv(th: Vec3, w: Vec3) -> Vec3:
-    """``J_r^{-1}(th) w = w + th x w / 2 + g(|th|) th x (th x w)`` (exact dexp^{-1})."""
-    t2 = th[0] * th[0] + th[1] * th[1] + th[2] * th[2]
-    if t2 < 1e-6:
-        g = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
-    else:
-        t = math.sqrt(t2)
-        g = 1.0 / t2 - (1.0 + math.cos(t)) / (2.0 * t * math.sin(t))
-    c = _cr(th, w)
-    d = _cr(th, c)
-    return (
-        w[0] + 0.5 * c[0] + g * d[0],
-        w[1] + 0.5 * c[1] + g * d[1],
-        w[2] + 0.5 * c[2] + g * d[2],
-    )
-
-
-class _StepInput:
-    """Per-step constants (forces, feet and external wrench are held over a step).
-
-    World torque about the CoM at CoM position p:
-    ``tau(p) = sum (pf_i - p) x u_i + tau_ext = moment0 - p x f_feet``.
-    Inputs must be validated already (see :func:`_forces`, :func:`_feet`).
-    """
-
-    __slots__ = ("acc", "f_feet", "has_torque", "moment0")
-
-    def __init__(self, f: np.ndarray, pf: np.ndarray, ext: np.ndarray | None, params: SrbParams):
-        fl = f.reshape(-1).tolist()
-        pl = pf.reshape(-1).tolist()
-        fx = fl[0] + fl[3] + fl[6] + fl[9]
-        fy = fl[1] + fl[4] + fl[7] + fl[10]
-        fz = fl[2] + fl[5] + fl[8] + fl[11]
-        mx = my = mz = 0.0
-        for i in range(0, 12, 3):
-            a = _cr((pl[i], pl[i + 1], pl[i + 2]), (fl[i], fl[i + 1], fl[i + 2]))
-            mx += a[0]
-            my += a[1]
-            mz += a[2]
-        ex = (0.0,) * 6 if ext is None else ext.tolist()
-        m = params.mass
-        g = params.gravity
-        self.f_feet: Vec3 = (fx, fy, fz)
-        self.moment0: Vec3 = (mx + ex[3], my + ex[4], mz + ex[5])
-        self.acc: Vec3 = ((fx + ex[0]) / m, (fy + ex[1]) / m, (fz + ex[2]) / m - g)
-        self.has_torque = any(self.f_feet) or any(self.moment0)
-
-
-def _rkmk4(
-    p: Vec3, v: Vec3, R: Mat3, w: Vec3, c: _StepInput, I: Mat3, I_inv: Mat3, dt: float
-) -> tuple[Vec3, Vec3, Mat3, Vec3]:
-    """One RKMK4 step of (3.8) on float tuples; ``R`` row-major."""
-    acc = c.acc
-    has_torque = c.has_torque
-    moment0, f_feet = c.moment0, c.f_feet
-
-    def w_dot(p_s: Vec3, R_s: Mat3, w_s: Vec3) -> Vec3:
-        gyro = _cr(w_s, _mv(I, w_s))
-        if has_torque:
-            tau = _axpy(moment0, -1.0, _cr(p_s, f_feet))  # world torque about the CoM (3.7)
-            tb = _mtv(R_s, tau)  # R^T tau, body frame
-            return _mv(I_inv, (tb[0] - gyro[0], tb[1] - gyro[1], tb[2] - gyro[2]))
-        return _mv(I_inv, (-gyro[0], -gyro[1], -gyro[2]))
-
-    h, h2 = dt, 0.5 * dt
-    # Stage 1: theta = 0, dexp^{-1}(0) = identity.
-    kp1, kt1, kw1 = v, w, w_dot(p, R, w)
-    # Stage 2.
-    p2, v2, t2, w2 = _axpy(p, h2, kp1), _axpy(v, h2, acc), _scale(h2, kt1), _axpy(w, h2, kw1)
-    kp2, kt2 = v2, _dexpinv(t2, w2)
-    kw2 = w_dot(p2, _mm(R, _expm(t2)) if has_torque else R, w2)
-    # Stage 3.
-    p3, v3, t3, w3 = _axpy(p, h2, kp2), _axpy(v, h2, acc), _scale(h2, kt2), _axpy(w, h2, kw2)
-    kp3, kt3 = v3, _dexpinv(t3, w3)
-    kw3 = w_dot(p3, _mm(R, _expm(t3)) if has_torque else R, w3)
-    # Stage 4.
-    p4, v4, t4, w4 = _axpy(p, h, kp3), _axpy(v, h, acc), _scale(h, kt3), _axpy(w, h, kw3)
-    kp4, kt4 = v4, _dexpinv(t4, w4)
-    kw4 = w_dot(p4, _mm(R, _expm(t4)) if has_torque else R, w4)
-
-    s = dt / 6.0
-    p_n = _rk_sum(p, s, kp1, kp2, kp3, kp4)
-    v_n = _axpy(v, dt, acc)  # constant acceleration over the step: RK4 is exact
-    th_n = _rk_sum((0.0, 0.0, 0.0), s, kt1, kt2, kt3, kt4)
-    w_n = _rk_sum(w, s, kw1, kw2, kw3, kw4)
-    return p_n, v_n, _mm(R, _expm(th_n)), w_n
-
-
-def _split(x: np.ndarray) -> tuple[Vec3, Vec3, Mat3, Vec3]:
-    xl = x.tolist()
-    # vec(R) is column-major; the row-major tuple is its transpose's ravel.
-    R = (xl[6], xl[9], xl[12], xl[7], xl[10], xl[13], xl[8], xl[11], xl[14])
-    return tuple(xl[0:3]), tuple(xl[3:6]), R, tuple(xl[15:18])
-
-
-def _join(out: np.ndarray, p: Vec3, v: Vec3, R: Mat3, w: Vec3) -> None:
-    out[0:3] = p
-    out[3:6] = v
-    out[6:15] = (R[0], R[3], R[6], R[1], R[4], R[7], R[2], R[5], R[8])
-    out[15:18] = w
-
-
-def _inertia_tuples(params: SrbParams) -> tuple[Mat3, Mat3]:
-    return tuple(params.inertia_B.ravel().tolist()), tuple(params.inertia_B_inv.ravel().tolist())
+@njit
+def _rkmk4(x: np.ndarray, u: np.ndarray, feet: np.ndarray, ext: np.ndarray,
+           inertia: np.ndarray, inertia_inv: np.ndarray, mass: float, a_g: np.ndarray,
+           dt: float) -> np.ndarray:
+    """One RKMK4 step of (3.8): classical RK4 on ``y = [p, v, theta, w_B]`` with
+    ``theta(t_k) = 0``, then ``R_{k+1} = R_k exp(hat(theta(t_k + dt)))``."""
+    R0 = _rotation(x)
+    F, _ = _wrench(x[0:3], feet, u)
+    acc = (F + ext[0:3]) / mass + a_g
+    tau_ext = ext[3:6]
+    y = np.zeros(12)
+    y[0:6] = x[0:6]
+    y[9:12] = x[15:18]
+    k1 = _chart_rates(y, R0, acc, u, feet, tau_ext, inertia, inertia_inv)
+    k2 = _chart_rates(y + 0.5 * dt * k1, R0, acc, u, feet, tau_ext, inertia, inertia_inv)
+    k3 = _chart_rates(y + 0.5 * dt * k2, R0, acc, u, feet, tau_ext, inertia, inertia_inv)
+    k4 = _chart_rates(y + dt * k3, R0, acc, u, feet, tau_ext, inertia, inertia_inv)
+    y = y + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    R1 = mm(R0, exp3(y[6:9]))
+    out = np.empty(18)
+    out[0:6] = y[0:6]
+    for j in range(3):  # vec(R), column-major
+        out[6 + 3 * j:9 + 3 * j] = R1[:, j]
+    out[15:18] = y[9:12]
+    return out
 
 
 def _check_dt(dt: float) -> float:
@@ -456,16 +352,21 @@ def srb_step(
     quadratic exactly) and ``R_{k+1} = R_k exp(hat(theta))`` stays on SO(3)
     to round-off.  Requires ``|w_B| dt < 2 pi`` (any sane step).
     """
-    x = _state(x)
-    dt = _check_dt(dt)
-    c = _StepInput(_forces(u), _feet(p_feet), _wrench6(external_wrench), params)
-    I, I_inv = _inertia_tuples(params)
-    out = np.empty(18)
-    _join(out, *_rkmk4(*_split(x), c, I, I_inv, dt))
-    return out
+    return _rkmk4(_state(x), _forces(u), _feet(p_feet), _wrench6(external_wrench),
+                  params.inertia_B, params.inertia_B_inv, params.mass, params.a_g,
+                  _check_dt(dt))
 
 
 ForceInput = Callable[[float, np.ndarray], np.ndarray] | np.ndarray | None
+
+
+def _sampler(fn: ForceInput, check: Callable[[np.ndarray], np.ndarray],
+             default: np.ndarray | None) -> Callable[[float, np.ndarray], np.ndarray]:
+    """``(t, x) -> validated input``: ``fn`` sampled if callable, else held constant."""
+    if callable(fn):
+        return lambda t, x: check(fn(t, x))
+    held = check(default if fn is None else fn)
+    return lambda t, x: held
 
 
 def simulate(
@@ -507,43 +408,18 @@ def simulate(
     times[-1] = t_final if n_steps > 0 else 0.0
     X = np.empty((n_steps + 1, 18))
     X[0] = x
-    I, I_inv = _inertia_tuples(params)
-
-    inputs = (u_fn, p_feet_fn, external_wrench_fn)
-    if not any(callable(a) for a in inputs):
-        const = _StepInput(
-            _forces(np.zeros(12) if u_fn is None else u_fn),
-            _feet(np.zeros((4, 3)) if p_feet_fn is None else p_feet_fn),
-            _wrench6(external_wrench_fn),
-            params,
-        )
-    else:
-        const = None
-
-    def sample(fn: ForceInput, t: float, xk: np.ndarray, default: np.ndarray) -> np.ndarray:
-        if fn is None:
-            return default
-        return fn(t, xk) if callable(fn) else fn
-
-    zeros12, zeros43 = np.zeros(12), np.zeros((4, 3))
-    state = _split(x)
+    u_at = _sampler(u_fn, _forces, np.zeros(12))
+    feet_at = _sampler(p_feet_fn, _feet, np.zeros((4, 3)))
+    ext_at = _sampler(external_wrench_fn, _wrench6, None)
+    model = (params.inertia_B, params.inertia_B_inv, params.mass, params.a_g)
     k = 0
     try:
         for k in range(n_steps):
             t = float(times[k])
-            if const is None:
-                xk = X[k].copy()
-                c = _StepInput(
-                    _forces(sample(u_fn, t, xk, zeros12)),
-                    _feet(sample(p_feet_fn, t, xk, zeros43)),
-                    _wrench6(sample(external_wrench_fn, t, xk, None)),
-                    params,
-                )
-            else:
-                c = const
-            state = _rkmk4(*state, c, I, I_inv, float(times[k + 1]) - t)
-            _join(X[k + 1], *state)
-    except (ArithmeticError, ValueError) as e:
+            xk = X[k].copy()  # the callbacks get a copy they may keep
+            X[k + 1] = _rkmk4(xk, u_at(t, xk), feet_at(t, xk), ext_at(t, xk), *model,
+                              float(times[k + 1]) - t)
+    except ValueError as e:
         if np.all(np.isfinite(X[: k + 1])):
             raise
         raise ValueError(f"simulation diverged (non-finite state) near t = {times[k]:.6g} s") from e

@@ -13,9 +13,9 @@ is: it contains the control weight ``R_u > 0``).  Back ends:
   ``panther bench mpc``).
 - ``"quadprog"``: Goldfarb-Idnani dual active set; exact; two-sided rows are
   split into two one-sided rows.
-- ``"osqp"``: ADMM, set up once per problem size with dense sparsity
-  patterns and then reused through ``update()`` with warm starts; solved to
-  tight tolerances (1e-9) since its stopping test is relative.
+- ``"osqp"``: ADMM, set up anew for every problem (no warm start: the
+  result depends only on the problem); solved to tight tolerances (1e-9)
+  since its stopping test is relative.
 
 A failed solve never raises: :class:`QpResult` carries ``success=False`` and
 the solver's status text, and the caller (the MPC) decides what to do.
@@ -163,10 +163,14 @@ class QuadprogSolver(QpSolver):
 
 
 class OsqpSolver(QpSolver):
-    """OSQP, reused through ``update()`` while the problem size is unchanged.
+    """OSQP (ADMM), set up anew for every problem: the result depends only on the
+    problem passed in (no warm start from earlier calls, no state in the solver).
 
-    The matrices are passed with dense sparsity patterns so that the pattern
-    (and hence OSQP's factorization structure) depends only on ``(n, m)``.
+    The price is a fresh setup (sparse copies of ``H`` and ``A`` and a KKT
+    factorization) and a cold start on every call, so more ADMM iterations than a
+    warm-started solve of a similar problem; ``panther bench mpc`` gives the time.
+    Solved to tight tolerances (``eps``, 1e-9 by default) since its stopping test is
+    relative.
     """
 
     name = "osqp"
@@ -179,49 +183,20 @@ class OsqpSolver(QpSolver):
         self._sp = sp
         self._eps = eps
         self._max_iter = max_iter
-        self._cache: dict[tuple[int, int], object] = {}
-        self._patterns: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-    def _csc_dense(self, M: np.ndarray):
-        """A CSC matrix holding every entry of ``M`` (explicit zeros included)."""
-        rows, cols = M.shape
-        indptr = np.arange(0, rows * cols + 1, rows)
-        indices = np.tile(np.arange(rows), cols)
-        return self._sp.csc_matrix((M.T.reshape(-1).copy(), indices, indptr), shape=M.shape)
 
     def _solve(self, problem: QpProblem) -> tuple[np.ndarray, bool, str, int]:
         n, m = problem.num_vars, problem.num_constraints
-        # Upper triangle of H, column by column, with a dense pattern (cached per n).
-        pattern = self._patterns.get(n)
-        if pattern is None:
-            iu = np.triu_indices(n)
-            order = np.lexsort((iu[0], iu[1]))  # column-major order of the upper triangle
-            pattern = self._patterns[n] = (iu[0][order], iu[1][order])
-        rows, cols = pattern
-        P_data = problem.H[rows, cols]
-        A = problem.A if m else np.zeros((0, n))
-        lb = np.maximum(problem.lb, -np.inf)
-        ub = np.minimum(problem.ub, np.inf)
-        key = (n, m)
-        solver = self._cache.get(key)
-        if solver is None:
-            indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))])
-            P = self._sp.csc_matrix((P_data, rows, indptr), shape=(n, n))
-            solver = self._osqp.OSQP()
-            solver.setup(
-                P, problem.f.copy(), self._csc_dense(A), lb.copy(), ub.copy(),
-                eps_abs=self._eps, eps_rel=self._eps, max_iter=self._max_iter, polishing=False,
-                verbose=False, warm_starting=True,
-            )
-            self._cache[key] = solver
-        else:
-            solver.update(
-                q=problem.f.copy(), l=lb.copy(), u=ub.copy(), Px=P_data.copy(),
-                Ax=A.T.reshape(-1).copy(),
-            )
+        P = self._sp.csc_matrix(np.triu(problem.H))  # OSQP reads the upper triangle
+        A = self._sp.csc_matrix(problem.A if m else np.zeros((0, n)))
+        solver = self._osqp.OSQP()
+        solver.setup(
+            P, problem.f.copy(), A, problem.lb.copy(), problem.ub.copy(), eps_abs=self._eps,
+            eps_rel=self._eps, max_iter=self._max_iter, polishing=False, verbose=False,
+            warm_starting=False,
+        )
         res = solver.solve(raise_error=False)
         status = str(res.info.status)
-        ok = status in ("solved", "solved inaccurate") or status.startswith("solved")
+        ok = status.startswith("solved")
         return np.asarray(res.x, dtype=float), ok, status, int(res.info.iter)
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from panther_drake.control import rf_mpc
 from panther_drake.control.mpc_qp import HorizonProblem
 from panther_drake.control.qp import QP_SOLVERS, QpProblem, QpSolver, make_qp_solver
 from panther_drake.control.rf_mpc import (
@@ -88,18 +87,63 @@ def test_linearization_at_zero_perturbation_matches_euler_step():
     np.testing.assert_allclose(A @ x0 + d, x_nl, atol=1e-12)
 
 
-def test_closed_form_rotation_rows_equal_kronecker_form():
+def _euler_rotation_map(M, xi, w, dt):
+    """(3.22)-(3.25) before linearization: ``xi_{k+1}`` in the tangent space at ``R_b``
+    from ``R_b (I + hat(xi_{k+1})) = R (I + hat(xi)) (I + dt hat(w))``, ``M = R_b^T R``,
+    projected by ``N^+ vec(.)`` (the vee of the skew part)."""
+    X = M @ (np.eye(3) + hat(xi)) @ (np.eye(3) + dt * hat(w))
+    S = 0.5 * (X - X.T)
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+@pytest.mark.parametrize("transported", [False, True])
+def test_rotation_rows_are_the_jacobian_of_the_euler_map(transported):
+    """The closed-form rotation rows of (3.30), scheme 2 (R_next = R_op) and scheme 1
+    (R_next != R_op), are the Jacobian of the unlinearized map (3.22)-(3.25) at
+    (xi = 0, w_op), by central differences (exact up to round-off: the map is bilinear),
+    and reproduce its value there."""
     p, _v, R, w, u = _op_point(1)
     dt = 0.03
-    A, _, d = linearize_srb(p, R, w, u, FEET, PARAMS, dt)
-    A_xixi, A_xiw, d_xi = rf_mpc._xi_rows_kron(R, w, dt, R)
-    np.testing.assert_allclose(A[6:9, 6:9], A_xixi, atol=1e-14)
-    np.testing.assert_allclose(A[6:9, 9:12], A_xiw, atol=1e-14)
-    np.testing.assert_allclose(d[6:9], d_xi, atol=1e-14)
-    # The LTV form with R_next = R_op reduces to (3.25).
-    A2, _B2, d2 = linearize_srb(p, R, w, u, FEET, PARAMS, dt, R_next=R)
-    np.testing.assert_allclose(A2, A, atol=1e-14)
-    np.testing.assert_allclose(d2, d, atol=1e-14)
+    R_next = R @ exp_so3(np.array([0.2, -0.1, 0.3])) if transported else None
+    A, _B, d = linearize_srb(p, R, w, u, FEET, PARAMS, dt, R_next=R_next)
+    M = np.eye(3) if R_next is None else R_next.T @ R
+    h = 1e-4
+    J_xi = np.column_stack([(_euler_rotation_map(M, h * e, w, dt)
+                             - _euler_rotation_map(M, -h * e, w, dt)) / (2 * h)
+                            for e in np.eye(3)])
+    J_w = np.column_stack([(_euler_rotation_map(M, np.zeros(3), w + h * e, dt)
+                            - _euler_rotation_map(M, np.zeros(3), w - h * e, dt)) / (2 * h)
+                           for e in np.eye(3)])
+    np.testing.assert_allclose(A[6:9, 6:9], J_xi, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(A[6:9, 9:12], J_w, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(A[6:9, 9:12] @ w + d[6:9],
+                               _euler_rotation_map(M, np.zeros(3), w, dt), rtol=0, atol=1e-14)
+    if not transported:  # exactly (3.25)
+        np.testing.assert_allclose(A[6:9, 6:9], np.eye(3) - 0.5 * dt * hat(w), atol=1e-15)
+        np.testing.assert_array_equal(d[6:9], 0.0)
+
+
+def test_batched_linearization_matches_the_nonlinear_model_per_step():
+    """A batch of K operating points and footholds: at each one the affine model (3.30)
+    reproduces the nonlinear Euler step at zero perturbation (scheme 2), and batches
+    of one broadcast."""
+    rng = np.random.default_rng(8)
+    K, dt = 5, 0.02
+    p = rng.normal(0, 0.05, (K, 3)) + np.array([0.0, 0.0, 0.2])
+    R = np.array([exp_so3(rng.normal(0, 0.6, 3)) for _ in range(K)])
+    w = rng.normal(0, 2.0, (K, 3))
+    u = np.tile([0.0, 0.0, WEIGHT / 4], (K, 4)) + rng.normal(0, 5.0, (K, 12))
+    feet = FEET + rng.normal(0, 0.05, (K, 4, 3))
+    A, _B, d = linearize_srb(p, R, w, u[0], feet, PARAMS, dt)  # u broadcast
+    assert A.shape == (K, 12, 12) and d.shape == (K, 12)
+    for k in range(K):
+        x0 = np.concatenate([p[k], np.zeros(3), np.zeros(3), w[k]])
+        x_nl = _local_euler_step(p[k], np.zeros(3), R[k], np.zeros(3), w[k], u[0], feet[k], dt)
+        np.testing.assert_allclose(A[k] @ x0 + d[k], x_nl, atol=1e-12)
+    with pytest.raises(ValueError, match="batch sizes"):
+        linearize_srb(p[:2], R[:3], w[0], u[0], feet[0], PARAMS, dt)
+    with pytest.raises(ValueError, match="p_feet"):
+        linearize_srb(p[0], R[0], w[0], u[0], feet[0, :3], PARAMS, dt)
 
 
 def test_ltv_transport_between_tangent_spaces():
@@ -211,12 +255,14 @@ def _sparse_forces(zs, N):
     return np.array([zs[24 * k:24 * k + 12] for k in range(N)])
 
 
+@pytest.mark.parametrize("w_d", [(0.0, 0.0, 0.0), (0.4, -0.3, 0.6)])
 @pytest.mark.parametrize("scheme", ["operating_point", "reference"])
-def test_condensed_qp_matches_sparse_reference_solver(scheme):
+def test_condensed_qp_matches_sparse_reference_solver(scheme, w_d):
     """The condensed QP of every back end agrees with the sparse form (3.42)-(3.43)
-    solved by Drake's Clarabel to 1e-6 N."""
+    solved by Drake's Clarabel to 1e-6 N (with w_d != 0 the error maps E_k of (3.34)
+    are not the identity)."""
     cfg = table_b1("trot", scheme=scheme)
-    ref = _reference()
+    ref = _reference(w=w_d)
     x = _state()
     u_op = ref.u[0] + np.tile([0.5, -0.3, 2.0], 4) * np.repeat(ref.contact[0], 3)
     mpc = RfMpc(cfg, PARAMS)
@@ -375,229 +421,59 @@ def test_closed_loop_stand_recovers_from_a_perturbation():
 
 
 # --------------------------------------------------------------------------
-# The optimized step against the previous, loop-based implementation
+# Recorded trot problems, solver state and the step's own state
 # --------------------------------------------------------------------------
-def _reference_linearize(p, R, w, u, feet, dt, R_next=None):
-    """The previous :func:`linearize_srb` for one foot configuration, (3.9)-(3.30)."""
-    u = u.reshape(4, 3)
-    if R_next is None:
-        A_xixi, A_xiw, d_xi = np.eye(3) - 0.5 * dt * hat(w), dt * np.eye(3), np.zeros(3)
-    else:
-        A_xixi, A_xiw, d_xi = rf_mpc._xi_rows_kron(R, w, dt, R_next)
-    r_hat = hat(feet - p)
-    tau_B = np.einsum("lij,lj->i", r_hat, u) @ R
-    I_B, I_inv = PARAMS.inertia_B, PARAMS.inertia_B_inv
-    C_w_w = hat(I_B @ w) - hat(w) @ I_B
-    C_w_p = R.T @ hat(u.sum(axis=0))
-    C_w_c = -hat(w) @ I_B @ w - C_w_w @ w - C_w_p @ p + tau_B
-    A, B, d = np.eye(12), np.zeros((12, 12)), np.zeros(12)
-    A[0:3, 3:6] = dt * np.eye(3)
-    B[3:6, :] = dt / PARAMS.mass * np.tile(np.eye(3), (1, 4))
-    d[3:6] = dt * (u.sum(axis=0) / PARAMS.mass + PARAMS.a_g)
-    A[6:9, 6:9], A[6:9, 9:12], d[6:9] = A_xixi, A_xiw, d_xi
-    A[9:12, 0:3] = dt * I_inv @ C_w_p
-    A[9:12, 6:9] = dt * I_inv @ hat(tau_B)
-    A[9:12, 9:12] = np.eye(3) + dt * I_inv @ C_w_w
-    B[9:12, :] = dt * I_inv @ R.T @ np.hstack(list(r_hat))
-    d[9:12] = dt * I_inv @ C_w_c
-    return A, B, d
-
-
-def _reference_step(cfg, x18, u_op, ref):
-    """The previous RF-MPC step, step by step with loops: linearize each step (3.30),
-    cost (3.31)-(3.38), condense with the prediction matrices built row by row, and
-    solve with daqp; returns the planned forces (N, 12)."""
-    N, dt = cfg.horizon, cfg.dt
-    p, v, w = x18[0:3], x18[3:6], x18[15:18]
-    R = x18[6:15].reshape(3, 3, order="F")
-    lti = cfg.scheme == "operating_point"
-    A, B, d = np.empty((N, 12, 12)), np.empty((N, 12, 12)), np.empty((N, 12))
-    for k in range(N):
-        if lti:
-            A[k], B[k], d[k] = _reference_linearize(p, R, w, u_op, ref.p_feet[k], dt)
-        else:
-            A[k], B[k], d[k] = _reference_linearize(ref.p[k], ref.R[k], ref.w[k], ref.u[k],
-                                                    ref.p_feet[k], dt, R_next=ref.R[k + 1])
-    R_lin = np.array([R] * (N + 1)) if lti else ref.R
-    u_lin = np.array([u_op] * N) if lti else ref.u
-    xi0 = np.zeros(3) if lti else log_so3(ref.R[0].T @ R)
-    x = np.concatenate([p, v, xi0, w])
-    # x_k = s_k + G_k du, with du the full N*12 force vector.
-    G, s, row = np.zeros((N, 12, 12 * N)), np.zeros((N, 12)), np.zeros((12, 12 * N))
-    for k in range(N):
-        row = A[k] @ row
-        row[:, 12 * k:12 * k + 12] = B[k]
-        x = A[k] @ x + d[k]
-        G[k], s[k] = row, x
-    mask = np.repeat(ref.contact, 3, axis=1).reshape(-1)
-    du_fixed = np.where(mask, 0.0, -u_lin.reshape(-1))
-    s = s + G @ du_fixed
-    H = np.diag(2.0 * np.tile(cfg.r, 4 * N)[mask])  # gamma = 1 (trot)
-    f = -2.0 * np.tile(cfg.r, 4 * N)[mask] * (ref.u - u_lin).reshape(-1)[mask]
-    for k in range(N):
-        RdtRl = ref.R[k + 1].T @ R_lin[k + 1]
-        b = RdtRl.T @ ref.w[k + 1]
-        E = np.eye(12)
-        E[9:12, 6:9] = -hat(b)
-        target = np.concatenate([ref.p[k + 1], ref.v[k + 1], -log_so3(RdtRl), b])
-        q = np.asarray(cfg.q if k < N - 1 else cfg.q_final)
-        EG = E @ G[k][:, mask]
-        H += 2.0 * EG.T @ (q[:, None] * EG)
-        f += 2.0 * EG.T @ (q * (E @ s[k] - target))
-    rows, lo, hi = [], [], []
-    fz_max = cfg.fz_max_factor * WEIGHT / np.maximum(ref.contact.sum(axis=1), 1)
-    stance = list(zip(*np.nonzero(ref.contact), strict=True))
-    for block, (k, leg) in enumerate(stance):  # (3.40), about u_lin
-        t1, t2, nn = ref.frames[k, leg]
-        ul = u_lin[k, 3 * leg:3 * leg + 3]
-        for a in (t1 - cfg.mu * nn, -t1 - cfg.mu * nn, t2 - cfg.mu * nn, -t2 - cfg.mu * nn):
-            rows.append(np.zeros(3 * len(stance)))
-            rows[-1][3 * block:3 * block + 3] = a
-            lo.append(-np.inf)
-            hi.append(-a @ ul)
-        rows.append(np.zeros(3 * len(stance)))
-        rows[-1][3 * block:3 * block + 3] = nn
-        lo.append(cfg.fz_min - nn @ ul)
-        hi.append(fz_max[k] - nn @ ul)
-    qp = QpProblem(0.5 * (H + H.T), f, np.array(rows), np.array(lo), np.array(hi))
-    res = make_qp_solver("daqp").solve(qp)
-    assert res.success
-    du = du_fixed.copy()
-    du[mask] = res.z
-    plan = u_lin + du.reshape(N, 12)
-    plan[~np.repeat(ref.contact, 3, axis=1)] = 0.0
-    return plan
-
-
 @pytest.mark.parametrize("scheme", ["operating_point", "reference"])
-def test_optimized_step_matches_loop_reference(scheme):
-    """The vectorized, cached step gives the forces of the loop-based reference to
-    1e-9 N on random states, with footholds that change within the horizon."""
-    cfg = table_b1("trot", scheme=scheme)
-    mpc = RfMpc(cfg, PARAMS)
-    for seed in range(4):
-        rng = np.random.default_rng(10 + seed)
-        ref = _reference(w=rng.normal(0, 0.3, 3), tilt=rng.normal(0, 0.1))
-        ref.p_feet[3:] += [0.05, 0.0, 0.0]  # touchdown at new footholds
-        x = _state(dp=rng.normal(0, 0.02, 3), xi=rng.normal(0, 0.1, 3),
-                   w=rng.normal(0, 0.5, 3))
-        u_op = ref.u[0] + rng.normal(0, 2.0, 12) * np.repeat(ref.contact[0], 3)
-        sol = mpc.solve(x, u_op, ref)
-        assert sol.success
-        np.testing.assert_allclose(sol.u_plan, _reference_step(cfg, x, u_op, ref), rtol=0,
-                                   atol=1e-9)
-
-
-# --------------------------------------------------------------------------
-# Fast paths against the literal equations (speed work, issue 3)
-# --------------------------------------------------------------------------
-def _random_op_points(rng, K):
-    """K random operating points with different footholds."""
-    p = rng.normal(0, 0.05, (K, 3)) + np.array([0.0, 0.0, 0.2])
-    R = np.array([exp_so3(rng.normal(0, 0.6, 3)) for _ in range(K)])
-    w = rng.normal(0, 2.0, (K, 3))
-    u = np.tile([0.0, 0.0, WEIGHT / 4], (K, 4)) + rng.normal(0, 5.0, (K, 12))
-    feet = FEET + rng.normal(0, 0.05, (K, 4, 3))
-    return p, R, w, u, feet
-
-
-def test_ltv_closed_form_equals_kronecker_form():
-    """Scheme 1 (R_next != R_op): the closed-form rotation rows of linearize_srb are
-    the literal Kronecker products (3.18)-(3.25) of _xi_rows_kron."""
-    rng = np.random.default_rng(7)
-    p, R, w, u, feet = _random_op_points(rng, 5)
-    R_next = np.array([Rk @ exp_so3(rng.normal(0, 0.3, 3)) for Rk in R])
-    for k in range(5):
-        A, _B, d = linearize_srb(p[k], R[k], w[k], u[k], feet[k], PARAMS, 0.02,
-                                 R_next=R_next[k])
-        A_xixi, A_xiw, d_xi = rf_mpc._xi_rows_kron(R[k], w[k], 0.02, R_next[k])
-        np.testing.assert_allclose(A[6:9, 6:9], A_xixi, rtol=0, atol=1e-14)
-        np.testing.assert_allclose(A[6:9, 9:12], A_xiw, rtol=0, atol=1e-14)
-        np.testing.assert_allclose(d[6:9], d_xi, rtol=0, atol=1e-14)
-
-
-def test_batched_linearization_equals_per_step_calls():
-    """A batch of operating points (the LTV horizon) gives what K separate calls give,
-    and the scheme-2 horizon fast path gives what linearize_srb gives per foothold."""
-    rng = np.random.default_rng(8)
-    K, dt = 6, 0.05
-    p, R, w, u, feet = _random_op_points(rng, K)
-    R_next = np.array([Rk @ exp_so3(rng.normal(0, 0.1, 3)) for Rk in R])
-    Ab, Bb, db = linearize_srb(p, R, w, u, feet, PARAMS, dt, R_next=R_next)
-    for k in range(K):
-        A, B, d = linearize_srb(p[k], R[k], w[k], u[k], feet[k], PARAMS, dt, R_next=R_next[k])
-        for batched, single in ((Ab[k], A), (Bb[k], B), (db[k], d)):
-            np.testing.assert_allclose(batched, single, rtol=1e-14, atol=1e-12)
-    Af, Bf, df = rf_mpc.linearize_srb_horizon_lti(p[0], R[0], w[0], u[0], feet, PARAMS, dt)
-    for k in range(K):
-        A, B, d = linearize_srb(p[0], R[0], w[0], u[0], feet[k], PARAMS, dt)
-        for fast, single in ((Af[k], A), (Bf[k], B), (df[k], d)):
-            np.testing.assert_allclose(fast, single, rtol=1e-14, atol=1e-12)
-    with pytest.raises(ValueError, match="batch sizes"):
-        linearize_srb(p[:2], R[:3], w[0], u[0], feet[0], PARAMS, dt)
-    with pytest.raises(ValueError, match="p_feet"):
-        linearize_srb(p[0], R[0], w[0], u[0], feet[0, :3], PARAMS, dt)
-
-
-def _roundoff_sensitivity(cfg, x18, u_op, ref, trials=4):
-    """How far the reference forces move (N) when the condensed H and f are perturbed
-    by one unit in the last place: the round-off floor of the problem."""
-    mpc = RfMpc(cfg, PARAMS)
-    h, _, _ = mpc.build(x18, u_op, ref)
-    from panther_drake.control.mpc_qp import condense
-
-    qp = condense(h).qp
-    solver = make_qp_solver("daqp")
-    z0 = solver.solve(qp).z
-    rng = np.random.default_rng(0)
-    worst = 0.0
-    for _ in range(trials):
-        S = rng.choice([-1.0, 1.0], qp.H.shape)
-        S = np.triu(S) + np.triu(S, 1).T
-        H = qp.H * (1.0 + 2.2e-16 * S)
-        f = qp.f * (1.0 + 2.2e-16 * rng.choice([-1.0, 1.0], qp.f.shape))
-        z = solver.solve(QpProblem(H, f, qp.A, qp.lb, qp.ub)).z
-        worst = max(worst, float(np.abs(z - z0).max()))
-    return worst
-
-
-@pytest.mark.parametrize("horizon", [6, 10])
-@pytest.mark.parametrize("scheme", ["operating_point", "reference"])
-def test_fast_step_matches_loop_reference_on_recorded_trot(scheme, horizon):
-    """On problems recorded from a real trot rollout (the `panther bench mpc`
-    workload), the step gives the forces of the loop-based reference implementation
-    of the same equations to 1e-9 N -- or, where the QP is so ill-conditioned that a
-    one-ulp change of H moves the forces more than that (N = 10: cond(H) ~ 1e8), to
-    within 10x of that measured round-off floor."""
+def test_recorded_trot_steps_match_the_sparse_qp(scheme):
+    """On problems recorded from a trot rollout (the `panther bench mpc` workload:
+    changing contacts, footholds, rotating reference), the step's forces are those of
+    the uncondensed QP (3.42)-(3.43) solved by Clarabel, to 1e-6 N."""
     from panther_drake.benchmarks.mpc import record_trot_problems
 
-    problems = record_trot_problems(horizon, steps=60)
-    cfg = table_b1("trot", horizon=horizon, scheme=scheme)
+    cfg = table_b1("trot", scheme=scheme)
     mpc = RfMpc(cfg, PARAMS)
-    worst = 0.0
-    for x18, u_op, ref in problems[::3]:
+    for x18, u_op, ref in record_trot_problems(cfg.horizon, steps=40)[5::9]:
         sol = mpc.solve(x18, u_op, ref)
         assert sol.success
-        err = float(np.abs(sol.u_plan - _reference_step(cfg, x18, u_op, ref)).max())
-        tol = max(1e-9, 10.0 * _roundoff_sensitivity(cfg, x18, u_op, ref)) if err > 1e-9 \
-            else 1e-9
-        assert err <= tol, (err, tol)
-        worst = max(worst, err)
-    if horizon == 6:
-        assert worst <= 1e-9, worst
+        h, _, u_lin = mpc.build(x18, u_op, ref)
+        du = _sparse_forces(_solve_sparse_with_drake(*_sparse_qp(h)), cfg.horizon)
+        np.testing.assert_allclose(sol.u_plan, u_lin + du, atol=1e-6)
 
 
-def test_log_rows_match_log_so3():
-    """The hot-path logarithm (3.36) equals log_so3, for repeated and distinct
-    rotations, tiny angles and angles near pi."""
-    rng = np.random.default_rng(9)
-    xis = [rng.normal(0, 0.5, 3), np.array([1e-6, -2e-6, 3e-7]), np.array([0.0, 0.0, 3.14]),
-           np.array([0.0, np.pi, 0.0])]
-    Ms = np.array([exp_so3(xi) for xi in xis + xis[:1]])
-    out = np.empty((len(Ms), 3))
-    rf_mpc._log_so3_rows(Ms, out, -1.0)
-    np.testing.assert_allclose(out, [-log_so3(M) for M in Ms], rtol=0, atol=1e-15)
-    same = np.repeat(Ms[:1], 4, axis=0)
-    out = np.empty((4, 3))
-    rf_mpc._log_so3_rows(same, out)
-    np.testing.assert_allclose(out, np.tile(log_so3(Ms[0]), (4, 1)), rtol=0, atol=1e-15)
+def test_osqp_result_depends_only_on_the_problem():
+    """No warm start from the solver's history: the same problem gives the same
+    forces after other problems were solved."""
+    ref = _reference()
+    mpc = RfMpc(table_b1("trot", solver="osqp"), PARAMS)
+    x = _state()
+    first = mpc.solve(x, ref.u[0], ref)
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        mpc.solve(_state(dp=rng.normal(0, 0.03, 3), xi=rng.normal(0, 0.2, 3)), ref.u[0], ref)
+    again = mpc.solve(x, ref.u[0], ref)
+    assert first.success and again.success
+    np.testing.assert_array_equal(again.u_plan, first.u_plan)
+    assert again.iterations == first.iterations > 0
+
+
+def test_solve_writes_no_state_and_reports_iterations():
+    """``solve`` rebinds no attribute of the MPC or its QP back end and changes none of
+    their arrays; the QP iteration count comes with the solution."""
+    mpc = RfMpc(table_b1("trot"), PARAMS)
+
+    def snapshot():
+        objs = {**{("mpc", k): v for k, v in vars(mpc).items()},
+                **{("qp", k): v for k, v in vars(mpc.qp_solver).items()}}
+        return {k: (v, v.copy() if isinstance(v, np.ndarray) else None)
+                for k, v in objs.items()}
+
+    before = snapshot()
+    ref = _reference(w=(0.1, -0.2, 0.3))
+    sol = mpc.solve(_state(), ref.u[0], ref)
+    assert sol.success and sol.iterations >= 1
+    after = snapshot()
+    assert before.keys() == after.keys()
+    for k, (obj, values) in before.items():
+        assert after[k][0] is obj, k
+        if values is not None:
+            np.testing.assert_array_equal(obj, values, err_msg=str(k))

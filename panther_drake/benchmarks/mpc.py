@@ -8,16 +8,27 @@ end; the median and 95th percentile of the wall time of
 largest force difference to the default back end (daqp) as a sanity check.
 Wall time is inflated on a loaded machine; the process CPU time
 (``time.process_time``, one thread with ``OMP_NUM_THREADS=1``) is reported
-beside it.  For the default back end a second pass times the three stages of
-the step separately (CPU medians): linearize + assemble
-(:meth:`RfMpc._build`), condense (:func:`~panther_drake.control.mpc_qp.condense`)
-and the QP solve; the rest (forces and predicted states) is the remainder.
+beside it.
+
+For the default back end a second pass times the stages of the step separately
+(CPU medians): linearize + assemble (:meth:`RfMpc.build`), condense
+(:func:`~panther_drake.control.mpc_qp.condense`), the QP solve, and the whole step;
+``step_over_qp`` is the ratio of the medians of the whole step and of the QP solve
+alone, both measured in that pass (the figure of merit of the step's overhead).
+
+``compile`` times the first MPC step and the first SRB integrator step of a fresh
+process, once with the package's numba cache (``__pycache__/*.nbi``, ``*.nbc``)
+deleted (everything compiles) and once right after (the cache is loaded).
 """
 
 from __future__ import annotations
 
+import json
 import platform
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -30,7 +41,7 @@ from panther_drake.reference.trot import TrotReference
 from panther_drake.sim.srb_runner import SrbRunConfig, nominal_feet, run_srb
 from panther_drake.studies.common import rest_state
 
-__all__ = ["bench_mpc", "record_trot_problems"]
+__all__ = ["bench_mpc", "first_step_times", "record_trot_problems"]
 
 
 class _Recorder:
@@ -58,11 +69,13 @@ def record_trot_problems(horizon: int, steps: int = 500) -> list:
     return rec.calls[:steps]
 
 
-def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 10)) -> dict:
+def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 10),
+              compile_time: bool = True) -> dict:
     """Times :meth:`RfMpc.solve` per back end on recorded trot problems.
 
     ``runs`` passes over the ``steps`` recorded problems; statistics are over
-    all ``runs * steps`` solves.
+    all ``runs * steps`` solves.  ``compile_time`` adds the first-step times of a
+    cold and a warm numba cache (two subprocesses; see the module docstring).
     """
     prm = SrbParams.panther()
     results: dict = {"steps": steps, "runs": runs, "machine": platform.machine(),
@@ -99,28 +112,84 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
             results[f"N{N}_{solver}"]["max_force_diff_to_daqp_N"] = float(
                 np.abs(plans[solver] - plans["daqp"]).max())
         results[f"N{N}_daqp"]["stages_cpu_median_ms"] = _stage_times(N, problems, runs)
+    if compile_time:
+        results["compile"] = _compile_times()
     return results
 
 
 def _stage_times(N: int, problems: list, runs: int) -> dict:
-    """CPU medians (ms) of the stages of the default step, in their usual order."""
+    """CPU medians (ms) of the stages of the default step, in their usual order, and
+    the ratio of the whole step to the QP solve."""
     mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.panther())
     stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "total": []}
     clock = time.process_time
     for _ in range(runs):
         for x, u_op, ref in problems:
             c0 = clock()
-            h, _ = mpc._build(x, u_op, ref)
+            h, _, _ = mpc.build(x, u_op, ref)
             c1 = clock()
-            cq = condense(h, mpc._qp_cache)
+            cq = condense(h)
             c2 = clock()
             mpc.qp_solver.solve(cq.qp)
             c3 = clock()
-            mpc.solve(x, u_op, ref)  # the whole step once more, for the remainder
+            mpc.solve(x, u_op, ref)  # the whole step once more
             stages["build"].append(c1 - c0)
             stages["condense"].append(c2 - c1)
             stages["qp"].append(c3 - c2)
             stages["total"].append(clock() - c3)
     med = {k: float(np.median(v) * 1e3) for k, v in stages.items()}
     med["rest"] = med["total"] - med["build"] - med["condense"] - med["qp"]
+    med["step_over_qp"] = med["total"] / med["qp"]
     return med
+
+
+def first_step_times() -> dict:
+    """Wall times (s) of the first and second MPC step (Table B.1 trot, a standing
+    reference) and first and second SRB integrator step of this process, and their
+    total ``steps_s``."""
+    from panther_drake.control.rf_mpc import MpcReference
+    from panther_drake.dynamics.srb import srb_step
+
+    t1 = time.perf_counter()
+    prm = SrbParams.panther()
+    cfg = table_b1("trot")
+    N, feet = cfg.horizon, nominal_feet(np.array([0.0, 0.0, 0.2]))
+    weight = np.tile([0.0, 0.0, prm.mass * prm.gravity / 4], 4)
+    ref = MpcReference(p=np.tile([0.0, 0.0, 0.2], (N + 1, 1)), v=np.zeros((N + 1, 3)),
+                       R=np.tile(np.eye(3), (N + 1, 1, 1)), w=np.zeros((N + 1, 3)),
+                       u=np.tile(weight, (N, 1)), contact=np.ones((N, 4), bool),
+                       p_feet=np.tile(feet, (N, 1, 1)))
+    x = rest_state(np.array([0.0, 0.0, 0.2]))
+    mpc = RfMpc(cfg, prm)
+    out = {}
+    for key, fn in (("mpc_step", lambda: mpc.solve(x, weight, ref)),
+                    ("srb_step", lambda: srb_step(x, weight, feet, prm, 1e-3))):
+        t2 = time.perf_counter()
+        fn()
+        t3 = time.perf_counter()
+        fn()
+        out[f"first_{key}_s"] = t3 - t2
+        out[f"second_{key}_s"] = time.perf_counter() - t3
+    out["steps_s"] = time.perf_counter() - t1
+    return out
+
+
+def _compile_times() -> dict:
+    """:func:`first_step_times` in a process with the numba cache deleted, then in one
+    that loads it."""
+    import panther_drake
+
+    root = Path(panther_drake.__file__).parent
+    for pattern in ("*.nbi", "*.nbc"):
+        for path in root.rglob(f"__pycache__/{pattern}"):
+            path.unlink()
+    code = ("import json, time; t = time.perf_counter(); "
+            "from panther_drake.benchmarks.mpc import first_step_times; "
+            "d = first_step_times(); d['import_s'] = time.perf_counter() - t - d['steps_s']; "
+            "print(json.dumps(d))")
+    out = {}
+    for name in ("cold_cache", "warm_cache"):
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True)
+        out[name] = json.loads(run.stdout.strip().splitlines()[-1])
+    return out

@@ -155,13 +155,9 @@ class EaMpc:
         A = np.empty((N, 12, 12))
         B = np.empty((N, 12, 12))
         d = np.empty((N, 12))
-        cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        for k in range(N):
-            key = ref.p_feet[k].tobytes()
-            if key not in cache:
-                cache[key] = linearize_srb_euler(p, theta, w_W, u_op, ref.p_feet[k], prm, dt,
-                                                 self.rate_jacobian)
-            A[k], B[k], d[k] = cache[key]
+        for k in range(N):  # only the footholds change along the horizon
+            A[k], B[k], d[k] = linearize_srb_euler(p, theta, w_W, u_op, ref.p_feet[k], prm, dt,
+                                                   self.rate_jacobian)
         x0 = np.concatenate([p, v, theta, w_W])
         f = np.empty((N, 12))
         f[:, 0:3] = ref.p[1:]
@@ -170,15 +166,15 @@ class EaMpc:
             theta_d = euler_zyx_from_rotation(ref.R[k])
             f[k - 1, 6:9] = theta + wrap_angle(theta_d - theta)  # nearest representative
             f[k - 1, 9:12] = ref.R[k] @ ref.w[k]  # desired world angular velocity
-        E = np.broadcast_to(np.eye(12), (N, 12, 12))
+        E = np.tile(np.eye(12), (N, 1, 1))
         gam = cfg.gamma ** np.arange(N + 1)
         W = np.outer(gam[1:], np.asarray(cfg.q, dtype=float))
         W[-1] = gam[N] * cfg.q_final
         Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))
-        u_lin = np.broadcast_to(u_op, (N, 12))
+        u_lin = np.tile(u_op, (N, 1))
         fz_min, fz_max = force_bounds(cfg, ref.contact, prm.mass * prm.gravity)
         return HorizonProblem(A=A, B=B, d=d, x0=x0, E=E, f=f, W=W, Ru=Ru, g=ref.u - u_lin,
-                              u_lin=np.asarray(u_lin), contact=ref.contact, frames=ref.frames,
+                              u_lin=u_lin, contact=ref.contact, frames=ref.frames,
                               mu=cfg.mu, fz_min=fz_min, fz_max=fz_max)
 
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
@@ -199,7 +195,8 @@ class EaMpc:
         res = self.qp_solver.solve(cq.qp)
         if not res.success:
             sol = fallback_solution(previous, ref, f"qp failed: {res.status}", res.solver)
-            sol.qp_time, sol.step_time = res.solve_time, time.perf_counter() - t0
+            sol.qp_time, sol.iterations = res.solve_time, res.iterations
+            sol.step_time = time.perf_counter() - t0
             return sol
         u_plan = h.u_lin + cq.forces(res.z)
         u_plan[~np.repeat(ref.contact, 3, axis=1)] = 0.0
@@ -209,4 +206,5 @@ class EaMpc:
             u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
             status=res.status, solver=res.solver, qp_time=res.solve_time,
             step_time=time.perf_counter() - t0, num_vars=cq.qp.num_vars,
+            iterations=res.iterations,
         )

@@ -21,22 +21,27 @@ the contact frame (rows ``t1, t2, n`` of a rotation, world ``I`` by default):
 
 Swing legs are **eliminated**: their ``du`` is fixed to ``-u_lin`` (zero
 force) and they are not QP variables, so no degenerate ``[0, 0]`` bounds
-appear (DESIGN.md, solver facts).  The state is eliminated too (condensing):
-``X = s + G z``, so the QP has ``3 x (number of stance leg-steps)`` variables,
-e.g. 72 for a trot with N = 6 and two stance legs per step.  A horizon in pure
-flight has no variables at all and is still well posed (the empty QP).
+appear (an active-set solver would otherwise see them as equality rows that
+make its working set degenerate).  The state is eliminated too (condensing):
+``x_k = s_k + G_k z``, so the QP has ``3 x (number of stance leg-steps)``
+variables, e.g. 72 for a trot with N = 6 and two stance legs per step.  A
+horizon in pure flight has no variables at all and is still well posed (the
+empty QP).
+
+The condensing is one numba kernel, :func:`condense_arrays`, pure in its arguments:
+nothing is cached between calls.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from panther_drake.control.qp import QpProblem
+from panther_drake.jit import njit
 
-__all__ = ["CondensedQp", "HorizonProblem", "condense", "identity_error_maps"]
+__all__ = ["CondensedQp", "HorizonProblem", "condense"]
 
 NX = 12
 NU = 12
@@ -44,7 +49,8 @@ NU = 12
 
 @dataclass
 class HorizonProblem:
-    """Data of the horizon QP (3.41); ``N`` steps, shapes below.
+    """Data of the horizon QP (3.41); ``N`` steps, shapes below.  Every array is a
+    C-contiguous float (``contact`` bool) array, as the compiled kernels want them.
 
     Attributes:
         A, B: (N, 12, 12) dynamics (3.30) per step; d: (N, 12).
@@ -81,210 +87,244 @@ class HorizonProblem:
 class CondensedQp:
     """The dense QP and the maps back to forces and states.
 
-    ``du_full = du_fixed + scatter(z)`` (N, 12), ``X = s + G z`` with ``X``
-    (N, 12) the predicted ``x_1..x_N``.  ``s`` (N, 12) and ``G`` (N, 12, nz)
-    are views of the prediction array ``Mt`` (N+1, 1+nz, 12) with
-    ``Mt[k] = [s_k | G_k]^T`` for ``x_k`` (k = 0..N; ``s_0 = x_0``,
-    ``G_0 = 0``).
+    ``du = du_fixed + scatter(z)`` (N, 12) with ``z`` the stance forces
+    (``mask`` (N * 12,) marks them, step-major); ``x_k = s[k] + z @ Gt[k]`` for
+    ``k = 0..N`` with ``s`` (N+1, 12) the affine part of the prediction and
+    ``Gt`` (N+1, nz, 12) its sensitivities, ``Gt[k] = (d x_k / d z)^T``.
     """
 
     qp: QpProblem
     mask: np.ndarray
     du_fixed: np.ndarray
     s: np.ndarray
-    G: np.ndarray
-    Mt: np.ndarray | None = None
+    Gt: np.ndarray
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """Force variations ``du`` (N, 12) from the QP solution ``z``."""
-        du = self.du_fixed.copy()
-        du.reshape(-1)[self.mask] = z
-        return du.reshape(-1, NU)
+        return scatter_forces(self.du_fixed, self.mask, np.ascontiguousarray(z, dtype=float))
+
+    def trajectory(self, z: np.ndarray) -> np.ndarray:
+        """Predicted states ``x_0..x_N`` (N+1, 12) from ``z``."""
+        return predict_states(self.s, self.Gt, np.ascontiguousarray(z, dtype=float))
 
     def states(self, z: np.ndarray) -> np.ndarray:
         """Predicted states ``x_1..x_N`` (N, 12) from ``z``."""
-        return self.s + self.G @ z
-
-    def trajectory(self, z: np.ndarray) -> np.ndarray:
-        """Predicted states ``x_0..x_N`` (N+1, 12) from ``z`` (needs ``Mt``)."""
-        z1 = np.empty(z.shape[0] + 1)
-        z1[0] = 1.0
-        z1[1:] = z
-        return z1 @ self.Mt
+        return self.trajectory(z)[1:]
 
 
-@dataclass
-class _Structure:
-    """Everything of the condensed QP that depends only on the contact schedule,
-    the contact frames, ``mu``, the force bounds and the weights (a periodic
-    gait revisits the same few), so that :func:`condense` only does arithmetic.
-
-    The QP variables ``z`` are the stance forces, step-major: step ``k`` owns
-    ``z[cols[k]:cols[k+1]]``.
-
-    Attributes:
-        mask: (N * 12,) stance force entries (read-only); idx: their indices;
-            nz: their count.
-        cols: N + 1 first variables of each step (a list).
-        neg_swing: (N, 12) -1 on swing force entries, 0 on stance ones.
-        src, dst: indices into ``[B.ravel(), c.ravel(), x_0]`` and into the
-            flattened (N+1, 1+nz, 12) array ``Mt`` of the (transposed) blocks
-            ``[x_0 | 0]`` and ``[c_k | B_k restricted to the stance forces of
-            step k]`` of the prediction recursion (see :func:`condense`);
-            every other entry is 0.
-        A_in: (5 nb, nz) block-diagonal constraint matrix of the QP (3.40).
-        offset_map: (5 nb, N * 12) ``row . u_lin`` of every constraint row.
-        lb0, ub0: (5 nb,) bounds on ``row . u`` (``-inf`` on the pyramid
-            faces, ``fz_min``/``fz_max`` on the normal rows).
-        W, Ru: the weight arrays (kept so that their ``id`` in the cache key
-            stays unique); w_sqrt2: (N * 12,) ``sqrt(2 W)``; ru2: (nz,) ``2 Ru``
-            on the stance forces.
-    """
-
-    mask: np.ndarray
-    idx: np.ndarray
-    nz: int
-    cols: list
-    neg_swing: np.ndarray
-    src: np.ndarray
-    dst: np.ndarray
-    A_in: np.ndarray
-    offset_map: np.ndarray
-    lb0: np.ndarray
-    ub0: np.ndarray
-    W: np.ndarray
-    Ru: np.ndarray
-    w_sqrt2: np.ndarray
-    ru2: np.ndarray
+@njit
+def scatter_forces(du_fixed: np.ndarray, mask: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``du_fixed`` (N, 12) with its stance entries (``mask`` (N * 12,), step-major)
+    replaced by ``z``."""
+    du = du_fixed.copy()
+    flat = du.reshape(-1)
+    j = 0
+    for i in range(flat.size):
+        if mask[i]:
+            flat[i] = z[j]
+            j += 1
+    return du
 
 
-def _structure(h: HorizonProblem) -> _Structure:
-    N = h.contact.shape[0]
-    contact = h.contact.astype(bool)
-    stance = np.repeat(contact, 3, axis=1)  # (N, 12)
-    mask = stance.reshape(-1)
-    idx = np.flatnonzero(mask)
-    nz = int(idx.size)
-    cols = [0, *np.cumsum(3 * contact.sum(axis=1)).tolist()]
-    neg_swing = np.where(stance, 0.0, -1.0)
-    # Source [B.ravel(), c.ravel(), x_0]: block 0 of the layout is [x_0 | 0]^T,
-    # block k + 1 is [c_k | B_k[:, stance forces of step k] in their columns]^T.
-    off_c, off_x0 = N * NX * NU, N * NX * NU + N * NX
-    rows = np.arange(NX)
-    gather = np.full((N + 1, 1 + nz, NX), -1, dtype=np.intp)
-    gather[0, 0, :] = off_x0 + rows
-    gather[1:, 0, :] = off_c + np.arange(N)[:, None] * NX + rows
+@njit
+def predict_states(s: np.ndarray, Gt: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``x_k = s_k + G_k z`` for every k: (N+1, 12)."""
+    X = s.copy()
+    if z.size > 0:
+        for k in range(s.shape[0]):
+            X[k] += z @ Gt[k]
+    return X
+
+
+# --------------------------------------------------------------------------
+# The condensing kernel (3.41) -> (3.43)
+# --------------------------------------------------------------------------
+@njit
+def _stance_columns(contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The QP variables: ``mask`` (N * 12,) of the stance force entries and the first
+    variable ``cols[k]`` of each step (N + 1,), step-major."""
+    N = contact.shape[0]
+    mask = np.zeros(N * NU, dtype=np.bool_)
+    cols = np.zeros(N + 1, dtype=np.int64)
     for k in range(N):
-        j = np.arange(cols[k], cols[k + 1])
-        gather[k + 1, 1 + j, :] = k * NX * NU + rows[None, :] * NU + (idx[j] - NU * k)[:, None]
-    gather = gather.reshape(-1)
-    dst = np.flatnonzero(gather >= 0)
-    src = gather[dst]
-    w_sqrt2 = np.sqrt(2.0 * h.W).reshape(-1)
-    ru2 = 2.0 * h.Ru.reshape(-1)[idx]
-    for arr in (mask, idx, neg_swing, src, dst, w_sqrt2, ru2):
-        arr.setflags(write=False)
-    ks, legs = np.nonzero(contact)
-    nb = ks.size
-    common = (mask, idx, nz, cols, neg_swing, src, dst)
-    weights = (h.W, h.Ru, w_sqrt2, ru2)
-    if h.mu is None or nz == 0:
-        empty = np.zeros(0)
-        return _Structure(*common, np.zeros((0, nz)), np.zeros((0, N * NU)), empty, empty,
-                          *weights)
-    mu = float(h.mu)
-    F = h.frames[ks, legs]  # (nb, 3, 3), rows t1, t2, n
-    t1, t2, nrm = F[:, 0], F[:, 1], F[:, 2]
-    rows5 = np.stack([t1 - mu * nrm, -t1 - mu * nrm, t2 - mu * nrm, -t2 - mu * nrm, nrm],
-                     axis=1)  # (nb, 5, 3)
-    A_in = np.zeros((nb, 5, nb, 3))
-    A_in[np.arange(nb), :, np.arange(nb), :] = rows5
-    A_in = A_in.reshape(nb * 5, nz)
-    offset_map = np.zeros((nb, 5, N, 4, 3))
-    offset_map[np.arange(nb), :, ks, legs, :] = rows5
-    offset_map = offset_map.reshape(nb * 5, N * NU)
-    lb0 = np.full((nb, 5), -np.inf)
-    ub0 = np.zeros((nb, 5))
-    lb0[:, 4] = h.fz_min[ks, legs]
-    ub0[:, 4] = h.fz_max[ks, legs]
-    for arr in (offset_map, lb0, ub0):  # A_in stays writable: daqp wants a writable buffer
-        arr.setflags(write=False)
-    return _Structure(*common, A_in, offset_map, lb0.reshape(-1), ub0.reshape(-1), *weights)
+        cols[k + 1] = cols[k]
+        for leg in range(4):
+            if contact[k, leg]:
+                mask[k * NU + 3 * leg:k * NU + 3 * leg + 3] = True
+                cols[k + 1] += 3
+    return mask, cols
 
 
-#: Bound on the number of structures a cache keeps.
-_CACHE_SIZE = 64
+@njit
+def _prediction(A: np.ndarray, B: np.ndarray, d: np.ndarray, x0: np.ndarray,
+                du_fixed: np.ndarray, mask: np.ndarray,
+                cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eliminate the states (3.41b): ``x_k = s_k + G_k z``.
+
+    ``s_0 = x_0``, ``s_{k+1} = A_k s_k + B_k du_fixed,k + d_k`` (swing forces fixed)
+    and ``G_0 = 0``, ``G_{k+1} = A_k G_k + B~_k``, ``B~_k`` the columns of ``B_k`` of
+    the stance forces of step k, placed in the columns of their variables.  ``x_k``
+    depends on the forces of steps < k only: ``G_k`` has ``cols[k]`` nonzero columns.
+    ``G_k`` is stored transposed, ``Gt[k]`` (nz, 12), so that they are a contiguous
+    prefix of rows (the products go to BLAS).
+    """
+    N, nz = A.shape[0], cols[-1]
+    s = np.empty((N + 1, NX))
+    Gt = np.zeros((N + 1, nz, NX))
+    s[0] = x0
+    for k in range(N):
+        s[k + 1] = A[k] @ s[k] + B[k] @ du_fixed[k] + d[k]
+        c = cols[k]
+        if c > 0:
+            Gt[k + 1, :c] = Gt[k, :c] @ A[k].T
+        j = c
+        for i in range(NU):
+            if mask[k * NU + i]:
+                Gt[k + 1, j] = B[k, :, i]
+                j += 1
+    return s, Gt
 
 
-@functools.lru_cache(maxsize=32)
-def identity_error_maps(N: int) -> np.ndarray:
-    """Read-only (N, 12, 12) identities: pass this object as ``HorizonProblem.E``
-    when every ``E_k = I`` and :func:`condense` skips the product with ``E``."""
-    E = np.broadcast_to(np.eye(NX), (N, NX, NX))
-    return E
+@njit
+def _cost_to_go(A: np.ndarray, E: np.ndarray, W: np.ndarray, f: np.ndarray,
+                s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The quadratic and linear weights of ``x_k`` in the cost from step k on
+    (3.31)-(3.38), (3.41a), by a backward recursion over ``k = N..1``:
+
+        P_N = Q_N,  P_k = Q_k + A_k^T P_{k+1} A_k,     Q_k = E_k^T diag(W_k) E_k,
+        q_N = y_N,  q_k = y_k + A_k^T q_{k+1},         y_k = E_k^T diag(W_k) (E_k s_k - f_k),
+
+    so that ``sum_{j >= k} |E_j x_j - f_j|^2_W`` has ``x_k``-Hessian ``2 P_k`` and
+    (about the affine prediction ``s``) gradient ``2 q_k``.  Row ``k - 1`` holds step k.
+    """
+    N = A.shape[0]
+    P = np.empty((N, NX, NX))
+    q = np.empty((N, NX))
+    for k in range(N - 1, -1, -1):  # row k: x_{k+1}
+        EtW = E[k].T * W[k]
+        P[k] = EtW @ E[k]
+        q[k] = EtW @ (E[k] @ s[k + 1] - f[k])
+        if k < N - 1:
+            P[k] += A[k + 1].T @ (P[k + 1] @ A[k + 1])
+            q[k] += A[k + 1].T @ q[k + 1]
+    return P, q
 
 
-def condense(h: HorizonProblem, cache: dict | None = None) -> CondensedQp:
+@njit
+def _hessian_gradient(P: np.ndarray, q: np.ndarray, Gt: np.ndarray, Ru: np.ndarray,
+                      g: np.ndarray, mask: np.ndarray,
+                      cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``H`` and ``f`` of (3.43) in the stance forces ``z``.
+
+    The forces of step i act on ``x_{i+1}`` through ``B~_i`` and on later states only
+    through ``x_{i+1}``, so the state part of the Hessian couples them to the forces
+    of steps ``j <= i`` by ``H_ij = 2 B~_i^T P_{i+1} G_{i+1, j}`` (the block ``j = i``
+    of ``G_{i+1}`` is ``B~_i``) and the gradient is ``2 B~_i^T q_{i+1}``.  The force
+    cost (3.38) adds ``2 Ru`` and ``-2 Ru g``.  The lower triangle is computed and
+    mirrored: ``H`` is symmetric to the bit.
+    """
+    N, nz = P.shape[0], cols[-1]
+    H = np.zeros((nz, nz))
+    grad = np.zeros(nz)
+    for i in range(N):
+        lo, hi = cols[i], cols[i + 1]
+        if hi == lo:
+            continue
+        Bt = Gt[i + 1, lo:hi]  # B~_i^T (m_i, 12)
+        H[lo:hi, :hi] = 2.0 * ((Bt @ P[i]) @ Gt[i + 1, :hi].T)
+        grad[lo:hi] = 2.0 * (Bt @ q[i])
+    for a in range(nz):
+        for b in range(a + 1, nz):
+            H[a, b] = H[b, a]
+    j = 0
+    for i in range(mask.size):
+        if mask[i]:
+            ru2 = 2.0 * Ru.flat[i]
+            H[j, j] += ru2
+            grad[j] -= ru2 * g.flat[i]
+            j += 1
+    return H, grad
+
+
+@njit
+def _force_constraints(contact: np.ndarray, frames: np.ndarray, mu: float,
+                       fz_min: np.ndarray, fz_max: np.ndarray, u_lin: np.ndarray,
+                       nz: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(3.40) on each stance leg-step, in its contact frame (rows ``t1, t2, n``), as
+    ``lb <= A_in z <= ub`` on the variation ``z`` about ``u_lin``:
+
+        (+-t_j - mu n) . (u_lin + du) <= 0  (j = 1, 2),   fz_min <= n . (u_lin + du) <= fz_max.
+
+    Five rows per stance leg-step, in the order of the variables.
+    """
+    N = contact.shape[0]
+    A_in = np.zeros((5 * (nz // 3), nz))
+    lb = np.full(5 * (nz // 3), -np.inf)
+    ub = np.zeros(5 * (nz // 3))
+    block = 0
+    for k in range(N):
+        for leg in range(4):
+            if not contact[k, leg]:
+                continue
+            frame, ul = frames[k, leg], u_lin[k, 3 * leg:3 * leg + 3]
+            for r in range(5):  # rows +t1, -t1, +t2, -t2 (pyramid), n (normal force)
+                row, offset = 5 * block + r, 0.0
+                for c in range(3):
+                    if r < 4:
+                        a = (1.0 - 2.0 * (r % 2)) * frame[r // 2, c] - mu * frame[2, c]
+                    else:
+                        a = frame[2, c]
+                    A_in[row, 3 * block + c] = a
+                    offset += a * ul[c]
+                if r < 4:
+                    ub[row] = -offset
+                else:
+                    lb[row] = fz_min[k, leg] - offset
+                    ub[row] = fz_max[k, leg] - offset
+            block += 1
+    return A_in, lb, ub
+
+
+@njit
+def condense_arrays(A, B, d, x0, E, f, W, Ru, g, u_lin, contact, frames, constrained, mu,
+                    fz_min, fz_max):
+    """:func:`condense` on the arrays of a :class:`HorizonProblem` (``constrained`` is
+    ``mu is not None``).  Returns ``H, f, A_in, lb, ub`` of the QP and ``mask, du_fixed,
+    s, Gt`` of the :class:`CondensedQp`."""
+    mask, cols = _stance_columns(contact)
+    nz = cols[-1]
+    du_fixed = np.zeros_like(u_lin)
+    for i in range(mask.size):  # swing legs: du = -u_lin (zero force)
+        if not mask[i]:
+            du_fixed.flat[i] = -u_lin.flat[i]
+    s, Gt = _prediction(A, B, d, x0, du_fixed, mask, cols)
+    P, q = _cost_to_go(A, E, W, f, s)
+    H, grad = _hessian_gradient(P, q, Gt, Ru, g, mask, cols)
+    if constrained and nz > 0:
+        A_in, lb, ub = _force_constraints(contact, frames, mu, fz_min, fz_max, u_lin, nz)
+    else:
+        A_in, lb, ub = np.zeros((0, nz)), np.zeros(0), np.zeros(0)
+    return H, grad, A_in, lb, ub, mask, du_fixed, s, Gt
+
+
+def condense(h: HorizonProblem) -> CondensedQp:
     """Eliminate states and swing forces from (3.41); returns the dense QP (3.43).
 
     This is the condensed counterpart of the sparse form (3.42)-(3.43): the
     equality constraints (3.41b) are solved for the states, leaving only the
-    stance forces ``z`` as variables.  In three steps:
+    stance forces ``z`` as variables.  In three steps (one compiled kernel,
+    :func:`condense_arrays`):
 
-    1. **Prediction** ``x_k = s_k + G_k z``.  With ``M_k = [s_k | G_k]``
-       (12, 1 + nz), ``M_0 = [x_0 | 0]`` and the recursion (3.41b) is
-       ``M_{k+1} = A_k M_k + [c_k | B~_k]``: ``B~_k`` is ``B_k`` restricted to
-       the stance forces of step k (placed in their columns) and
-       ``c_k = d_k + B_k du_fixed,k`` the affine term with the fixed swing
-       forces ``du = -u_lin``.  The affine part rides along as column 0, and
-       only the nonzero columns (inputs of earlier steps) are propagated.
-    2. **Cost** (3.31)-(3.38), (3.41a).  The weighted residuals
-       ``L_k = sqrt(2 W_k) (E_k M_k - [f_k | 0])`` give, with one product,
-       ``L^T L = [[., f_x^T], [f_x, H_x]]``: the state part of the Hessian
-       ``H_x = 2 sum_k G_k^T E_k^T W_k E_k G_k`` and of the gradient.  Then
-       ``H = H_x + 2 Ru``, ``f = f_x - 2 Ru g``.
-    3. **Constraints** (3.40): ``row . (u_lin + du)`` within the cached bounds.
+    1. **Prediction** ``x_k = s_k + G_k z`` (:func:`_prediction`), forward in k.
+    2. **Cost** (3.31)-(3.38), (3.41a): the cost-to-go weights ``P_k``, ``q_k`` of
+       the states, backward in k (:func:`_cost_to_go`), then the Hessian and the
+       gradient in the forces (:func:`_hessian_gradient`).
+    3. **Constraints** (3.40) on ``u_lin + du`` (:func:`_force_constraints`).
 
-    ``cache`` (optional, a dict owned by the caller, e.g. one per MPC) keeps
-    the :class:`_Structure` per contact schedule, frames, ``mu``, force bounds
-    and weight arrays (by identity: pass the same read-only ``W`` and ``Ru``
-    each call); only the numbers that depend on the state are recomputed.
-    The QP's ``A`` is then shared between calls: back ends must not modify it.
+    A pure function of ``h``: nothing is cached between calls.
     """
-    if cache is None:
-        st = _structure(h)
-    else:
-        key = (h.mu, h.contact.tobytes(), h.frames.tobytes(), h.fz_min.tobytes(),
-               h.fz_max.tobytes(), id(h.W), id(h.Ru))
-        st = cache.get(key)
-        if st is None or st.W is not h.W or st.Ru is not h.Ru:
-            if len(cache) >= _CACHE_SIZE:
-                cache.clear()
-            st = cache[key] = _structure(h)
-    N = h.A.shape[0]
-    nz, cols = st.nz, st.cols
-    # 1. Prediction (3.41b), transposed: Mt_k = M_k^T, so that the columns of
-    #    earlier inputs are a contiguous prefix of rows.
-    du_fixed = h.u_lin * st.neg_swing  # swing legs: du = -u_lin (zero force)
-    c = h.d + (h.B @ du_fixed[:, :, None])[:, :, 0]
-    Mt = np.zeros((N + 1, 1 + nz, NX))
-    Mt.put(st.dst, np.concatenate((h.B.reshape(-1), c.reshape(-1), h.x0)).take(st.src))
-    AT = h.A.transpose(0, 2, 1).copy()
-    for k in range(N):
-        m = 1 + cols[k]  # x_k depends on the inputs of steps < k only
-        Mt[k + 1, :m] += Mt[k, :m].dot(AT[k])  # M_{k+1} += A_k M_k
-
-    # 2. Cost (3.41a): residuals e_k = E_k x_k - f_k, weighted: the rows of L
-    #    are [residual offset; Jacobian^T] over all steps.
-    EMt = Mt[1:] if h.E is identity_error_maps(N) else Mt[1:] @ h.E.transpose(0, 2, 1)
-    L = EMt.transpose(1, 0, 2).reshape(1 + nz, N * NX) * st.w_sqrt2
-    L[0] -= h.f.reshape(-1) * st.w_sqrt2
-    LtL = L @ L.T  # symmetric (a Gram matrix)
-    H = LtL[1:, 1:].copy()
-    H.flat[:: nz + 1] += st.ru2  # + 2 Ru on the diagonal
-    f = LtL[1:, 0] - st.ru2 * h.g.reshape(-1).take(st.idx)
-
-    # 3. Force constraints (3.40) on each stance leg-step: row . (u_lin + du).
-    offset = st.offset_map.dot(h.u_lin.reshape(-1))
-    qp = QpProblem(H, f, st.A_in, st.lb0 - offset, st.ub0 - offset)
-    return CondensedQp(qp, st.mask, du_fixed, Mt[1:, 0], Mt[1:, 1:].transpose(0, 2, 1), Mt)
+    constrained = h.mu is not None
+    H, grad, A_in, lb, ub, mask, du_fixed, s, Gt = condense_arrays(
+        h.A, h.B, h.d, h.x0, h.E, h.f, h.W, h.Ru, h.g, h.u_lin, h.contact, h.frames,
+        constrained, float(h.mu) if constrained else 0.0, h.fz_min, h.fz_max)
+    return CondensedQp(QpProblem(H, grad, A_in, lb, ub), mask, du_fixed, s, Gt)

@@ -1,18 +1,24 @@
-"""Representation-free MPC (RF-MPC), Section 3.2: a pure numpy core.
+"""Representation-free MPC (RF-MPC), Section 3.2.
 
 Read top to bottom, one MPC step is
 
 1. :func:`linearize_srb` -- the variation-based linearization of the SRB model
-   (3.8) about an operating point, (3.9)-(3.17), vectorized with Kronecker
-   products (3.18)-(3.28) (evaluated in closed form; :func:`_xi_rows_kron` is
-   the literal version), discretized (3.29)-(3.30), batched over the horizon
-   steps; :func:`linearize_srb_horizon_lti` is its fast path for scheme 2;
-2. :func:`orientation_error_map` etc. -- the cost (3.31)-(3.38) with the
-   linearized orientation error (3.36), terminal cost and decay ``gamma``;
-3. the force constraints (3.40) and the QP (3.41)-(3.43), condensed by
-   :mod:`panther_drake.control.mpc_qp` and solved by a back end of
+   (3.8) about an operating point: the rotation rows (3.15)-(3.25) in
+   :func:`_rotation_rows`, the angular-velocity rows (3.16)-(3.17),
+   (3.26)-(3.28) in :func:`_angular_velocity_rows`, assembled into the discrete
+   affine dynamics (3.29)-(3.30) by :func:`_linearize_step`, for every horizon
+   step by :func:`_linearize`;
+2. :func:`_tracking_cost` -- the cost (3.31)-(3.38) with the linearized
+   orientation error (3.36); decay ``gamma`` and terminal weights (3.41a) are
+   fixed by the configuration (:class:`RfMpc`);
+3. :func:`force_bounds` and the QP (3.40)-(3.43), condensed by
+   :func:`panther_drake.control.mpc_qp.condense` and solved by a back end of
    :mod:`panther_drake.control.qp`;
-4. the applied force ``u_op + du_0``.
+4. the applied force ``u_lin,0 + du_0`` and the predicted rotations (3.9).
+
+The laws are numba kernels (``panther_drake.jit.njit``): readable array code,
+compiled, called once per stage from :meth:`RfMpc.solve`, which holds no state
+(everything that changes between steps is an argument).
 
 Frames and units: world frame W (z up); ``p`` (m) and ``v`` (m/s) CoM
 position and velocity in W; ``R = R_WB``; ``w`` (rad/s) the body angular
@@ -20,12 +26,12 @@ velocity in B; forces ``u`` (N) world-frame, legs FL, FR, HL, HR; foot
 positions (m) in W.  MPC state (3.29): ``x = [p, v, xi, w_B]`` where
 ``R ~= R_lin (I + hat(xi))`` (3.9).
 
-**Erratum (DESIGN.md).**  With ``R = R_op (I + dR)``, ``R^T tau = R_op^T tau +
-dR^T (R_op^T tau_op)``: the second term of (3.16) and the first term of
-``C_w^xi`` in (3.28) need the *body-frame* torque ``R_op^T tau_op``, not
-``tau_op`` as printed.  :func:`linearize_srb` uses the corrected form; the
-printed one is kept behind ``torque_in_body_frame=False`` only so that the
-second-order test can show it is wrong (first-order error).
+**Erratum in (3.16) and (3.28).**  With ``R = R_op (I + dR)``,
+``R^T tau = R_op^T tau + dR^T (R_op^T tau_op)``: the second term of (3.16) and
+the first term of ``C_w^xi`` in (3.28) need the *body-frame* torque
+``R_op^T tau_op``, not ``tau_op`` as printed.  :func:`linearize_srb` uses the
+corrected form; the printed one is kept behind ``torque_in_body_frame=False``
+only so that the second-order test can show it is wrong (first-order error).
 
 **A second slip, found by the same test.**  (3.16) linearizes the gyroscopic
 term ``-hat(w) I w`` in the transported variation ``dw`` of (3.11), as if
@@ -45,31 +51,23 @@ step ``k`` is linearized about the reference ``(x_d,k, u_d,k)``, ``xi_k``
 lives at ``R_d,k`` and ``u_k = u_d,k + du_k``; (3.23) then picks up the
 transport ``R_d,k+1^T R_d,k`` between consecutive tangent spaces.
 
-**Speed** (``panther bench mpc``).  One step is about a hundred small numpy
-calls, so the code avoids per-step Python loops and tiny allocations: the N
-steps are linearized in one batched call, everything that depends only on the
-contact schedule and the weights is cached per contact pattern
-(:func:`~panther_drake.control.mpc_qp.condense`), and 3x3 algebra uses closed
-forms instead of 9x9 Kronecker products.  The tests check every fast path
-against the literal equations (loop-based reference step, Kronecker form).
-
 A QP failure never raises: :meth:`RfMpc.solve` returns the previous plan
 shifted by one step with ``success=False`` (Fig. 3.7: ``u_op`` in the state).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from panther_drake.control.mpc_qp import HorizonProblem, condense, identity_error_maps
+from panther_drake.control.mpc_qp import HorizonProblem, condense
 from panther_drake.control.qp import QpSolver, make_qp_solver
-from panther_drake.dynamics.srb import SrbParams
-from panther_drake.math.so3 import N_MATRIX, N_PINV, hat, log_so3, orthonormalize, vec
+from panther_drake.dynamics.srb import SrbParams, _wrench
+from panther_drake.jit import njit
+from panther_drake.math.so3 import hat3, log3, log_so3, mm, mv, orthonormalize, vee_skew3
 
 __all__ = [
     "SCHEMES",
@@ -77,105 +75,16 @@ __all__ = [
     "MpcSolution",
     "RfMpc",
     "RfMpcConfig",
+    "check_forces",
+    "check_state18",
+    "fallback_solution",
+    "force_bounds",
     "linearize_srb",
-    "linearize_srb_horizon_lti",
     "psi_prediction_error",
     "table_b1",
 ]
 
 SCHEMES: tuple[str, ...] = ("operating_point", "reference")
-_I3 = np.eye(3)
-_I3x4 = np.tile(_I3, (1, 4))  # [I I I I]
-_ZERO3 = np.zeros(3)
-#: Below this angle (rad) the logarithm uses the Taylor series of t / sin(t)
-#: (as :func:`~panther_drake.math.so3.log_so3`).
-_SMALL_ANGLE = 1e-4
-#: Bound on the entries of the per-contact-pattern caches of :class:`RfMpc`.
-_CACHE_SIZE = 64
-
-
-#: hat(e_i) flattened, so that ``hat(v) = (v @ _HAT_BASIS).reshape(3, 3)``.
-_HAT_BASIS = hat(_I3).reshape(3, 9)
-#: ``[r_1 .. r_4] @ _HAT_ROW_BASIS`` is ``[hat(r_1) .. hat(r_4)]`` (3, 12), flattened.
-_HAT_ROW_BASIS = np.einsum("lm,cij->lcimj", np.eye(4), hat(_I3)).reshape(12, 36)
-#: ``M.reshape(9) @ _VEE_SKEW = vee(M - M^T)`` (the entries of hat(e_i) are the +-1
-#: that pick ``M_21 - M_12`` etc.).
-_VEE_SKEW = _HAT_BASIS.T
-
-
-def _hat(v: np.ndarray) -> np.ndarray:
-    """:func:`~panther_drake.math.so3.hat` for the hot path: one product with a
-    constant basis (exact: each entry is +-one component), no validation.
-    ``v`` (..., 3) gives (..., 3, 3)."""
-    return (v @ _HAT_BASIS).reshape((*v.shape[:-1], 3, 3))
-
-
-def _log_so3_floats(M: np.ndarray) -> list[float]:
-    """:func:`~panther_drake.math.so3.log_so3` of one rotation, with plain floats
-    (the same formulas; near pi, where the axis needs the symmetric part, it is
-    called).  For the hot path: no validation."""
-    m00, m01, m02, m10, m11, m12, m20, m21, m22 = M.ravel().tolist()
-    wx, wy, wz = 0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01)  # sin(t) a
-    s = math.sqrt(wx * wx + wy * wy + wz * wz)
-    theta = math.atan2(s, 0.5 * (m00 + m11 + m22 - 1.0))
-    if theta < _SMALL_ANGLE:
-        t2 = theta * theta
-        k = 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0  # t/sin(t) series
-    elif theta < math.pi - 1e-2:
-        k = theta / s
-    else:
-        return log_so3(M).tolist()
-    return [k * wx, k * wy, k * wz]
-
-
-def _log_so3_rows(Ms: np.ndarray, out: np.ndarray, scale: float = 1.0) -> None:
-    """``out[k] = scale * log_so3(Ms[k])`` for the rotations ``Ms`` (K, 3, 3);
-    ``out`` (K, 3) may be a view.  Repeated rotations (a reference often keeps
-    one orientation over the horizon) are computed once."""
-    first = Ms[0].tobytes()
-    if Ms.tobytes() == first * len(Ms):  # all equal
-        out[:] = [scale * t for t in _log_so3_floats(Ms[0])]
-        return
-    seen: dict[bytes, list[float]] = {}
-    for k, M in enumerate(Ms):
-        key = M.tobytes()
-        xi = seen.get(key)
-        if xi is None:
-            xi = seen[key] = [scale * t for t in _log_so3_floats(M)]
-        out[k] = xi
-
-
-@functools.lru_cache(maxsize=16)
-def _world_frames(n: int) -> np.ndarray:
-    """Default contact frames of an n-step reference: world axes, read-only (n, 4, 3, 3)."""
-    return np.broadcast_to(_I3, (n, 4, 3, 3))
-
-
-@functools.lru_cache(maxsize=16)
-def _constant_blocks(dt: float, mass: float) -> tuple[np.ndarray, np.ndarray]:
-    """The state-independent blocks of (3.30): ``A`` with ``p+ = p + dt v`` and
-    ``xi+ = xi + dt w + ...`` (identity elsewhere) and ``B`` with
-    ``v+ = v + dt F / M``; read-only."""
-    A = np.eye(12)
-    B = np.zeros((12, 12))
-    A[0:3, 3:6] = dt * _I3  # p+ = p + dt v
-    A[6:9, 9:12] = dt * _I3  # xi+ = ... + dt w (3.25), scheme 2
-    B[3:6, :] = (dt / mass) * _I3x4  # v+ = v + dt (F/M + a_g)
-    A.setflags(write=False)
-    B.setflags(write=False)
-    return A, B
-
-
-@functools.lru_cache(maxsize=16)
-def _inertia_blocks(dt: float, params: SrbParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``dt I^-1`` (3, 3), ``dt I^-1 hat(e_c)`` for c = 0, 1, 2 as (3, 9) (so that
-    ``dt I^-1 hat(b) = (b @ it).reshape(3, 3)``) and ``dt a_g``; read-only."""
-    dtI_inv = dt * params.inertia_B_inv
-    left = (dtI_inv @ hat(_I3)).reshape(3, 9)
-    dt_ag = dt * params.a_g
-    for arr in (dtI_inv, left, dt_ag):
-        arr.setflags(write=False)
-    return dtI_inv, left, dt_ag
 
 
 # --------------------------------------------------------------------------
@@ -194,12 +103,12 @@ class RfMpcConfig:
             parenthesis; where none is given the stage weight is used).
         r: force weights ``[R_ux, R_uy, R_uz]`` (per leg), 1/N^2.
         mu: friction pyramid coefficient (3.40); ``None`` removes all force
-            constraints (feet glued, Fig. 3.1).  Default 0.6 (DESIGN.md: the
-            thesis does not give mu for the simulations; the author's code
-            used an optimistic 1.0).
+            constraints (feet glued, Fig. 3.1).  The thesis does not give mu
+            for the simulations; 0.6 is a safe default (the author's code used
+            an optimistic 1.0).
         fz_min: minimum normal force of a stance foot (N), >= 0 (3.40).
         fz_max_factor: maximum normal force as a multiple of ``M g / n_stance``
-            at each step (the author's code used 3, DESIGN.md).
+            at each step (the author's code used 3).
         fz_max: absolute maximum normal force (N); overrides the factor.
         scheme: ``"operating_point"`` (LTI, scheme 2) or ``"reference"`` (LTV).
         solver: QP back end (:data:`panther_drake.control.qp.QP_SOLVERS`).
@@ -288,32 +197,121 @@ def table_b1(name: str, **overrides) -> RfMpcConfig:
     return RfMpcConfig(**cfg)
 
 
+
 # --------------------------------------------------------------------------
 # Linearization (3.9)-(3.30)
 # --------------------------------------------------------------------------
-def _xi_rows_kron(
-    R: np.ndarray, w: np.ndarray, dt: float, R_b: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rotation rows of (3.30) computed literally with Kronecker products.
+@njit
+def _rotation_rows(M: np.ndarray, w: np.ndarray,
+                   dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rows of ``xi`` in (3.30): ``xi_{k+1} = A_xixi xi_k + A_xiw w_k + d_xi``.
 
-    (3.20)-(3.21) give ``vec(R_dot) = C^c + C^xi xi + C^w w``; forward Euler
-    (3.22) with ``xi_{k+1}`` based at ``R_b``,
-    ``R_b (I + hat(xi_{k+1})) = R (I + hat(xi_k)) + dt R_dot``, vectorized (3.24)
-    and multiplied by ``N^+`` (3.25).  For ``R_b = R`` this is exactly (3.25).
-    Returns ``(A_xixi, A_xiw, d_xi)``.
+    (3.15) with (3.19), vectorized (3.20)-(3.21), stepped by forward Euler (3.22) with
+    ``xi_{k+1}`` in the tangent space at ``R_b`` and ``M = R_b^T R_op``:
+    ``R_b (I + hat(xi_{k+1})) = R_op (I + hat(xi_k)) (I + dt hat(w_k))``, i.e.
+    (3.23)-(3.24) ``hat(xi_{k+1}) ~ M - I + M hat(xi) (I + dt hat(w_op)) + dt M hat(w)``
+    to first order, of which ``N^+ vec(.)`` (3.25) keeps the vee of the skew part.
+    The Kronecker products (3.18)-(3.21) evaluate in closed form with
+
+        vee(skew(M hat(v))) = P v,  P = (tr(M) I - M^T) / 2,
+        vee(skew(M hat(xi) hat(w))) = -(hat(M w) / 2 + vee(skew M) w^T) xi.
+
+    Scheme 2 has ``R_b = R_op``, ``M = I``: ``P = I``, ``d_xi = 0`` and this is
+    exactly (3.25), ``A_xixi = I - dt hat(w_op) / 2``, ``A_xiw = dt I``.
     """
-    N, Np = N_MATRIX, N_PINV
-    w_hat = hat(w)
-    kron_R = np.kron(_I3, R)
-    C_xi_c = vec(R @ w_hat) - kron_R @ N @ w  # (3.21)
-    C_xi_xi = np.kron(_I3, R @ w_hat) @ N - kron_R @ N @ w_hat
-    C_xi_w = kron_R @ N
-    M = R_b.T @ R
-    kron_Rbt = np.kron(_I3, R_b.T)
-    A_xixi = Np @ np.kron(_I3, M) @ N + dt * Np @ kron_Rbt @ C_xi_xi
-    A_xiw = dt * Np @ kron_Rbt @ C_xi_w
-    d_xi = Np @ vec(M - _I3) + dt * Np @ kron_Rbt @ C_xi_c
-    return A_xixi, A_xiw, d_xi
+    P = 0.5 * (np.trace(M) * np.eye(3) - M.T)
+    d_xi = vee_skew3(M)
+    Mw_hat = hat3(mv(M, w))
+    A_xixi = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            A_xixi[i, j] = P[i, j] - dt * (0.5 * Mw_hat[i, j] + d_xi[i] * w[j])
+    return A_xixi, dt * P, d_xi
+
+
+@njit
+def _angular_velocity_rows(p: np.ndarray, R: np.ndarray, w: np.ndarray, F: np.ndarray,
+                           tau: np.ndarray, inertia: np.ndarray, body_torque: bool
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The constants of (3.27), ``I w_dot = C^c + C^dp p + C^xi xi + C^w w + C^du du``,
+    at the operating point ``(p, R, w)`` with the wrench ``(F, tau)`` (3.7) of ``u_op``
+    (world frame).  Returns ``(C^c, C^dp, C^xi, C^w)`` of (3.28); ``C^du`` is
+    ``R^T [hat(r_1) .. hat(r_4)]``.
+
+    Both slips of the printed (3.16)/(3.28) are fixed (module docstring): ``C^xi``
+    is ``hat(R^T tau_op)`` (``(I x b^T) N = hat(b)``), ``hat(tau_op)`` as printed with
+    ``body_torque=False``; and it has no ``- C^w hat(w_op)`` term, since the
+    gyroscopic term depends on ``w`` only.
+    """
+    Iw = mv(inertia, w)
+    C_w = hat3(Iw) - mm(hat3(w), inertia)  # d(-w x I w)/dw
+    tau_B = mv(R.T, tau)  # R^T tau_op
+    C_xi = hat3(tau_B if body_torque else tau)
+    C_p = mm(R.T, hat3(F))  # R^T sum_i hat(u_i): the torque of u_op about a moved CoM
+    # -hat(w) I w - C^w w = hat(w) I w: the constant of the linearized gyroscopic term.
+    C_c = mv(hat3(w), Iw) - mv(C_p, p) + tau_B
+    return C_c, C_p, C_xi, C_w
+
+
+@njit
+def _linearize_step(p: np.ndarray, R: np.ndarray, w: np.ndarray, u: np.ndarray,
+                    feet: np.ndarray, M: np.ndarray, body_torque: bool, inertia: np.ndarray,
+                    inertia_inv: np.ndarray, mass: float, a_g: np.ndarray, dt: float,
+                    A: np.ndarray, B: np.ndarray, d: np.ndarray) -> None:
+    """The discrete affine dynamics (3.29)-(3.30) of one step into ``A`` (12, 12),
+    ``B`` (12, 12), ``d`` (12,): ``x+ = A x + B du + d`` with ``x = [p, v, xi, w]``,
+    ``du = u - u_op``, linearized about ``(p, R, w, u)`` with feet ``feet`` (4, 3) and
+    ``xi+`` in the tangent space of ``R_b`` (``M = R_b^T R``, see
+    :func:`_rotation_rows`)."""
+    F, tau = _wrench(p, feet, u.reshape((4, 3)))  # (3.7) of u_op, world frame
+    r_hat = np.zeros((3, 12))  # [hat(r_1) .. hat(r_4)], r_i = p_i^f - p
+    for i in range(4):
+        r_hat[:, 3 * i:3 * i + 3] = hat3(feet[i] - p)
+    I3 = np.eye(3)
+    dt_I_inv = dt * inertia_inv
+    A[:] = np.eye(12)
+    B[:] = 0.0
+    # p+ = p + dt v; v+ = v + dt (F / M + a_g), with F = sum_i (u_op,i + du_i).
+    A[0:3, 3:6] = dt * I3
+    for i in range(4):
+        B[3:6, 3 * i:3 * i + 3] = (dt / mass) * I3
+    d[0:3] = 0.0
+    d[3:6] = (dt / mass) * F + dt * a_g
+    # xi+ (3.25).
+    A[6:9, 6:9], A[6:9, 9:12], d[6:9] = _rotation_rows(M, w, dt)
+    # w+ = w + dt I^-1 (3.27).
+    C_c, C_p, C_xi, C_w = _angular_velocity_rows(p, R, w, F, tau, inertia, body_torque)
+    A[9:12, 0:3] = mm(dt_I_inv, C_p)
+    A[9:12, 6:9] = mm(dt_I_inv, C_xi)
+    A[9:12, 9:12] = I3 + mm(dt_I_inv, C_w)
+    B[9:12, :] = mm(mm(dt_I_inv, R.T), r_hat)  # dt I^-1 C^du
+    d[9:12] = mv(dt_I_inv, C_c)
+
+
+@njit
+def _at(a: np.ndarray, k: int) -> int:
+    """Row ``k`` of a batch, or row 0 of a batch of one (broadcast)."""
+    return k if a.shape[0] > 1 else 0
+
+
+@njit
+def _linearize(p, R, w, u, feet, R_next, body_torque, inertia, inertia_inv, mass, a_g, dt):
+    """:func:`_linearize_step` over a batch: ``p`` (K, 3), ``R`` (K, 3, 3), ``w``
+    (K, 3), ``u`` (K, 12), ``feet`` (K, 4, 3), ``R_next`` (K, 3, 3) or None (scheme 2:
+    ``R_b = R``); a batch of one is broadcast.  Returns ``A``, ``B`` (K, 12, 12), ``d``
+    (K, 12)."""
+    K = max(p.shape[0], R.shape[0], w.shape[0], u.shape[0], feet.shape[0])
+    if R_next is not None:
+        K = max(K, R_next.shape[0])
+    A = np.empty((K, 12, 12))
+    B = np.empty((K, 12, 12))
+    d = np.empty((K, 12))
+    for k in range(K):
+        Rk = R[_at(R, k)]
+        M = np.eye(3) if R_next is None else mm(R_next[_at(R_next, k)].T, Rk)
+        _linearize_step(p[_at(p, k)], Rk, w[_at(w, k)], u[_at(u, k)], feet[_at(feet, k)], M,
+                        body_torque, inertia, inertia_inv, mass, a_g, dt, A[k], B[k], d[k])
+    return A, B, d
 
 
 def _as_batch(a: np.ndarray, shape: tuple[int, ...], name: str) -> tuple[np.ndarray, bool]:
@@ -323,7 +321,7 @@ def _as_batch(a: np.ndarray, shape: tuple[int, ...], name: str) -> tuple[np.ndar
     if a.shape[batched:] != shape or a.ndim > len(shape) + 1:
         raise ValueError(f"linearize_srb: {name} must be {shape} or (K, *{shape}), "
                          f"got {a.shape}")
-    return (a if batched else a[None]), batched
+    return np.ascontiguousarray(a if batched else a[None]), batched
 
 
 def linearize_srb(
@@ -350,13 +348,7 @@ def linearize_srb(
     Returns ``A`` (12, 12), ``B`` (12, 12), ``d`` (12,).  Every argument may
     also carry a leading batch axis K (``p_op`` (K, 3), ``R_op`` (K, 3, 3),
     ``w_op`` (K, 3), ``u_op`` (K, 12), ``p_feet`` (K, 4, 3), ``R_next``
-    (K, 3, 3)); then the results have a leading K.  The MPC linearizes all N
-    horizon steps in one call: scheme 2 with the feet of each step, scheme 1
-    about each step's reference.
-
-    The Kronecker forms (3.18)-(3.28) are evaluated in closed form (3x3
-    products only; :func:`_xi_rows_kron` is the literal version, and the tests
-    check that both agree).
+    (K, 3, 3)); then the results have a leading K.
     """
     p, b0 = _as_batch(p_op, (3,), "p_op")
     R, b1 = _as_batch(R_op, (3, 3), "R_op")
@@ -371,118 +363,92 @@ def linearize_srb(
     sizes = {a.shape[0] for a in (p, R, w, u, feet, Rb) if a is not None} - {1}
     if len(sizes) > 1:
         raise ValueError(f"linearize_srb: inconsistent batch sizes {sorted(sizes)}")
-    K = sizes.pop() if sizes else 1
-    I_B, I_inv = params.inertia_B, params.inertia_B_inv
-    RT = R.transpose(0, 2, 1)
-    w_hat = _hat(w)  # (Kw, 3, 3)
-
-    # Wrench at the operating point (3.7): r_i = p_i - p_op, per foot configuration.
-    r_row = (feet - p[:, None, :]).reshape(-1, 12)  # [r_1 .. r_4]
-    r_hat_row = (r_row @ _HAT_ROW_BASIS).reshape(-1, 3, 12)  # [hat(r_1) .. hat(r_4)]
-    tau_op = (r_hat_row @ u[:, :, None])[:, :, 0]  # sum_i r_i x u_i (world)
-    F_op = u @ _I3x4.T  # sum_i u_i
-
-    # Rotation rows (3.15)-(3.25).  (3.20)-(3.21) give vec(R_dot) = C^c + C^xi xi
-    # + C^w w; forward Euler (3.22) with xi_{k+1} based at R_b and N^+ (3.25):
-    # hat(xi_{k+1}) = M - I + M hat(xi) (I + dt hat(w_op)) + dt M hat(w) with
-    # M = R_b^T R_op, of which N^+ vec(.) keeps vee(skew part).  With
-    # vee(skew(M hat(v))) = P v, P = (tr(M) I - M^T)/2, and
-    # vee(skew(M hat(xi) hat(w))) = -(hat(M w)/2 + vee(skew M) w^T) xi:
-    if Rb is None:
-        # Scheme 2, R_b = R_op (M = I, P = I): exactly (3.25).
-        A_xixi = _I3 - (0.5 * dt) * w_hat
-        A_xiw = dt * _I3
-        d_xi = 0.0
-    else:
-        M = Rb.transpose(0, 2, 1) @ R
-        P = 0.5 * (np.trace(M, axis1=1, axis2=2)[:, None, None] * _I3 - M.transpose(0, 2, 1))
-        d_xi = 0.5 * (M.reshape(-1, 9) @ _VEE_SKEW)  # vee(skew M), (3.24)-(3.25)
-        Mw = (M @ w[:, :, None])[:, :, 0]
-        A_xixi = P - dt * (0.5 * _hat(Mw) + d_xi[:, :, None] * w[:, None, :])
-        A_xiw = dt * P
-
-    # Angular-velocity dynamics (3.16)-(3.17), (3.26)-(3.28), erratum fixed.
-    Iw = w @ I_B.T
-    C_w_w = _hat(Iw) - w_hat @ I_B
-    tau_B = (tau_op[:, None, :] @ R)[:, 0, :]  # R^T tau_op
-    # (I x b^T) N xi = hat(xi)^T b = b x xi, so (I x b^T) N = hat(b).  The
-    # printed (3.28) also has "- C_w^w hat(w_op)" here; it is wrong (module
-    # docstring): the gyroscopic term depends on w only.
-    C_w_xi = _hat(tau_B if torque_in_body_frame else tau_op)
-    C_w_p = RT @ _hat(F_op)  # R^T sum_i hat(u_i) = R^T hat(sum_i u_i)
-    # C_w^c = -hat(w) I w - C_w^w w - C_w^p p_op + R^T tau_op, where the first
-    # two terms sum to hat(w) I w (the constant of the linearized gyroscopic term).
-    C_w_c = ((w_hat @ Iw[:, :, None]) - C_w_p @ p[:, :, None])[:, :, 0] + tau_B
-    dtI_inv = dt * I_inv
-
-    # Discrete affine dynamics (3.29)-(3.30): p+ = p + dt v, v+ = v + dt (F/M + a_g),
-    # (3.25) for xi, w+ = w + dt I^-1 (...) (3.27).
-    A0, B0 = _constant_blocks(dt, params.mass)
-    A = np.repeat(A0[None], K, axis=0)
-    A[:, 6:9, 6:9] = A_xixi
-    A[:, 6:9, 9:12] = A_xiw
-    A[:, 9:12, 0:3] = dtI_inv @ C_w_p
-    A[:, 9:12, 6:9] = dtI_inv @ C_w_xi
-    A[:, 9:12, 9:12] = _I3 + dtI_inv @ C_w_w
-    B = np.repeat(B0[None], K, axis=0)
-    B[:, 9:12, :] = (dtI_inv @ RT) @ r_hat_row  # dt I^-1 R^T [hat(r_1) .. hat(r_4)]
-    d = np.zeros((K, 12))
-    d[:, 3:6] = (dt / params.mass) * F_op + dt * params.a_g
-    d[:, 6:9] = d_xi
-    d[:, 9:12] = C_w_c @ dtI_inv.T
+    A, B, d = _linearize(p, R, w, u, feet, Rb, bool(torque_in_body_frame), params.inertia_B,
+                         params.inertia_B_inv, params.mass, params.a_g, float(dt))
     if batched:
         return A, B, d
     return A[0], B[0], d[0]
 
 
-def linearize_srb_horizon_lti(
-    p_op: np.ndarray,
-    R_op: np.ndarray,
-    w_op: np.ndarray,
-    u_op: np.ndarray,
-    p_feet: np.ndarray,
-    params: SrbParams,
-    dt: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fast path of :func:`linearize_srb` for scheme 2 over a whole horizon.
+# --------------------------------------------------------------------------
+# The horizon problem (3.41): dynamics, cost (3.31)-(3.38), bounds (3.40)
+# --------------------------------------------------------------------------
+@njit
+def _tracking_cost(R_lin: np.ndarray, p_d: np.ndarray, v_d: np.ndarray, R_d: np.ndarray,
+                   w_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The state errors (3.32) of ``x_1..x_N`` as ``e_k = E_k x_k - f_k``: ``E``
+    (N, 12, 12), ``f`` (N, 12), from the reference ``p_d, v_d, R_d, w_d`` (N+1, ...)
+    and the tangent-space rotations ``R_lin`` (N+1, 3, 3, or one, broadcast):
 
-    The same equations (3.9)-(3.30), with ``R_next = R_op``, for one operating
-    point ``(p_op (3,), R_op (3, 3), w_op (3,), u_op (12,))`` and the N foot
-    configurations ``p_feet`` (N, 4, 3) of the horizon steps; returns ``A``
-    (N, 12, 12), ``B`` (N, 12, 12), ``d`` (N, 12) exactly as the batched
-    :func:`linearize_srb` does (tested).  The blocks that do not depend on the
-    feet are computed once, as 2-D products; only the torque of ``u_op``
-    about the feet, (3.7), and the lever arms in ``B`` vary with the step.
-    No validation (the caller has checked its inputs).
+    - ``e_p = p - p_d``, ``e_pdot = v - v_d``;
+    - (3.36): ``e_R = log(R_d^T R_lin) + xi``;
+    - (3.34): ``e_w = w - R^T R_d w_d`` with ``R = R_lin (I + hat(xi))`` to first
+      order, ``R^T R_d w_d = b - hat(xi) b = b + hat(b) xi``, ``b = R_lin^T R_d w_d``.
     """
-    I_B = params.inertia_B
-    dtI_inv, dtI_inv_hat, dt_ag = _inertia_blocks(dt, params)
-    Iw = I_B.dot(w_op)
-    F_op = _I3x4.dot(u_op)  # sum_i u_i
-    # hat(w), hat(I w), hat(F_op) in one product.
-    w_hat, Iw_hat, F_hat = np.concatenate((w_op, Iw, F_op)).reshape(3, 3).dot(
-        _HAT_BASIS).reshape(3, 3, 3)
-    Q = dtI_inv.dot(R_op.T)  # dt I^-1 R^T
-    # Per step: [hat(r_1) .. hat(r_4)] (3.7) and tau_op = sum_i r_i x u_i.
-    r_hat_row = (p_feet - p_op).reshape(-1, 12).dot(_HAT_ROW_BASIS).reshape(-1, 3, 12)
-    tau_op = r_hat_row.dot(u_op)  # (N, 3), world frame
-    N = tau_op.shape[0]
+    N = p_d.shape[0] - 1
+    E = np.zeros((N, 12, 12))
+    f = np.empty((N, 12))
+    for k in range(1, N + 1):
+        RdT_Rl = mm(R_d[k].T, R_lin[_at(R_lin, k)])
+        b = mv(RdT_Rl.T, w_d[k])
+        f[k - 1, 0:3] = p_d[k]
+        f[k - 1, 3:6] = v_d[k]
+        f[k - 1, 6:9] = -log3(RdT_Rl)
+        f[k - 1, 9:12] = b
+        E[k - 1] = np.eye(12)
+        E[k - 1, 9:12, 6:9] = -hat3(b)
+    return E, f
 
-    A0, B0 = _constant_blocks(dt, params.mass)
-    Ac = A0.copy()  # the blocks shared by all steps
-    Ac[6:9, 6:9] -= (0.5 * dt) * w_hat  # (3.25): I - dt hat(w_op)/2
-    Ac[9:12, 0:3] = Q.dot(F_hat)  # dt I^-1 C_w^p, C_w^p = R^T hat(F_op)   (3.27)-(3.28)
-    Ac[9:12, 9:12] += dtI_inv.dot(Iw_hat - w_hat.dot(I_B))  # I + dt I^-1 C_w^w
-    A = Ac[None].repeat(N, axis=0)  # (methods: no dispatch overhead of np.repeat)
-    # dt I^-1 C_w^xi with C_w^xi = hat(R^T tau_op) (erratum fixed).
-    A[:, 9:12, 6:9] = tau_op.dot(R_op).dot(dtI_inv_hat).reshape(N, 3, 3)
-    B = B0[None].repeat(N, axis=0)
-    B[:, 9:12, :] = np.matmul(Q, r_hat_row)  # dt I^-1 R^T [hat(r_1) .. hat(r_4)]
-    d = np.zeros((N, 12))
-    d[:, 3:6] = (dt / params.mass) * F_op + dt_ag
-    # dt I^-1 C_w^c with C_w^c = hat(w) I w - C_w^p p_op + R^T tau_op (see linearize_srb).
-    d[:, 9:12] = tau_op.dot(Q.T) + (dtI_inv.dot(w_hat.dot(Iw)) - Ac[9:12, 0:3].dot(p_op))
-    return A, B, d
+
+@njit
+def _horizon_problem(p, v, R, w, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, inertia,
+                     inertia_inv, mass, a_g, dt):
+    """Dynamics (3.30) and cost (3.31)-(3.38) of the N steps, in the chosen scheme:
+
+    - scheme 2 (``lti``): every step about the measured ``(p, R, w)`` and ``u_op``, with
+      the footholds of the step; ``R_lin = R``, ``u_lin = u_op``, ``xi_0 = 0`` (3.41d);
+    - scheme 1: step k about the reference ``(x_d,k, u_d,k)`` with ``xi_{k+1}`` at
+      ``R_d,k+1``; ``R_lin = R_d``, ``u_lin = u_d``, ``xi_0 = log(R_d,0^T R)``.
+
+    Returns ``A, B, d, x0, E, f, g, u_lin, R_lin`` (``g = u_d - u_lin``, (3.38)).
+    """
+    N = u_d.shape[0]
+    if lti:
+        A, B, d = _linearize(p.reshape((1, 3)), R.reshape((1, 3, 3)), w.reshape((1, 3)),
+                             u_op.reshape((1, 12)), p_feet, None, True, inertia, inertia_inv,
+                             mass, a_g, dt)
+        R_lin = R.reshape((1, 3, 3)).copy()
+        u_lin = np.empty((N, 12))
+        u_lin[:] = u_op
+        xi0 = np.zeros(3)
+    else:
+        A, B, d = _linearize(p_d[:N], R_d[:N], w_d[:N], u_d, p_feet, R_d[1:], True, inertia,
+                             inertia_inv, mass, a_g, dt)
+        R_lin = R_d.copy()
+        u_lin = u_d.copy()
+        xi0 = log3(mm(R_d[0].T, R))
+    x0 = np.concatenate((p, v, xi0, w))
+    E, f = _tracking_cost(R_lin, p_d, v_d, R_d, w_d)
+    return A, B, d, x0, E, f, u_d - u_lin, u_lin, R_lin
+
+
+@njit
+def _force_bounds(contact: np.ndarray, fz_min: float, fz_max: float, absolute: bool,
+                  factor: float, weight: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """(3.40) normal-force bounds (N), (N, 4) each: ``fz_min`` and ``fz_max`` if
+    ``absolute``, else ``factor * weight / n_stance`` of the step.  Also the first
+    infeasible stance leg-step ``4 k + leg`` (``fz_max < fz_min``), or -1."""
+    N = contact.shape[0]
+    lo = np.full((N, 4), fz_min)
+    hi = np.empty((N, 4))
+    bad = -1
+    for k in range(N):
+        cap = fz_max if absolute else factor * weight / max(np.sum(contact[k]), 1)
+        hi[k] = cap
+        for leg in range(4):
+            if bad < 0 and contact[k, leg] and cap < fz_min:
+                bad = 4 * k + leg
+    return lo, hi, bad
 
 
 # --------------------------------------------------------------------------
@@ -514,14 +480,15 @@ class MpcReference:
     frames: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        self.u = np.asarray(self.u, dtype=float)
+        self.u = np.ascontiguousarray(self.u, dtype=float)
         if self.u.ndim != 2 or self.u.shape[1] != 12:
             raise ValueError(f"reference u must be (N, 12), got {self.u.shape}")
         n = self.u.shape[0]
         shapes = {"p": (n + 1, 3), "v": (n + 1, 3), "R": (n + 1, 3, 3), "w": (n + 1, 3),
                   "contact": (n, 4), "p_feet": (n, 4, 3)}
         for name, shape in shapes.items():
-            a = np.asarray(getattr(self, name), dtype=bool if name == "contact" else float)
+            a = np.ascontiguousarray(getattr(self, name),
+                                     dtype=bool if name == "contact" else float)
             if a.shape != shape:
                 raise ValueError(f"reference {name} must have shape {shape}, got {a.shape}")
             if name != "contact" and not np.all(np.isfinite(a)):
@@ -530,9 +497,9 @@ class MpcReference:
         if not np.all(np.isfinite(self.u)):
             raise ValueError("reference u contains NaN or inf")
         if self.frames is None:
-            self.frames = _world_frames(n)
+            self.frames = np.tile(np.eye(3), (n, 4, 1, 1))
         else:
-            self.frames = np.asarray(self.frames, dtype=float)
+            self.frames = np.ascontiguousarray(self.frames, dtype=float)
             if self.frames.shape != (n, 4, 3, 3):
                 raise ValueError(f"reference frames must be ({n}, 4, 3, 3)")
 
@@ -557,6 +524,7 @@ class MpcSolution:
         solver: back-end name.
         qp_time: QP solve wall time (s); step_time: whole step (s).
         num_vars: QP size.
+        iterations: the QP back end's iteration count (0 if it reports none).
     """
 
     u: np.ndarray
@@ -569,6 +537,7 @@ class MpcSolution:
     qp_time: float = 0.0
     step_time: float = 0.0
     num_vars: int = 0
+    iterations: int = 0
     extras: dict = field(default_factory=dict)
 
 
@@ -608,17 +577,16 @@ def check_forces(u: np.ndarray, name: str = "u_op") -> np.ndarray:
 
 def force_bounds(cfg: RfMpcConfig, contact: np.ndarray, weight: float) -> tuple[np.ndarray,
                                                                                  np.ndarray]:
-    """Per-step normal-force bounds (3.40): ``fz_min`` and ``fz_max`` (or the factor
-    times ``M g / n_stance``) on stance legs; (N, 4) each."""
-    n_stance = np.maximum(contact.sum(axis=1, keepdims=True), 1)
-    if cfg.fz_max is not None:
-        fz_max = np.full(contact.shape, float(cfg.fz_max))
-    else:
-        fz_max = np.broadcast_to(cfg.fz_max_factor * weight / n_stance, contact.shape).copy()
-    fz_min = np.full(contact.shape, cfg.fz_min)
-    bad = contact & (fz_max < fz_min)
-    if np.any(bad):
-        k, leg = (int(i) for i in np.argwhere(bad)[0])
+    """Per-step normal-force bounds (3.40) (N): ``fz_min`` and ``fz_max`` (or the factor
+    times ``M g / n_stance``, ``weight = M g``) on stance legs; (N, 4) each.  ValueError
+    if a stance leg's bounds are infeasible."""
+    contact = np.ascontiguousarray(contact, dtype=bool)
+    absolute = cfg.fz_max is not None
+    fz_min, fz_max, bad = _force_bounds(contact, float(cfg.fz_min),
+                                        float(cfg.fz_max) if absolute else 0.0, absolute,
+                                        float(cfg.fz_max_factor), float(weight))
+    if bad >= 0:
+        k, leg = divmod(bad, 4)
         raise ValueError(f"infeasible force bounds (3.40) at step {k}, leg {leg}: "
                          f"fz_max {fz_max[k, leg]:.4g} N < fz_min {fz_min[k, leg]:.4g} N")
     return fz_min, fz_max
@@ -640,13 +608,27 @@ def fallback_solution(
     )
 
 
+
 # --------------------------------------------------------------------------
 # The MPC
 # --------------------------------------------------------------------------
+@njit
+def _predicted_rotations(R_lin: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``R-bar_k = R_lin,k (I + hat(xi_k))`` (3.9) of the predicted ``x_k`` (rows of
+    ``X``, ``xi = X[:, 6:9]``), not projected onto SO(3); ``R_lin`` (K, 3, 3), K = 1
+    broadcast."""
+    R_pred = np.empty((X.shape[0], 3, 3))
+    for k in range(X.shape[0]):
+        Rl = R_lin[_at(R_lin, k)]
+        R_pred[k] = Rl + mm(Rl, hat3(X[k, 6:9]))
+    return R_pred
+
+
 class RfMpc:
-    """The RF-MPC of Section 3.2.  Holds only its configuration and the QP back
-    end (whose workspace may be reused between calls); everything that changes
-    between steps (``u_op``, the previous plan) is passed in.
+    """The RF-MPC of Section 3.2.  Holds only its configuration, the SRB model, the
+    cost weights fixed by the configuration and the QP back end; everything that
+    changes between steps (``u_op``, the previous plan) is passed in, and
+    :meth:`solve` writes no attribute.
 
     Example::
 
@@ -660,102 +642,46 @@ class RfMpc:
         self.config = config or RfMpcConfig()
         self.params = params or SrbParams.panther()
         self.qp_solver = solver or make_qp_solver(self.config.solver)
-        # What is constant across steps (the config is frozen): the cost weights
-        # with decay and terminal weights (3.41a), (3.38), the identity part of
-        # the error maps E_k, and caches per contact pattern (a periodic gait
-        # revisits the same few) of the force bounds (3.40) and the constraint
-        # structure of the condensed QP.
+        # The weights of x_1..x_N and du_0..du_{N-1} with decay and terminal weights,
+        # (3.41a) and (3.38): gamma^k Q (gamma^N Q_T at k = N), gamma^k R_u.
         cfg = self.config
         N = cfg.horizon
         gam = cfg.gamma ** np.arange(N + 1)
         W = np.outer(gam[1:], np.asarray(cfg.q, dtype=float))
-        W[-1] = gam[N] * cfg.q_final  # terminal cost gamma^N l_T (3.41a)
-        Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))  # (3.38)
-        E0 = np.zeros((N, 12, 12))
-        E0[:, np.arange(12), np.arange(12)] = 1.0
-        for arr in (W, Ru, E0):
-            arr.setflags(write=False)
-        self._W, self._Ru, self._E0 = W, Ru, E0
-        self._bounds_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
-        self._qp_cache: dict = {}
+        W[-1] = gam[N] * cfg.q_final
+        self._W = W
+        self._Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))
 
-    def _force_bounds(self, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`force_bounds` (3.40), cached per contact pattern."""
-        key = contact.tobytes()
-        bounds = self._bounds_cache.get(key)
-        if bounds is None:
-            prm = self.params
-            bounds = force_bounds(self.config, contact, prm.mass * prm.gravity)
-            for arr in bounds:
-                arr.setflags(write=False)
-            if len(self._bounds_cache) >= _CACHE_SIZE:
-                self._bounds_cache.clear()
-            self._bounds_cache[key] = bounds
-        return bounds
-
-    # -- assembly ------------------------------------------------------------
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple[
             HorizonProblem, np.ndarray, np.ndarray]:
         """The horizon problem (3.41) for this state; returns it with the
         tangent-space rotations ``R_lin`` (N+1, 3, 3) and forces ``u_lin`` (N, 12).
 
         The inputs are validated here (the API boundary); ``ref`` was validated
-        when it was constructed.  ``W``, ``Ru``, ``fz_min`` and ``fz_max`` of the
-        result are shared, read-only arrays, and so is ``R_lin`` in scheme 2 (a
-        broadcast view of ``R_op``).
+        when it was constructed.  ``W`` and ``Ru`` of the result are the MPC's own
+        arrays (do not modify them).
         """
         h, R_lin = self._build(x18, u_op, ref)
         return h, np.broadcast_to(R_lin, (ref.horizon + 1, 3, 3)), h.u_lin
 
     def _build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple[
             HorizonProblem, np.ndarray]:
-        """:meth:`build`, with ``R_lin`` as (3, 3) in scheme 2 (it broadcasts)."""
-        cfg = self.config
+        """:meth:`build`, with ``R_lin`` as (1, 3, 3) in scheme 2 (it broadcasts)."""
+        cfg, prm = self.config, self.params
         p, v, R, w = check_state18(x18)
         u_op = check_forces(u_op)
         if ref.horizon != cfg.horizon:
             raise ValueError(f"reference horizon {ref.horizon} != config horizon {cfg.horizon}")
-        N, dt, prm = cfg.horizon, cfg.dt, self.params
-
-        # Dynamics (3.30) of the N steps, linearized in one batched call.
-        if cfg.scheme == "operating_point":  # scheme 2: LTI about (x_op, u_op)
-            R_lin, R_lin_next = R, R
-            u_lin = u_op[None].repeat(N, axis=0)
-            # Only the footholds change along the horizon (B, and A and d through
-            # the torque of u_op about them).
-            A, B, d = linearize_srb_horizon_lti(p, R, w, u_op, ref.p_feet, prm, dt)
-            x0 = np.concatenate((p, v, _ZERO3, w))  # (3.41d): xi_0 = 0
-        else:  # scheme 1: LTV about the reference (x_d,k, u_d,k), xi_{k+1} at R_d,k+1
-            R_lin, R_lin_next = ref.R, ref.R[1:]
-            u_lin = ref.u
-            A, B, d = linearize_srb(ref.p[:N], ref.R[:N], ref.w[:N], ref.u, ref.p_feet, prm, dt,
-                                    R_next=R_lin_next)
-            x0 = np.concatenate((p, v, log_so3(ref.R[0].T @ R), w))
-
-        # Cost (3.31)-(3.38) on x_1..x_N: e = E x - f.
-        RdtRl = ref.R[1:].transpose(0, 2, 1) @ R_lin_next
-        # (3.34): e_w = w - R^T R_d w_d with R = R_lin (I + hat(xi)) to first
-        # order: R^T R_d w_d = b - hat(xi) b = b + hat(b) xi, b = R_lin^T R_d w_d.
-        w_d = ref.w[1:]
-        b = (w_d[:, None, :] @ RdtRl)[:, 0, :] if w_d.any() else np.zeros((N, 3))
-        f = np.empty((N, 12))
-        f[:, 0:3] = ref.p[1:]  # e_p = p - p_d
-        f[:, 3:6] = ref.v[1:]  # e_pdot = v - v_d
-        _log_so3_rows(RdtRl, f[:, 6:9], -1.0)  # (3.36): e_R = log(R_d^T R_lin) + xi
-        f[:, 9:12] = b  # e_w = w - b - hat(b) xi
-        if b.any():
-            E = self._E0.copy()
-            E[:, 9:12, 6:9] = _hat(-b)
-        else:  # w_d = 0: E_k = I (condense then skips the product)
-            E = identity_error_maps(N)
-        g = ref.u - u_lin  # (3.38): u_lin + du - u_d
-        fz_min, fz_max = self._force_bounds(ref.contact)  # (3.40)
+        A, B, d, x0, E, f, g, u_lin, R_lin = _horizon_problem(
+            p, v, R, w, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet,
+            cfg.scheme == "operating_point", prm.inertia_B, prm.inertia_B_inv, prm.mass,
+            prm.a_g, cfg.dt)
+        fz_min, fz_max = force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # (3.40)
         h = HorizonProblem(A=A, B=B, d=d, x0=x0, E=E, f=f, W=self._W, Ru=self._Ru, g=g,
                            u_lin=u_lin, contact=ref.contact, frames=ref.frames,
                            mu=cfg.mu, fz_min=fz_min, fz_max=fz_max)
         return h, R_lin
 
-    # -- one step ------------------------------------------------------------
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
               previous: MpcSolution | None = None) -> MpcSolution:
         """One MPC step: linearize, assemble, solve (3.41); apply ``u_lin,0 + du_0``.
@@ -765,22 +691,21 @@ class RfMpc:
         """
         t0 = time.perf_counter()
         h, R_lin = self._build(x18, u_op, ref)
-        cq = condense(h, self._qp_cache)
+        cq = condense(h)
         res = self.qp_solver.solve(cq.qp)
         if not res.success:
             sol = fallback_solution(previous, ref, f"qp failed: {res.status}", res.solver)
-            sol.qp_time, sol.step_time = res.solve_time, time.perf_counter() - t0
+            sol.qp_time, sol.iterations = res.solve_time, res.iterations
+            sol.step_time = time.perf_counter() - t0
             return sol
         # u = u_lin + du; on swing legs du = -u_lin, so the force is exactly zero.
-        u_plan = cq.forces(res.z)
-        u_plan += h.u_lin
+        u_plan = cq.forces(res.z) + h.u_lin
         X = cq.trajectory(res.z)  # x_0..x_N
-        R_pred = R_lin @ _hat(X[:, 6:9])
-        R_pred += R_lin  # R_lin (I + hat(xi)) (3.9), the R-bar_k of (3.45)
         return MpcSolution(
-            u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
-            status=res.status, solver=res.solver, qp_time=res.solve_time,
+            u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=_predicted_rotations(R_lin, X),
+            success=True, status=res.status, solver=res.solver, qp_time=res.solve_time,
             step_time=time.perf_counter() - t0, num_vars=cq.qp.num_vars,
+            iterations=res.iterations,
         )
 
 

@@ -5,8 +5,9 @@ A :class:`Terrain` is a list of line segments ``seg_s`` with x-domains
 region (Fig. 4.1, purple) and forbidden regions (the saw-tooth of Fig. 5.4) are
 convex polygons of CoM positions.  Everything is plain data, loadable from YAML
 with :func:`load_terrain`, drawable in matplotlib (:meth:`Terrain.plot`) and
-Meshcat (:func:`draw_terrain`), and convertible to Drake boxes for a plant
-(:meth:`Terrain.to_boxes`).
+Meshcat (:func:`draw_terrain`), and convertible to :class:`TerrainBox` es for a plant
+(:meth:`Terrain.to_boxes`).  :class:`TerrainBox` (a static box in the 3D world) is the
+terrain the simulator's scenarios list; ``sim/terrain.py`` welds boxes to a plant.
 """
 
 from dataclasses import dataclass, field
@@ -16,7 +17,19 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
-from panther_drake.sim.scenario import TerrainBox
+
+@dataclass
+class TerrainBox:
+    """A static box in the world: platforms, steps, slopes (tilt with ``rpy``)."""
+
+    name: str = "box"
+    #: Full extents (m).
+    size: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
+    #: Centre of the box in the world (m).
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0, -0.05])
+    #: Roll, pitch, yaw of the box (rad).
+    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mu: float = 0.8
 
 
 class TerrainError(ValueError):

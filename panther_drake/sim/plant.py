@@ -24,7 +24,8 @@ from pydrake.multibody.tree import JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, VectorLogSink
 
-from panther_drake.sim.scenario import PlantConfig, TerrainBox
+from panther_drake.planning.terrain import TerrainBox
+from panther_drake.sim.scenario import PlantConfig
 from panther_drake.sim.terrain import add_ground, add_terrain_boxes
 
 

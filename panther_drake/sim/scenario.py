@@ -13,23 +13,11 @@ from typing import TypeVar
 
 from pydrake.common.yaml import yaml_load_typed
 
+from panther_drake.planning.terrain import TerrainBox
+
 
 class ScenarioError(ValueError):
     """A scenario is malformed or has values out of range."""
-
-
-@dataclass
-class TerrainBox:
-    """A static box in the world: platforms, steps, slopes (tilt with ``rpy``)."""
-
-    name: str = "box"
-    #: Full extents (m).
-    size: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
-    #: Centre of the box in the world (m).
-    position: list[float] = field(default_factory=lambda: [0.0, 0.0, -0.05])
-    #: Roll, pitch, yaw of the box (rad).
-    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    mu: float = 0.8
 
 
 @dataclass

@@ -7,7 +7,7 @@ from pydrake.geometry import Box, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 
-from panther_drake.sim.scenario import TerrainBox
+from panther_drake.planning.terrain import TerrainBox
 
 #: Terrain is stiff next to the feet (combined in series with the foot's stiffness).
 TERRAIN_STIFFNESS = 1e7  # N/m, chosen

@@ -7,10 +7,11 @@ that the table and the figure are produced.
 
 import numpy as np
 
-from panther_drake.benchmarks.hybrid import plot_sweeps, run_sweeps, sweep_table
+from panther_drake.benchmarks.hybrid import run_sweeps, sweep_table
 from panther_drake.planning.hybrid.quasi_static import v_max_from_map
 from panther_drake.planning.hybrid.reachability import load_default_map
 from panther_drake.planning.plan import GRAVITY
+from panther_drake.viz.planning_plots import plot_sweeps
 
 
 def test_one_point_sweep(tmp_path):

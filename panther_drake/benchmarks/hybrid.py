@@ -10,7 +10,8 @@
   limit; a time-out is a failure at that budget) when ``micp=True``.
 
 ``python -m panther_drake.benchmarks.hybrid --sweeps-only --plot sweeps.png`` runs the
-sweeps alone and draws Fig. 5.7 (b)-(c); :func:`sweep_table` formats them as Markdown.
+sweeps alone and draws Fig. 5.7 (b)-(c) (:func:`panther_drake.viz.planning_plots.
+plot_sweeps`); :func:`sweep_table` formats them as Markdown.
 
 Every trial is a pure function of (terrain, seed) run through
 :func:`panther_drake.parallel.run_tasks`; keep ``workers=1`` for timings that
@@ -30,6 +31,7 @@ from panther_drake.parallel import run_tasks
 from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
 from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
 from panther_drake.planning.hybrid.terrains import TERRAINS, benchmark_terrain, make_terrain
+from panther_drake.viz.planning_plots import SWEEP_LABELS, plot_sweeps
 
 #: Fig. 5.7 (b): w fixed at 0.4 m, h from 0.2 to 0.7 m; (c): h = 0.5 m, w from 0.3 to 0.6 m.
 SWEEP_H = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
@@ -235,10 +237,6 @@ def bench_hybrid(runs: int = 20, sweep_runs: int = 10, sweeps: bool = True, micp
     return out
 
 
-_LABELS = {"hybrid": "hybrid", "quasi_static": "quasi-static R(rest)",
-           "quasi_static_envelope": "quasi-static v_max envelope", "micp": "MICP (2 jumps)"}
-
-
 def sweep_table(sweeps: dict) -> str:
     """The sweeps as a Markdown table: per point and planner ``successes/trials`` and the
     median CPU time (s) of the successful trials."""
@@ -249,7 +247,7 @@ def sweep_table(sweeps: dict) -> str:
             continue
         planners = [p for p in (*SWEEP_PLANNERS, "micp") if p in sec]
         var = "h" if label.startswith("sweep_h") else "w"
-        lines.append(f"| {var} (m) | " + " | ".join(_LABELS[p] for p in planners) + " |")
+        lines.append(f"| {var} (m) | " + " | ".join(SWEEP_LABELS[p] for p in planners) + " |")
         lines.append("| --- " * (len(planners) + 1) + "|")
         for k, row in enumerate(sec[planners[0]]):
             cells = [f"{row[var]:g}"]
@@ -266,55 +264,6 @@ def sweep_table(sweeps: dict) -> str:
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
-
-
-def plot_sweeps(sweeps: dict, path: str) -> str:
-    """Fig. 5.7 (b)-(c): success rate and CPU time of the successful trials (mean, shaded
-    +- one standard deviation clipped at zero, as the thesis' figure) vs h (w = 0.4 m) and
-    vs w (h = 0.5 m); writes ``path`` (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex="col")
-    colors = {"hybrid": "tab:blue", "quasi_static": "tab:orange",
-              "quasi_static_envelope": "tab:green", "micp": "tab:red"}
-    for col, (label, var) in enumerate((("sweep_h_w0.4", "h"), ("sweep_w_h0.5", "w"))):
-        sec = sweeps.get(label, {})
-        for p, rows in sec.items():
-            x = np.array([r[var] for r in rows])
-            if p == "micp":
-                rate = np.array([1.0 if r["success"] else 0.0 for r in rows])
-                t = np.array([r.get("cpu_time_s", r["time_total_s"]) if r["success"] else np.nan
-                              for r in rows])
-                sd = np.zeros_like(t)
-            else:
-                rate = np.array([r["successes"] / r["trials"] for r in rows])
-                t = np.array([r.get("cpu_time_ok_mean_s", np.nan) for r in rows], float)
-                sd = np.array([r.get("cpu_time_ok_std_s", np.nan) for r in rows], float)
-            c = colors[p]
-            n = "" if p == "micp" else f" ({rows[0]['trials']} seeds)"
-            axes[0, col].plot(x, rate, "o-", color=c, label=_LABELS[p] + n)
-            axes[1, col].plot(x, t, "o-", color=c, label=_LABELS[p] + n)
-            if p != "micp":
-                axes[1, col].fill_between(x, np.maximum(t - sd, 0.0), t + sd, color=c,
-                                          alpha=0.2)
-        axes[0, col].set_ylabel("success rate")
-        axes[0, col].set_ylim(-0.05, 1.05)
-        axes[1, col].set_ylim(bottom=0.0)
-        axes[1, col].set_ylabel("CPU time of successful runs (s)")
-        axes[1, col].set_xlabel(f"{var} (m)" + ("  (w = 0.4 m)" if var == "h" else
-                                                "  (h = 0.5 m)"))
-        axes[0, col].set_title("Fig. 5.7 (b): vary h" if var == "h" else
-                               "Fig. 5.7 (c): vary w")
-        for ax in axes[:, col]:
-            ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def main(argv=None) -> int:
@@ -364,7 +313,7 @@ def main(argv=None) -> int:
 
 
 __all__ = ["SWEEP_H", "SWEEP_PLANNERS", "SWEEP_W", "bench_hybrid", "make_terrain",
-           "micp_config", "plot_sweeps", "run_sweeps", "sweep_table"]
+           "micp_config", "run_sweeps", "sweep_table"]
 
 if __name__ == "__main__":
     raise SystemExit(main())

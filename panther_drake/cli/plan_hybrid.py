@@ -89,13 +89,13 @@ def _cmd_hybrid(args) -> int:
     metrics["terrain"] = terrain.name
     metrics["seed"] = args.seed
     if args.plot:
-        from panther_drake.planning.hybrid.plots import plot_result
+        from panther_drake.viz.planning_plots import plot_hybrid_result
 
-        plot_result(result, terrain, args.plot)
+        plot_hybrid_result(result, terrain, args.plot)
     if args.record and result.plan is not None and not args.execute:
-        from panther_drake.planning.hybrid.record import record_plan
+        from panther_drake.viz.planning_meshcat import record_com_plan
 
-        record_plan(result.plan, terrain, args.record)
+        record_com_plan(result.plan, terrain, args.record)
     if args.execute:
         if result.plan is None:
             raise ValueError(f"no plan to execute: {result.message}")
@@ -156,9 +156,9 @@ def _cmd_reachability(args) -> int:
     if args.probe_momentum:
         _probe_momentum(rmap, args)
     if args.plot:
-        from panther_drake.planning.hybrid.plots import plot_map
+        from panther_drake.viz.planning_plots import plot_reachability_map
 
-        plot_map(rmap, args.plot)
+        plot_reachability_map(rmap, args.plot)
         print(f"plot: {Path(args.plot).resolve()}")
     return 0
 

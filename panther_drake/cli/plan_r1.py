@@ -118,8 +118,8 @@ def run(args: argparse.Namespace) -> int:
                   f"{[round(x, 3) for x in ex['final_com']]}, reached goal: "
                   f"{ex['reached_goal']}")
         if args.plot:
-            from panther_drake.planning.micp.plots import plot_plan
-            plot_plan(plan, terrain, cfg, args.plot, executed=ex)
+            from panther_drake.viz.planning_plots import plot_micp_plan
+            plot_micp_plan(plan, terrain, cfg, args.plot, executed=ex)
             print(f"plot: {Path(args.plot).resolve()}")
         if args.record and not args.execute:
             from panther_drake.sim.r1_execute import record_plan_motion

@@ -1,13 +1,19 @@
-"""Piecewise affine terrain in the x-z plane (Section 4.1.2, (4.7)), goal and forbidden regions.
+"""The terrain model shared by the planners and the simulator.
 
-A :class:`Terrain` is a list of line segments ``seg_s`` with x-domains
-``[x_lo, x_hi]`` (4.7); between segments there is no ground (a gap).  The goal
-region (Fig. 4.1, purple) and forbidden regions (the saw-tooth of Fig. 5.4) are
-convex polygons of CoM positions.  Everything is plain data, loadable from YAML
-with :func:`load_terrain`, drawable in matplotlib (:meth:`Terrain.plot`) and
-Meshcat (:func:`draw_terrain`), and convertible to :class:`TerrainBox` es for a plant
-(:meth:`Terrain.to_boxes`).  :class:`TerrainBox` (a static box in the 3D world) is the
-terrain the simulator's scenarios list; ``sim/terrain.py`` welds boxes to a plant.
+Two views of one terrain:
+
+- :class:`Terrain`, what the planners of Chapters 4-5 reason about: a piecewise affine
+  ground in the world x-z plane (x forward, z up, m), a list of line segments ``seg_s``
+  with x-domains ``[x_lo, x_hi]`` (4.7) and no ground between them (a gap); a goal region
+  (Fig. 4.1, purple) and forbidden regions (the saw-tooth of Fig. 5.4), convex polygons of
+  CoM positions; and the CoM start.
+- :class:`TerrainBox`, what a MultibodyPlant holds: static boxes in the 3D world (platforms,
+  steps, slopes).  :meth:`Terrain.to_boxes` turns a planar terrain into boxes for R1's plant
+  (R1 moves in the plane y = 0); scenarios list boxes directly.  The plant adapter
+  (``sim/terrain.py``) welds them to the world.
+
+Everything is plain data (no pydrake.geometry here), loadable from YAML with
+:func:`load_terrain`.  Figures and Meshcat drawing are in :mod:`panther_drake.viz`.
 """
 
 from dataclasses import dataclass, field
@@ -197,12 +203,13 @@ class Terrain:
 
     def to_boxes(self, depth: float = 1.0, width: float = 1.0,
                  slab: float = 0.05) -> list[TerrainBox]:
-        """Drake boxes for a plant (planar robots move in y = 0).
+        """The terrain as :class:`TerrainBox` es in the world frame (m, rad), ``width`` deep
+        in y around the plane y = 0 in which the planar robots move.
 
-        Each segment becomes a slab of thickness ``slab`` whose top face is the
-        segment, on a pillar (x-domain of the segment) that reaches ``depth``
-        below the lowest segment, so steps have vertical walls and gaps stay
-        empty.
+        Each segment becomes a slab of thickness ``slab`` whose top face is the segment
+        (pitched by ``-angle`` about world y: a positive pitch turns +x toward -z), on a
+        pillar over the segment's x-domain that reaches ``depth`` below the lowest segment,
+        so steps have vertical walls and gaps stay empty.
         """
         z_floor = min(min(s.z_lo, s.z_hi) for s in self.segments) - depth
         boxes = []
@@ -221,23 +228,6 @@ class Terrain:
                     position=[float(mid[0]), 0.0, float((top + z_floor) / 2)], mu=s.mu))
         return boxes
 
-    def plot(self, ax, color: str = "0.35") -> None:
-        """Draws segments, the ground below them, the goal (purple) and forbidden regions."""
-        z_floor = min(min(s.z_lo, s.z_hi) for s in self.segments) - 0.2
-        for s in self.segments:
-            ax.fill([s.x_lo, s.x_hi, s.x_hi, s.x_lo], [s.z_lo, s.z_hi, z_floor, z_floor],
-                    color="0.85", zorder=0)
-            ax.plot([s.x_lo, s.x_hi], [s.z_lo, s.z_hi], color=color, lw=2, zorder=1)
-        if self.goal is not None:
-            V = self.goal.array()
-            ax.fill(V[:, 0], V[:, 1], color="tab:purple", alpha=0.3, label="goal", zorder=1)
-        for region in self.forbidden:
-            V = region.array()
-            ax.fill(V[:, 0], V[:, 1], color="tab:red", alpha=0.3, hatch="//", zorder=1)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("z (m)")
-
 
 def load_terrain(filename: str | Path) -> Terrain:
     """Loads a :class:`Terrain` from YAML (``yaml_load_typed``) and validates it."""
@@ -250,23 +240,3 @@ def load_terrain(filename: str | Path) -> Terrain:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise TerrainError(f"{path}: {first}") from e
     return terrain.validate()
-
-
-def draw_terrain(meshcat, terrain: Terrain, path: str = "/terrain") -> None:
-    """Draws the terrain's boxes, the goal region and forbidden regions in Meshcat."""
-    from pydrake.geometry import Box, Rgba
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    for i, box in enumerate(terrain.to_boxes()):
-        meshcat.SetObject(f"{path}/segment_{i}", Box(*box.size), Rgba(0.55, 0.6, 0.55, 1.0))
-        meshcat.SetTransform(f"{path}/segment_{i}",
-                             RigidTransform(RollPitchYaw(box.rpy), box.position))
-    regions = [("goal", terrain.goal, Rgba(0.6, 0.2, 0.8, 0.3))] if terrain.goal else []
-    regions += [(f"forbidden_{i}", r, Rgba(0.9, 0.1, 0.1, 0.3))
-                for i, r in enumerate(terrain.forbidden)]
-    for name, region, color in regions:
-        V = region.array()
-        lo, hi = V.min(axis=0), V.max(axis=0)
-        meshcat.SetObject(f"{path}/{name}", Box(hi[0] - lo[0], 0.3, hi[1] - lo[1]), color)
-        meshcat.SetTransform(f"{path}/{name}",
-                             RigidTransform([(lo[0] + hi[0]) / 2, 0.0, (lo[1] + hi[1]) / 2]))

@@ -6,14 +6,16 @@ consistent plan (stance feet on the terrain's segments, flights ballistic) can b
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from panther_drake.planning.plan import JumpPlan
-from panther_drake.planning.terrain import Terrain, draw_terrain
+from panther_drake.planning.terrain import Terrain
 from panther_drake.robots import hopper_r1, loading
 from panther_drake.robots.hopper_r1 import HopperR1Params
 from panther_drake.sim import plant as plant_util
@@ -23,6 +25,7 @@ from panther_drake.systems.r1_jump_controller import (
     R1JumpControllerConfig,
     system_com,
 )
+from panther_drake.viz.planning_meshcat import draw_terrain, save_recording, terrain_camera
 
 
 def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None = None,
@@ -62,7 +65,6 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
         normals.append(terrain.segments[i].normal)
         mus.append(terrain.segments[i].mu)
     if record is not None and meshcat is None:
-        from pydrake.geometry import Meshcat
         meshcat = Meshcat()
     cfg = controller or R1JumpControllerConfig(com_offset=p.foot_radius)
 
@@ -77,7 +79,8 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
                                     "torque_log")
     phase_log = plant_util.add_logger(builder, ctrl.GetOutputPort("phase"), 2e-3, "phase_log")
     if meshcat is not None:
-        plant_util.add_meshcat(builder, plant, scene_graph, meshcat, *_camera(terrain))
+        plant_util.add_meshcat(builder, plant, scene_graph, meshcat,
+                               *terrain_camera(terrain))
         draw_terrain(meshcat, terrain)
     diagram = builder.Build()
 
@@ -100,13 +103,12 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     plant.SetVelocities(pctx, v)
     if meshcat is not None and record is not None:
         meshcat.StartRecording(frames_per_second=64.0)
-    import time
     t0 = time.perf_counter()
     duration = plan.duration + settle_time
     sim.AdvanceTo(duration)
     wall = time.perf_counter() - t0
     if meshcat is not None and record is not None:
-        _write_recording(meshcat, record)
+        save_recording(meshcat, record)
 
     data = log.FindLog(ctx)
     times, X = data.sample_times(), data.data().T
@@ -155,25 +157,6 @@ def _r1_on_terrain(builder: DiagramBuilder, terrain: Terrain, p: HopperR1Params)
     plant.Finalize()
     plant_util.exclude_self_collisions(plant, scene_graph, model)
     return plant, scene_graph, model
-
-
-def _camera(terrain: Terrain) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """Meshcat camera position and target (world, m) framing the terrain from the side."""
-    x_lo, x_hi = terrain.x_range
-    z_hi = max(max(s.z_lo, s.z_hi) for s in terrain.segments)
-    if terrain.goal is not None:
-        z_hi = max(z_hi, float(terrain.goal.array()[:, 1].max()))
-    xc, zc = 0.5 * (x_lo + x_hi), 0.5 * z_hi
-    dist = max(1.2, 1.1 * (x_hi - x_lo), 1.6 * z_hi)
-    return (xc, -dist, zc + 0.15 * dist), (xc, 0.0, zc)
-
-
-def _write_recording(meshcat, record: str | Path) -> None:
-    """Stops the Meshcat recording and writes it as a standalone HTML file."""
-    meshcat.StopRecording()
-    meshcat.PublishRecording()
-    Path(record).parent.mkdir(parents=True, exist_ok=True)
-    Path(record).write_text(meshcat.StaticHtml())
 
 
 def plan_pose(plan: JumpPlan, t: float, params: HopperR1Params,
@@ -225,14 +208,11 @@ def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,
     if abs(p.total_mass - plan.mass) > 1e-9:
         raise ValueError(f"record_plan_motion: params mass {p.total_mass} differs from the "
                          f"plan's {plan.mass} kg")
-    if meshcat is None:
-        from pydrake.geometry import Meshcat
-        meshcat = Meshcat()
-    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+    meshcat = meshcat or Meshcat()
 
     builder = DiagramBuilder()
     plant, scene_graph, model = _r1_on_terrain(builder, terrain, p)
-    camera, target = _camera(terrain)
+    camera, target = terrain_camera(terrain)
     meshcat.SetCameraPose(np.asarray(camera), np.asarray(target))
     meshcat.SetProperty("/Grid", "visible", False)
     MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
@@ -252,6 +232,6 @@ def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,
         plant.SetPositions(pctx, q)
         ctx.SetTime(float(t))
         diagram.ForcedPublish(ctx)
-    _write_recording(meshcat, record)
+    save_recording(meshcat, record)
     return {"frames": int(times.size), "duration_s": float(duration), "file": str(record),
             "bytes": Path(record).stat().st_size}

@@ -97,16 +97,15 @@ def test_catalog_names_equal_the_registries():
     registries; each registry has exactly those names."""
     from panther_drake import benchmarks, catalog
     from panther_drake.planning import solvers
-    from panther_drake.planning.hybrid.terrains import TERRAINS as HYBRID
-    from panther_drake.planning.micp.terrains import TERRAINS as MICP
+    from panther_drake.planning.terrains import HYBRID_TERRAINS, MICP_TERRAINS
     from panther_drake.sim.scenarios import SCENARIOS
     from panther_drake.studies import STUDIES
 
     assert list(SCENARIOS) == list(catalog.SCENARIOS)
     assert {k: v.description for k, v in SCENARIOS.items()} == catalog.SCENARIOS
     assert list(STUDIES) == list(catalog.STUDIES)
-    assert tuple(MICP) == catalog.MICP_TERRAINS
-    assert tuple(HYBRID) == catalog.HYBRID_TERRAINS
+    assert tuple(MICP_TERRAINS) == catalog.MICP_TERRAINS
+    assert tuple(HYBRID_TERRAINS) == catalog.HYBRID_TERRAINS
     assert solvers.SOLVERS == catalog.MIP_SOLVERS
     assert all(callable(benchmarks.get(n)) for n in catalog.BENCHMARKS)
 

@@ -3,13 +3,13 @@
 import pytest
 
 from panther_drake.planning.hybrid.planner import plan_hybrid
-from panther_drake.planning.hybrid.terrains import make_terrain
+from panther_drake.planning.terrains import hybrid_terrain
 
 
 @pytest.mark.slow
 def test_experiment_plan_runs_on_the_plant():
     execute_plan = pytest.importorskip("panther_drake.sim.r1_execute").execute_plan
-    terrain = make_terrain("experiment")
+    terrain = hybrid_terrain("experiment")
     res = plan_hybrid(terrain, seed=0)
     assert res.success and res.verification["ok"]
     m = execute_plan(res.plan, terrain)

@@ -15,21 +15,22 @@ from panther_drake.planning.hybrid.quasi_static import (
 )
 from panther_drake.planning.hybrid.reachability import load_default_map
 from panther_drake.planning.hybrid.stance_to import StanceTOConfig
-from panther_drake.planning.hybrid.terrains import TERRAINS, make_terrain
 from panther_drake.planning.plan import A_G
+from panther_drake.planning.terrains import HYBRID_TERRAINS, hybrid_terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params
 
 PARAMS = HopperR1Params.chapter5()
 
 
 #: nine_jump (Fig. 5.5, about 11 stances) takes several seconds on a loaded machine: slow.
-CASES = [pytest.param(n, marks=pytest.mark.slow) if n == "nine_jump" else n for n in TERRAINS]
+CASES = [pytest.param(n, marks=pytest.mark.slow) if n == "nine_jump" else n
+         for n in HYBRID_TERRAINS]
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_terrain_solved_and_verified(name):
-    res = plan_hybrid(make_terrain(name), seed=1)
-    terrain = make_terrain(name)
+    res = plan_hybrid(hybrid_terrain(name), seed=1)
+    terrain = hybrid_terrain(name)
     assert res.success, res.message
     plan = res.plan
     assert plan.mass == pytest.approx(1.1)
@@ -60,7 +61,7 @@ def test_terrain_solved_and_verified(name):
 
 
 def test_same_seed_same_plan():
-    t = make_terrain("flat")
+    t = hybrid_terrain("flat")
     a, b = plan_hybrid(t, seed=4), plan_hybrid(t, seed=4)
     assert a.success and b.success
     assert len(a.plan.stances) == len(b.plan.stances)
@@ -72,7 +73,7 @@ def test_same_seed_same_plan():
 def test_stances_in_worker_processes_give_the_same_plan():
     """TO^1 per stance through the persistent pool (``to_workers=2``) is the same pure
     computation as in-process, so the plan is identical."""
-    t = make_terrain("flat")
+    t = hybrid_terrain("flat")
     a = plan_hybrid(t, seed=4)
     b = plan_hybrid(t, config=HybridConfig(to_workers=2), seed=4)
     assert a.success and b.success and b.verification["ok"]
@@ -87,7 +88,7 @@ def test_to_failures_trim_the_tree():
     resumes (Algorithm 1, line 14) until its budget runs out, and returns no plan."""
     cfg = HybridConfig(to=StanceTOConfig(max_iterations=1, minimize_torque=False),
                        max_time=1.5, use_to2=False)
-    res = plan_hybrid(make_terrain("flat"), config=cfg, seed=0)
+    res = plan_hybrid(hybrid_terrain("flat"), config=cfg, seed=0)
     assert not res.success and res.plan is None
     assert res.trims >= 1 and res.to1_failures >= 1
     assert res.tree.size < res.tree.n  # trimmed nodes are gone
@@ -100,12 +101,12 @@ def test_quasi_static_baseline():
     region = quasi_static_set(v_max)
     assert region.contains(np.array([0.0, 0.9 * v_max]))
     assert not region.contains(np.array([0.0, 1.1 * v_max]))
-    res = plan_quasi_static(make_terrain("flat"), rmap, seed=0)
+    res = plan_quasi_static(hybrid_terrain("flat"), rmap, seed=0)
     assert res.success and len(res.path_shortcut) >= 2
-    assert make_terrain("flat").in_goal(res.path_shortcut[-1].p)
+    assert hybrid_terrain("flat").in_goal(res.path_shortcut[-1].p)
     # The quasi-static planner ignores momentum: a gap wider than its from-rest range
     # is out of reach (Fig. 5.7 (c)).
-    far = make_terrain(f"benchmark:h=0.5,w={max(1.2, 2 * v_max * v_max / 9.81)}")
+    far = hybrid_terrain(f"benchmark:h=0.5,w={max(1.2, 2 * v_max * v_max / 9.81)}")
     res = plan_quasi_static(far, rmap, QuasiStaticConfig(max_time=1.0), seed=0)
     assert not res.success
 
@@ -118,7 +119,7 @@ def test_quasi_static_certifies_with_its_to_config():
     from dataclasses import replace
 
     rmap = load_default_map()
-    flat = make_terrain("flat")
+    flat = hybrid_terrain("flat")
     ok = plan_quasi_static(flat, rmap, QuasiStaticConfig(max_time=5.0, budget_clock="cpu"),
                            seed=0)
     assert ok.success and ok.stances

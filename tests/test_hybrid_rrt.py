@@ -16,8 +16,8 @@ from panther_drake.planning.hybrid.rrt import (
     steer,
 )
 from panther_drake.planning.hybrid.shortcut import PathNode, connect_with_r, shortcut
-from panther_drake.planning.hybrid.terrains import TERRAINS, benchmark_terrain, make_terrain
 from panther_drake.planning.plan import A_G
+from panther_drake.planning.terrains import HYBRID_TERRAINS, benchmark_terrain, hybrid_terrain
 
 CFG = RRTConfig()
 BOX = ConvexPolygon.hull(np.array([[-3.0, 0.5], [3.0, 0.5], [3.0, 3.5], [-3.0, 3.5]]))
@@ -40,7 +40,7 @@ def test_connect_is_the_minimum_speed_parabola():
 
 
 def test_projectile_lands_on_segment_and_detects_collisions():
-    flat = make_terrain("flat")
+    flat = hybrid_terrain("flat")
     p0 = np.array([0.0, CFG.h_nominal])
     fl = projectile(p0, np.array([1.0, 2.0]), flat, CFG)
     assert not fl.collision
@@ -48,11 +48,11 @@ def test_projectile_lands_on_segment_and_detects_collisions():
     np.testing.assert_allclose(fl.p_land, [T * 1.0, CFG.h_nominal], atol=1e-9)
     np.testing.assert_allclose(fl.v_land, [1.0, -2.0], atol=1e-9)
     # Into a step wall: the stairs' first step is 0.55 m above the ground.
-    stairs = make_terrain("stairs_lrr")
+    stairs = hybrid_terrain("stairs_lrr")
     fl = projectile(np.array([0.3, CFG.h_nominal]), np.array([2.0, 1.0]), stairs, CFG)
     assert fl.collision
     # Into the gap with saw teeth: a short hop falls into the forbidden region.
-    gap = make_terrain("gap")
+    gap = hybrid_terrain("gap")
     fl = projectile(np.array([0.6, CFG.h_nominal]), np.array([1.5, 0.8]), gap, CFG)
     assert fl.collision
     # Landing point too close to a segment end is rejected (foot margin).
@@ -72,7 +72,7 @@ def test_sample_with_bias_rejects_outside():
 
 def test_steer_returns_collision_free_landing():
     rng = np.random.default_rng(3)
-    t = make_terrain("flat")
+    t = hybrid_terrain("flat")
     p = np.array([0.0, CFG.h_nominal])
     out = steer(rng, np.array([1.0, CFG.h_nominal, 0.0, -2.0]), p, BOX, t, CFG)
     assert out is not None
@@ -94,7 +94,7 @@ def test_tree_trim_removes_subtree():
 
 
 def test_connect_with_r_and_shortcut_on_flat_ground():
-    t = make_terrain("flat")
+    t = hybrid_terrain("flat")
     h = CFG.h_nominal
     # Three small hops that one jump can replace.
     pts = [np.array([x, h]) for x in (0.0, 0.3, 0.6, 0.9)]
@@ -118,14 +118,14 @@ def test_connect_with_r_and_shortcut_on_flat_ground():
 
 
 def test_terrains_are_valid():
-    for name in TERRAINS:
-        t = make_terrain(name)
+    for name in HYBRID_TERRAINS:
+        t = hybrid_terrain(name)
         assert t.goal is not None and t.start is not None
         assert t.segment_index(t.start[0]) is not None
-    b = make_terrain("benchmark:h=0.3,w=0.5")
+    b = hybrid_terrain("benchmark:h=0.3,w=0.5")
     assert max(seg.z_lo for seg in b.segments) == pytest.approx(0.6)
     assert b.in_goal(np.array([-1.8, 0.8]))  # mirrored: the goal lies toward -x
     with pytest.raises(ValueError):
-        make_terrain("mars")
+        hybrid_terrain("mars")
     with pytest.raises(ValueError):
-        make_terrain("benchmark:q=1")
+        hybrid_terrain("benchmark:q=1")

@@ -9,7 +9,7 @@ from panther_drake.planning.micp.ellipsoids import (
     cell_ellipsoids,
     check_conservativeness,
 )
-from panther_drake.planning.micp.terrains import TERRAINS, get_terrain
+from panther_drake.planning.terrains import MICP_TERRAINS, micp_terrain
 
 
 def test_triangulation_is_inside_cspace():
@@ -50,10 +50,10 @@ def test_bad_configs_and_terrains():
     with pytest.raises(ValueError):
         CSpaceConfig(n_angle=0)
     with pytest.raises(ValueError):
-        get_terrain("nowhere")
-    for name in TERRAINS:
-        t = get_terrain(name)
+        micp_terrain("nowhere")
+    for name in MICP_TERRAINS:
+        t = micp_terrain(name)
         assert t.goal is not None and t.start is not None
-    slope = get_terrain("parkour").segments[1]
+    slope = micp_terrain("parkour").segments[1]
     assert slope.mu < abs(slope.slope)  # cannot stand statically (Section 4.3.4)
-    assert get_terrain("parkour").segments[2].z_lo == pytest.approx(0.66)
+    assert micp_terrain("parkour").segments[2].z_lo == pytest.approx(0.66)

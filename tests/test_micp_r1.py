@@ -7,7 +7,7 @@ import pytest
 
 from panther_drake.planning.micp.cspace import CSpaceConfig, joint_torques
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
-from panther_drake.planning.micp.terrains import get_terrain
+from panther_drake.planning.terrains import micp_terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params
 
 SMALL = dict(n_jumps=1, n_nodes=4, bezier_order=3, t_air_step=0.1, objective="goal_l1")
@@ -19,7 +19,7 @@ def _cfg(**kw):
 
 @pytest.fixture(scope="module")
 def step_plans():
-    t = get_terrain("step_up")
+    t = micp_terrain("step_up")
     return t, {f: plan_r1(t, _cfg(formulation=f), solver="bnb", time_limit=60)
                for f in ("bigm", "hull")}
 
@@ -66,7 +66,7 @@ def test_both_formulations_feasible_same_objective(step_plans):
 
 
 def test_gap_terrain():
-    t = get_terrain("gap")
+    t = micp_terrain("gap")
     plan, res = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
     assert plan is not None and res.mip.solver == "bnb"
     assert plan.info["verification"]["foothold_segments"] == ["near", "far"]
@@ -76,7 +76,7 @@ def test_gap_terrain():
 def test_hull_footholds_same_optimum():
     """The convex-hull form of the segment disjunction (footholds, friction cones) gives a
     valid plan with the same optimum as the big-M form, on both back ends."""
-    t = get_terrain("gap")
+    t = micp_terrain("gap")
     _, rref = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
     cfg = _cfg(formulation="hull", hull_footholds=True)
     plan, res = plan_r1(t, cfg, solver="bnb", time_limit=60)
@@ -91,7 +91,7 @@ def test_hull_footholds_same_optimum():
 
 
 def test_weak_robot_is_infeasible():
-    t = get_terrain("step_up")
+    t = micp_terrain("step_up")
     weak = CSpaceConfig(n_angle=3, n_radius=1, params=HopperR1Params(torque_limit=0.5))
     plan, res = plan_r1(t, _cfg(formulation="hull", cspace=weak), solver="bnb", time_limit=60)
     assert plan is None
@@ -110,7 +110,7 @@ def test_parkour_full_size():
     """Fig. 4.5 at full size (24 cells, inscribed 12-gon torque polygons, SCIP; ~2-6 min
     each on a loaded 2-core machine): two jumps reach the goal using the slope as the
     stepping stone, one jump is infeasible."""
-    t = get_terrain("parkour")
+    t = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
     plan, _ = plan_r1(t, cfg, solver="scip", time_limit=900)
     assert plan is not None
@@ -124,8 +124,8 @@ def test_parkour_full_size():
 def test_parkour_without_slope_hops_on_the_ground():
     """Fig. 4.5 at full size without the sloped obstacle (~5 min): two jumps still reach the
     goal, by a countermovement hop on the ground and one long leap, so on this terrain the
-    slope is the optimum's choice, not a necessity (see ``terrains.parkour``)."""
-    t = get_terrain("parkour")
+    slope is the optimum's choice, not a necessity (see ``planning.terrains.parkour``)."""
+    t = micp_terrain("parkour")
     no_slope = dataclasses.replace(t, segments=[s for s in t.segments if s.name != "slope"])
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
     plan, _ = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800)
@@ -136,7 +136,7 @@ def test_parkour_without_slope_hops_on_the_ground():
 
 def test_parkour_one_jump_is_infeasible():
     """Fig. 4.5 at test size: one jump cannot reach the goal (a certificate, no plan)."""
-    t = get_terrain("parkour")
+    t = micp_terrain("parkour")
     plan1, res1 = plan_r1(t, _cfg(formulation="hull", torque_polygon=12), solver="scip",
                           time_limit=60)
     assert plan1 is None and res1.status == "infeasible"
@@ -148,7 +148,7 @@ def test_parkour_small_two_jumps_too_conservative():
     """Fig. 4.5 at test size (6 cells, ~20 s): the coarse relaxation (4.16) keeps too little
     of the torque capability for the parkour; the 24-cell program finds the plan
     (test_parkour_full_size), the point of refining N_d (Section 4.3.2)."""
-    t = get_terrain("parkour")
+    t = micp_terrain("parkour")
     cfg = _cfg(n_jumps=2, formulation="hull", torque_polygon=12)
     plan, res = plan_r1(t, cfg, solver="scip", time_limit=300)
     assert plan is None and res.status == "infeasible"

@@ -9,8 +9,8 @@ import pytest
 
 from panther_drake.planning.micp.cspace import CSpaceConfig
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
-from panther_drake.planning.micp.terrains import get_terrain
 from panther_drake.planning.plan import JumpPlan
+from panther_drake.planning.terrains import micp_terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params, foot_position
 from panther_drake.sim.r1_execute import execute_plan, plan_pose, record_plan_motion
 from panther_drake.systems.r1_jump_controller import R1JumpController, R1JumpControllerConfig
@@ -18,7 +18,7 @@ from panther_drake.systems.r1_jump_controller import R1JumpController, R1JumpCon
 
 @pytest.fixture(scope="module")
 def step_plan():
-    terrain = get_terrain("step_up")
+    terrain = micp_terrain("step_up")
     cfg = R1PlanConfig(n_jumps=1, formulation="hull", n_nodes=4, bezier_order=3,
                        t_air_step=0.1, objective="goal_l1",
                        cspace=CSpaceConfig(n_angle=3, n_radius=1))
@@ -128,7 +128,7 @@ def test_parkour_executes_to_goal():
     """Fig. 4.5/4.6 at full size (24 cells, two jumps via the slope; SCIP ~2-6 min): the
     executed CoM follows the plan (measured 3.0 cm RMS, 6.3 cm max) and the robot ends in
     the goal on the 0.66 m platform, every stance started by the contact observer."""
-    terrain = get_terrain("parkour")
+    terrain = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
     plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=1200)
     assert plan is not None

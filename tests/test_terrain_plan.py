@@ -1,4 +1,4 @@
-"""Terrain (4.7) and the JumpPlan type shared by the planners."""
+"""Terrain (4.7), the named terrains of both planners and the JumpPlan type they share."""
 
 import numpy as np
 import pytest
@@ -10,6 +10,12 @@ from panther_drake.planning.terrain import (
     TerrainError,
     TerrainSegment,
     load_terrain,
+)
+from panther_drake.planning.terrains import (
+    HYBRID_TERRAINS,
+    MICP_TERRAINS,
+    hybrid_terrain,
+    micp_terrain,
 )
 
 
@@ -76,6 +82,21 @@ def test_yaml_round_trip(tmp_path):
     path.write_text("segmentz: []\n")
     with pytest.raises(TerrainError, match="segmentz"):
         load_terrain(path)
+
+
+def test_named_terrains_and_yaml_files(tmp_path):
+    """Each planner's lookup knows its own names (the two "gap" terrains are different
+    scenes), takes a YAML file, and rejects an unknown name by listing its own."""
+    for registry, lookup in ((MICP_TERRAINS, micp_terrain), (HYBRID_TERRAINS, hybrid_terrain)):
+        for name in registry:
+            assert lookup(name).name == name
+        with pytest.raises(ValueError, match=", ".join(registry)):
+            lookup("moon")
+    assert micp_terrain("gap").segments[1].x_lo == pytest.approx(0.50)  # a 0.30 m gap
+    assert hybrid_terrain("gap").forbidden  # Fig. 5.4(c)'s saw-tooth
+    path = tmp_path / "t.yaml"
+    path.write_text("name: mine\nsegments:\n  - {x_lo: 0, x_hi: 1, z_lo: 0, z_hi: 0}\n")
+    assert micp_terrain(str(path)).name == hybrid_terrain(str(path)).name == "mine"
 
 
 def _two_jump_plan(mass=1.1):

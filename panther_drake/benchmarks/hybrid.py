@@ -30,7 +30,7 @@ import numpy as np
 from panther_drake.parallel import run_tasks
 from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
 from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
-from panther_drake.planning.hybrid.terrains import TERRAINS, benchmark_terrain, make_terrain
+from panther_drake.planning.terrains import HYBRID_TERRAINS, benchmark_terrain, hybrid_terrain
 from panther_drake.viz.planning_plots import SWEEP_LABELS, plot_sweeps
 
 #: Fig. 5.7 (b): w fixed at 0.4 m, h from 0.2 to 0.7 m; (c): h = 0.5 m, w from 0.3 to 0.6 m.
@@ -66,7 +66,7 @@ def _trial(task) -> dict:
     map_path = task[4] if len(task) > 4 else None
     speed_limit = task[5] if len(task) > 5 else True
     rmap = _sweep_map(map_path)
-    terrain = benchmark_terrain(*where) if isinstance(where, tuple) else make_terrain(where)
+    terrain = benchmark_terrain(*where) if isinstance(where, tuple) else hybrid_terrain(where)
     to = replace(HybridConfig().to, joint_speed_limit=bool(speed_limit))
     # CPU-time budgets: a loaded machine must not turn slow runs into failures.
     if planner == "hybrid":
@@ -222,10 +222,11 @@ def bench_hybrid(runs: int = 20, sweep_runs: int = 10, sweeps: bool = True, micp
     out: dict = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
                  "python": platform.python_version(), "runs": runs,
                  "load_average": list(os.getloadavg())}
-    tasks = [("hybrid", name, seed + k, max_time) for name in TERRAINS for k in range(runs)]
+    tasks = [("hybrid", name, seed + k, max_time) for name in HYBRID_TERRAINS
+             for k in range(runs)]
     results = run_tasks(_trial, tasks, workers=workers, progress=True, desc="terrains")
     out["terrains"] = {name: _summary([r for t, r in zip(tasks, results, strict=True)
-                                       if t[1] == name]) for name in TERRAINS}
+                                       if t[1] == name]) for name in HYBRID_TERRAINS}
     if sweeps:
         qs = max(1, sweep_runs // 2)
         out["sweeps"] = run_sweeps(runs={"hybrid": sweep_runs, "quasi_static": qs,
@@ -312,8 +313,8 @@ def main(argv=None) -> int:
     return 0
 
 
-__all__ = ["SWEEP_H", "SWEEP_PLANNERS", "SWEEP_W", "bench_hybrid", "make_terrain",
-           "micp_config", "run_sweeps", "sweep_table"]
+__all__ = ["SWEEP_H", "SWEEP_PLANNERS", "SWEEP_W", "bench_hybrid", "micp_config", "run_sweeps",
+           "sweep_table"]
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -21,8 +21,8 @@ import numpy as np
 
 from panther_drake.planning.micp.cspace import CSpaceConfig
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
-from panther_drake.planning.micp.terrains import get_terrain
 from panther_drake.planning.solvers import ScipOptions, available_solvers
+from panther_drake.planning.terrains import micp_terrain
 
 #: Problem sizes: "small" is the test-suite size (6 cells, 4 nodes, Bezier order 3, T_air
 #: grid 0.1 s); "full" the default R1PlanConfig (24 cells as Fig. 4.2, 5 nodes, order 4).
@@ -54,7 +54,7 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
     names = solvers or tuple(s for s in ("bnb", "scip", "mosek", "gurobi") if avail[s])
     table = []
     for terrain_name, jumps in cases:
-        terrain = get_terrain(terrain_name)
+        terrain = micp_terrain(terrain_name)
         for form in formulations:
             for solver in names:
                 cfg = R1PlanConfig(n_jumps=jumps, formulation=form, objective="goal_l1",

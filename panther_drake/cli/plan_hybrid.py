@@ -57,24 +57,16 @@ def add_parser(plan_subparsers) -> None:
     re.set_defaults(handler=_cmd_reachability)
 
 
-def _terrain(name: str):
-    from panther_drake.planning.hybrid.terrains import make_terrain
-    from panther_drake.planning.terrain import load_terrain
-
-    if name.endswith((".yaml", ".yml")):
-        return load_terrain(name)
-    return make_terrain(name)
-
-
 def _cmd_hybrid(args) -> int:
     from panther_drake.outputs import write_metrics
     from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
     from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
     from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map
+    from panther_drake.planning.terrains import hybrid_terrain
 
     if not args.max_time > 0:
         raise ValueError(f"--max-time must be positive, got {args.max_time}")
-    terrain = _terrain(args.terrain)
+    terrain = hybrid_terrain(args.terrain)
     rmap = ReachabilityMap.load(args.map) if args.map else load_default_map()
     if args.quasi_static:
         if args.execute or args.record:

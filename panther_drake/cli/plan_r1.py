@@ -72,9 +72,9 @@ def run(args: argparse.Namespace) -> int:
     from panther_drake.outputs import write_metrics
     from panther_drake.planning.micp.cspace import CSpaceConfig
     from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
-    from panther_drake.planning.micp.terrains import get_terrain
+    from panther_drake.planning.terrains import micp_terrain
 
-    terrain = get_terrain(args.terrain)
+    terrain = micp_terrain(args.terrain)
     cs = CSpaceConfig()
     cs_changes = {k: v for k, v in (("n_angle", args.cells), ("n_radius", args.rings))
                   if v is not None}

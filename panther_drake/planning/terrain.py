@@ -13,7 +13,8 @@ Two views of one terrain:
   (``sim/terrain.py``) welds them to the world.
 
 Everything is plain data (no pydrake.geometry here), loadable from YAML with
-:func:`load_terrain`.  Figures and Meshcat drawing are in :mod:`panther_drake.viz`.
+:func:`load_terrain`.  The named terrains are in :mod:`panther_drake.planning.terrains`;
+figures and Meshcat drawing in :mod:`panther_drake.viz`.
 """
 
 from dataclasses import dataclass, field

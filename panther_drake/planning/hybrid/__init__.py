@@ -6,12 +6,13 @@
 - :mod:`.rrt`: kinodynamic RRT, STEER (Algorithms 1-2); :mod:`.shortcut`: Algorithm 3, (5.2).
 - :mod:`.planner`: the full loop, :func:`plan_hybrid`, :func:`verify_plan`.
 - :mod:`.quasi_static`: the baseline of Section 5.4.3.
-- :mod:`.terrains`: the terrains of Figs. 5.4-5.5, Fig. 5.1 and Fig. 5.7(a).
 
-Example::
+The terrains of Figs. 5.4-5.5, Fig. 5.1 and Fig. 5.7(a) are in
+:mod:`panther_drake.planning.terrains`.  Example::
 
-    from panther_drake.planning.hybrid import plan_hybrid, make_terrain
-    result = plan_hybrid(make_terrain("stairs_lrl"), seed=0)
+    from panther_drake.planning.hybrid import plan_hybrid
+    from panther_drake.planning.terrains import hybrid_terrain
+    result = plan_hybrid(hybrid_terrain("stairs_lrl"), seed=0)
     result.plan            # a JumpPlan: stances with GRF Bezier coefficients
 """
 
@@ -22,15 +23,12 @@ from panther_drake.planning.hybrid.planner import (
     verify_plan,
 )
 from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map
-from panther_drake.planning.hybrid.terrains import TERRAINS, make_terrain
 
 __all__ = [
-    "TERRAINS",
     "HybridConfig",
     "HybridResult",
     "ReachabilityMap",
     "load_default_map",
-    "make_terrain",
     "plan_hybrid",
     "verify_plan",
 ]

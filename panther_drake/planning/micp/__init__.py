@@ -2,11 +2,12 @@
 
 Modules:
 
-- :mod:`.terrains`: the parkour terrain (Fig. 4.5) and two test terrains (gap, step up).
 - :mod:`.cspace`: R1's configuration space (4.4) and its inner triangulation (4.9)-(4.10).
 - :mod:`.ellipsoids`: the per-cell minimum-trace bounding ellipsoids (4.16), cached, with a
   sampling check of how conservative they are.
 - :mod:`.r1`: the MIQCP (4.19) (big-M, as the thesis) and a convex-hull formulation of the
   cell disjunction; returns a :class:`~panther_drake.planning.plan.JumpPlan`.
-- :mod:`.cli`: ``panther plan r1``.
+
+The terrains (the parkour of Fig. 4.5, a gap, a step up) are in
+:mod:`panther_drake.planning.terrains`; ``panther plan r1`` is :mod:`panther_drake.cli.plan_r1`.
 """

@@ -1,4 +1,5 @@
-"""Executing an MICP plan on R1's Drake plant (Fig. 4.6): tracking, goal, torques, contact."""
+"""Executing an MICP plan on R1's Drake plant (Fig. 4.6): tracking, goal, torques, contact;
+the jump controller's closed-form model of R1 against MultibodyPlant."""
 
 import base64
 import dataclasses
@@ -6,14 +7,24 @@ import re
 
 import numpy as np
 import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from panther_drake.planning.micp.cspace import CSpaceConfig
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
-from panther_drake.planning.plan import JumpPlan
+from panther_drake.planning.plan import A_G, JumpPlan
 from panther_drake.planning.terrains import micp_terrain
+from panther_drake.robots import hopper_r1, loading
 from panther_drake.robots.hopper_r1 import HopperR1Params, foot_position
 from panther_drake.sim.r1_execute import execute_plan, plan_pose, record_plan_motion
-from panther_drake.systems.r1_jump_controller import R1JumpController, R1JumpControllerConfig
+from panther_drake.systems.r1_jump import (
+    R1JumpControllerConfig,
+    r1_constants,
+    r1_dynamics,
+    stance_torque,
+    swing_target,
+    system_com,
+)
 
 
 @pytest.fixture(scope="module")
@@ -95,20 +106,104 @@ def test_massless_leg_map_tracks_worse(step_plan):
 
 def test_swing_target_retracts_from_liftoff_to_touchdown(step_plan):
     _, plan = step_plan
-    n = [np.array([0.0, 1.0])] * len(plan.stances)
-    cfg = R1JumpControllerConfig()
-    ctrl = R1JumpController(plan, HopperR1Params(total_mass=plan.mass), n, [1.0] * len(n), cfg)
+    clearance = R1JumpControllerConfig().swing_clearance
     a, b = plan.stances
     p_lo = a.foot - a.liftoff_state(plan.mass)[0]
     p_td = b.foot - b.com_touchdown
     T = plan.flight_times()[0]
-    p0, v0 = ctrl.swing_target(0, 0.0)
+    p0, v0 = swing_target(plan, 0, 0.0, clearance)
     np.testing.assert_allclose(p0, p_lo, atol=1e-12)
     assert v0[1] > 0  # the foot leaves the ground upwards
-    np.testing.assert_allclose(ctrl.swing_target(0, T)[0], p_td, atol=1e-12)
-    np.testing.assert_allclose(ctrl.swing_target(0, 2 * T)[0], p_td, atol=1e-12)
-    mid = ctrl.swing_target(0, T / 2)[0]
-    assert mid[1] == pytest.approx((p_lo[1] + p_td[1]) / 2 + cfg.swing_clearance)
+    np.testing.assert_allclose(swing_target(plan, 0, T, clearance)[0], p_td, atol=1e-12)
+    np.testing.assert_allclose(swing_target(plan, 0, 2 * T, clearance)[0], p_td, atol=1e-12)
+    mid = swing_target(plan, 0, T / 2, clearance)[0]
+    assert mid[1] == pytest.approx((p_lo[1] + p_td[1]) / 2 + clearance)
+
+
+def _r1_plant(params):
+    plant = MultibodyPlant(0.0)
+    model = loading.load_hopper_r1(plant, params)
+    plant.Finalize()
+    idx = loading.position_indices(plant, model, hopper_r1.JOINT_NAMES)
+    return plant, plant.CreateDefaultContext(), model, idx
+
+
+def _plant_terms(plant, ctx, model, idx, x):
+    """M, C v, tau_g, foot and CoM Jacobians and biases (world x, z rows) from the plant,
+    in the order [x, z, q_hip, q_knee]."""
+    q, v = np.zeros(4), np.zeros(4)
+    q[idx], v[idx] = x[:4], x[4:]
+    plant.SetPositions(ctx, q)
+    plant.SetVelocities(ctx, v)
+    w, wrt, rows = plant.world_frame(), JacobianWrtVariable.kV, [0, 2]
+    foot = plant.GetFrameByName("foot", model)
+    Jf = plant.CalcJacobianTranslationalVelocity(ctx, wrt, foot, np.zeros(3), w, w)[rows]
+    bf = plant.CalcBiasTranslationalAcceleration(ctx, wrt, foot, np.zeros(3), w, w)[rows, 0]
+    Jc = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, [model], wrt, w, w)[rows]
+    bc = plant.CalcBiasCenterOfMassTranslationalAcceleration(ctx, [model], wrt, w, w)[rows]
+    com = plant.CalcCenterOfMassPositionInWorld(ctx, [model])[rows]
+    vcom = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx, [model])[rows]
+    M, c = plant.CalcMassMatrix(ctx), plant.CalcBiasTerm(ctx)
+    g = plant.CalcGravityGeneralizedForces(ctx)
+    return (M[np.ix_(idx, idx)], c[idx], g[idx], Jf[:, idx], bf, Jc[:, idx], bc, com, vcom)
+
+
+def _states(n, seed=0):
+    """R1 states: knee bent (backward) or nearly straight, any hip angle, fast joints."""
+    rng = np.random.default_rng(seed)
+    return [np.array([rng.uniform(-1, 1), rng.uniform(0, 1), rng.uniform(-np.pi, np.pi),
+                      rng.uniform(-2.8, -0.05), *rng.uniform(-3, 3, 2), *rng.uniform(-30, 30, 2)])
+            for _ in range(n)]
+
+
+@pytest.mark.parametrize("params", [HopperR1Params(), HopperR1Params.chapter5()],
+                         ids=["chapter4", "chapter5"])
+def test_closed_form_dynamics_match_multibody_plant(params):
+    """r1_dynamics and system_com (the controller's model of R1) against MultibodyPlant on
+    the URDF of the same parameters: mass matrix with reflected rotor inertia, Coriolis
+    and gravity forces, foot and CoM Jacobians and bias accelerations."""
+    plant, ctx, model, idx = _r1_plant(params)
+    k = r1_constants(params)
+    for x in _states(20):
+        ref = _plant_terms(plant, ctx, model, idx, x)
+        ours = r1_dynamics(x[2:4].copy(), x[6:8].copy(), k)
+        for name, a, b in zip(("M", "c", "g", "Jf", "bf", "Jc", "bc"), ours, ref[:7], strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
+        com, vcom = system_com(x, params)
+        np.testing.assert_allclose(com, ref[7], atol=1e-12)
+        np.testing.assert_allclose(vcom, ref[8], atol=1e-12)
+
+
+def test_stance_torque_gives_the_commanded_com_acceleration():
+    """With the torques of stance_torque and the foot held on the ground (a contact force
+    f, no foot acceleration), the plant's own equations of motion give the whole-robot CoM
+    the commanded acceleration, and f is m (a - a_g): the GRF the controller commands."""
+    params = HopperR1Params()
+    plant, ctx, model, idx = _r1_plant(params)
+    k = r1_constants(params)
+    rng = np.random.default_rng(1)
+    B = np.zeros((4, 2))
+    B[2, 0] = B[3, 1] = 1.0
+    for x in _states(20, seed=2):
+        a_com = rng.uniform(-20, 20, 2)
+        tau = stance_torque(x, a_com, k)
+        assert tau is not None
+        M, c, g, Jf, bf, Jc, bc, _, _ = _plant_terms(plant, ctx, model, idx, x)
+        # [M  -Jf^T] [vdot]   [g + B tau - c]
+        # [Jf   0  ] [f   ] = [-bf          ]
+        K = np.block([[M, -Jf.T], [Jf, np.zeros((2, 2))]])
+        sol = np.linalg.solve(K, np.concatenate([g + B @ tau - c, -bf]))
+        vdot, f = sol[:4], sol[4:]
+        np.testing.assert_allclose(Jc @ vdot + bc, a_com, atol=1e-9)
+        np.testing.assert_allclose(f, params.total_mass * (a_com - A_G), atol=1e-9)
+
+
+def test_stance_torque_declines_the_straight_leg():
+    """At the straight-leg singularity the foot and CoM Jacobians are dependent: no inverse
+    dynamics (the controller falls back to -J^T u)."""
+    k = r1_constants(HopperR1Params())
+    assert stance_torque(np.array([0.0, 0.28, 0.3, 0.0, 0, 0, 0, 0]), np.zeros(2), k) is None
+    assert stance_torque(np.array([0.0, 0.2, 0.3, -1.0, 0, 0, 0, 0]), np.zeros(2), k) is not None
 
 
 def test_execute_rejects_bad_plans(step_plan):

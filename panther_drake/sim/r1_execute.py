@@ -1,7 +1,9 @@
 """Executing a :class:`~panther_drake.planning.plan.JumpPlan` on R1's Drake plant (Fig. 4.6).
 
-:func:`execute_plan` is shared by the MICP (issue 5) and hybrid (issue 6) planners: any
-consistent plan (stance feet on the terrain's segments, flights ballistic) can be run.
+:func:`execute_plan` runs the plans of both planners, the MICP of Chapter 4 and the hybrid
+planner of Chapter 5: any consistent plan (stance feet on the terrain's segments, flights
+ballistic) can be run.  :func:`record_plan_motion` plays a plan back kinematically (no
+physics) on the same plant and terrain.
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ from panther_drake.robots import hopper_r1, loading
 from panther_drake.robots.hopper_r1 import HopperR1Params
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PlantConfig
-from panther_drake.systems.r1_jump_controller import (
+from panther_drake.systems.r1_jump import (
     R1JumpController,
     R1JumpControllerConfig,
+    swing_target,
     system_com,
 )
 from panther_drake.viz.planning_meshcat import draw_terrain, save_recording, terrain_camera
@@ -160,33 +163,29 @@ def _r1_on_terrain(builder: DiagramBuilder, terrain: Terrain, p: HopperR1Params)
 
 
 def plan_pose(plan: JumpPlan, t: float, params: HopperR1Params,
-              swing_clearance: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+              swing_clearance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Kinematic pose of R1 following ``plan`` at time ``t`` (s): hip position (world, m;
     the plan's point mass, Table 4.1) and ``[q_hip, q_knee]`` (rad) by IK.
 
     In stance the foot stays on the planned foothold; in flight it follows the
-    controller's retracting minimum-jerk swing (:meth:`R1JumpController.swing_target`).
+    controller's retracting minimum-jerk swing (:func:`~panther_drake.systems.r1_jump.
+    swing_target`; ``swing_clearance`` in m, None: the controller's default).
     The foot sphere's centre is ``foot_radius`` above the surface, like the simulation.
     """
     p = params
+    if swing_clearance is None:
+        swing_clearance = R1JumpControllerConfig().swing_clearance
     lift = np.array([0.0, p.foot_radius])
     phase, j = plan.phase(t)
     hip = plan.com_state(t)[0] + lift
     if phase != "flight" or j >= len(plan.stances) - 1:
         rel = plan.stances[max(j, 0)].foot + lift - hip
     else:
-        ctrl = _swing_model(plan, p, swing_clearance)
-        rel = ctrl.swing_target(j, t - plan.stances[j].t_liftoff)[0]
+        rel = swing_target(plan, j, t - plan.stances[j].t_liftoff, swing_clearance)[0]
     r = np.linalg.norm(rel)
     if r > 0.999 * p.reach:  # keep IK defined at (near) full extension
         rel = rel * (0.999 * p.reach / r)
     return hip, hopper_r1.inverse_kinematics(rel, p)
-
-
-def _swing_model(plan: JumpPlan, p: HopperR1Params, clearance: float) -> R1JumpController:
-    n = len(plan.stances)
-    return R1JumpController(plan, p, [np.array([0.0, 1.0])] * n, [1.0] * n,
-                            R1JumpControllerConfig(swing_clearance=clearance))
 
 
 def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,

@@ -13,7 +13,11 @@ from panther_drake.planning.hybrid.quasi_static import (
     quasi_static_set,
     v_max_from_map,
 )
-from panther_drake.planning.hybrid.reachability import load_default_map
+from panther_drake.planning.hybrid.reachability import (
+    DEFAULT_MAP_PATH,
+    ReachabilityMap,
+    load_default_map,
+)
 from panther_drake.planning.hybrid.stance_to import StanceTOConfig
 from panther_drake.planning.plan import A_G
 from panther_drake.planning.terrains import HYBRID_TERRAINS, hybrid_terrain
@@ -110,6 +114,25 @@ def test_quasi_static_baseline():
     res = plan_quasi_static(far, rmap, QuasiStaticConfig(max_time=1.0), seed=0)
     assert not res.success
 
+
+
+def test_a_shared_map_does_not_carry_results_between_runs():
+    """The shipped map is loaded once per process and remembers its eroded polygons; a run
+    on it after other runs returns the plan a run on a freshly loaded map returns, and no
+    caller can change the shared map's arrays."""
+    shared = load_default_map()
+    assert load_default_map() is shared
+    plan_hybrid(hybrid_terrain("stairs_lrr"), shared, seed=3)  # fills the shared memo
+    a = plan_hybrid(hybrid_terrain("flat"), shared, seed=0)
+    b = plan_hybrid(hybrid_terrain("flat"), ReachabilityMap.load(DEFAULT_MAP_PATH), seed=0)
+    assert a.success and b.success and len(a.plan.stances) == len(b.plan.stances)
+    for sa, sb in zip(a.plan.stances, b.plan.stances, strict=True):
+        np.testing.assert_array_equal(sa.grf_bezier, sb.grf_bezier)
+        np.testing.assert_array_equal(sa.foot, sb.foot)
+        assert sa.t_touchdown == sb.t_touchdown
+    for arr in (shared.success, shared.vin, shared.forward(None).vertices):
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = arr[0]
 
 
 def test_quasi_static_certifies_with_its_to_config():

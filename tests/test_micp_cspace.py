@@ -57,3 +57,19 @@ def test_bad_configs_and_terrains():
     slope = micp_terrain("parkour").segments[1]
     assert slope.mu < abs(slope.slope)  # cannot stand statically (Section 4.3.4)
     assert micp_terrain("parkour").segments[2].z_lo == pytest.approx(0.66)
+
+
+def test_ellipsoids_are_solved_per_call_and_match_their_program():
+    """No ellipsoids are kept between calls: two solves are equal, not the same object; a
+    program built with the ellipsoids of another C-space is refused."""
+    from panther_drake.planning.micp.r1 import R1PlanConfig, build_program
+
+    small = CSpaceConfig(n_angle=3, n_radius=1)
+    a, b = cell_ellipsoids(small), cell_ellipsoids(small)
+    assert a is not b
+    np.testing.assert_array_equal(a.X, b.X)
+    terrain = micp_terrain("step_up")
+    assert build_program(terrain, R1PlanConfig(n_jumps=1, cspace=small), ellipsoids=a) \
+        .ellipsoids is a
+    with pytest.raises(ValueError, match="another C-space"):
+        build_program(terrain, R1PlanConfig(n_jumps=1), ellipsoids=a)

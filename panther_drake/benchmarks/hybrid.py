@@ -20,6 +20,7 @@ are not disturbed by other processes.
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import time
@@ -43,18 +44,15 @@ SWEEP_W = (0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6)
 SWEEP_PLANNERS = ("hybrid", "quasi_static", "quasi_static_envelope")
 
 
-_MAPS: dict = {}
-
-
+@functools.cache
 def _sweep_map(path: str | None):
-    """The reachability map of a trial (None: the shipped one), loaded once per process."""
+    """The reachability map of a trial (None: the shipped one), loaded once per (worker)
+    process: the file does not change during a benchmark and a map is immutable."""
     if path is None:
         return None
-    if path not in _MAPS:
-        from panther_drake.planning.hybrid.reachability import ReachabilityMap
+    from panther_drake.planning.hybrid.reachability import ReachabilityMap
 
-        _MAPS[path] = ReachabilityMap.load(path)
-    return _MAPS[path]
+    return ReachabilityMap.load(path)
 
 
 def _trial(task) -> dict:
@@ -91,8 +89,8 @@ def micp_config():
     a feasibility objective, and a problem sized for a 2-jump scene (chosen): 6 C-space
     cells (3 angles x 1 radius instead of Fig. 4.2(b)'s 24), 4 nodes per stance, GRF
     Bezier order 3, T_air grid 0.1 s, torque ellipses replaced by inscribed octagons
-    (conservative, a MILP).  The full-size program (24 cells) took 118 s on the
-    parkour scene (benchmarks/README.md, ``micp``)."""
+    (conservative, a MILP); the full-size program's solve times are in
+    benchmarks/README.md (``micp``)."""
     from panther_drake.planning.micp.cspace import CSpaceConfig
     from panther_drake.planning.micp.r1 import R1PlanConfig
 

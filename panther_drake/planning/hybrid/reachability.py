@@ -22,6 +22,7 @@ outside the grid (by more than half a cell) the set is empty.
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -73,6 +74,8 @@ class ConvexPolygon:
             return None
         V = P[h.vertices]  # counter-clockwise in 2D
         A, b = h.equations[:, :2], -h.equations[:, 2]
+        for a in (V, A, b):  # shared by every query of a map: never changed in place
+            a.setflags(write=False)
         return ConvexPolygon(V, A, b)
 
     @property
@@ -103,8 +106,8 @@ class ConvexPolygon:
         """The polygon eroded by ``delta`` (every face moved inward); None if it vanishes.
 
         Exact: the polygon is clipped by each shifted half-plane in turn
-        (Sutherland-Hodgman, a convex polygon stays convex); about 100x faster
-        than a Chebyshev-centre LP plus a half-space intersection."""
+        (Sutherland-Hodgman, a convex polygon stays convex), chosen over a Chebyshev-centre
+        LP plus a half-space intersection for speed (benchmarks/README.md, ``hybrid``)."""
         if delta <= 0:
             return self
         norms = np.linalg.norm(self.A, axis=1)
@@ -215,6 +218,10 @@ class ReachabilityMap:
 
     ``success[i, j]``: TO^1 from ``vin[i]`` to ``vout[j]``; row ``n_in`` is the
     start at rest, column ``n_out`` the stop at rest.
+
+    Immutable once built: the table, the grid velocities and the hulls are read-only
+    arrays, so one map can be shared by every planning run of a process
+    (:func:`load_default_map`) without one run changing another's result.
     """
 
     grid: ReachabilityGrid
@@ -228,14 +235,16 @@ class ReachabilityMap:
         self.vin = self.grid.vin()
         self.vout = self.grid.vout()
         shape = (len(self.vin) + 1, len(self.vout) + 1)
-        self.success = np.asarray(self.success, dtype=bool)
+        self.success = np.array(self.success, dtype=bool)  # a copy: the caller's stays theirs
         if self.success.shape != shape:
             raise ValueError(f"success table must be {shape}, got {self.success.shape}")
+        for a in (self.vin, self.vout, self.success):
+            a.setflags(write=False)
         n_in, n_out = len(self.vin), len(self.vout)
-        self._forward = [ConvexPolygon.hull(self.vout[self.success[i, :n_out]])
-                         for i in range(n_in + 1)]
-        self._reverse = [ConvexPolygon.hull(self.vin[self.success[:n_in, j]])
-                         for j in range(n_out + 1)]
+        self._forward = tuple(ConvexPolygon.hull(self.vout[self.success[i, :n_out]])
+                              for i in range(n_in + 1))
+        self._reverse = tuple(ConvexPolygon.hull(self.vin[self.success[:n_in, j]])
+                              for j in range(n_out + 1))
         self._eroded: dict[tuple[str, int, float], ConvexPolygon | None] = {}
         self._step_in = _steps(self.grid.vin_x, self.grid.vin_z)
         self._step_out = _steps(self.grid.vout_x, self.grid.vout_z)
@@ -276,7 +285,12 @@ class ReachabilityMap:
 
     def eroded(self, kind: str, index: int, margin: float) -> ConvexPolygon | None:
         """``R`` (``kind="forward"``, row ``index``) or ``R^-1`` (``"reverse"``) eroded by
-        ``margin`` (m/s), computed once per map and cached (planning runs share it)."""
+        ``margin`` (m/s).
+
+        Memoized on the map (chosen, for the planning runs' speed: benchmarks/README.md,
+        ``hybrid``): the erosion is a pure function of the map's read-only hulls and the
+        arguments, so a remembered polygon is the one a new computation would return; the
+        memo changes how fast a run is, never what it returns."""
         key = (kind, int(index), float(margin))
         if key not in self._eroded:
             hulls = {"forward": self._forward, "reverse": self._reverse}[kind]
@@ -474,16 +488,16 @@ def probe_momentum(v_ins: tuple[tuple[float, float] | None, ...] = MOMENTUM_PROB
             "success": success}
 
 
-_DEFAULT_CACHE: dict[str, ReachabilityMap] = {}
-
-
+@functools.cache
 def load_default_map() -> ReachabilityMap:
-    """The shipped map for R1 of Chapter 5 (cached after the first call)."""
-    key = str(DEFAULT_MAP_PATH)
-    if key not in _DEFAULT_CACHE:
-        if not DEFAULT_MAP_PATH.is_file():
-            raise FileNotFoundError(
-                f"the default reachability map {DEFAULT_MAP_PATH} is missing; build it with "
-                "`panther plan reachability --build`")
-        _DEFAULT_CACHE[key] = ReachabilityMap.load(DEFAULT_MAP_PATH)
-    return _DEFAULT_CACHE[key]
+    """The shipped map for R1 of Chapter 5 (:data:`DEFAULT_MAP_PATH`).
+
+    Read once per process: the file is package data that does not change while the
+    process runs, and the map is immutable (:class:`ReachabilityMap`), so every caller
+    gets the same map and the same results as from a fresh ``ReachabilityMap.load``.
+    """
+    if not DEFAULT_MAP_PATH.is_file():
+        raise FileNotFoundError(
+            f"the default reachability map {DEFAULT_MAP_PATH} is missing; build it with "
+            "`panther plan reachability --build`")
+    return ReachabilityMap.load(DEFAULT_MAP_PATH)

@@ -318,7 +318,11 @@ def _complex_jacobian(fun, z: np.ndarray, h: float = 1e-30):
 
 
 class _CachedFunction:
-    """Evaluates ``fun`` once per decision vector; serves both costs and constraints."""
+    """Evaluates ``fun`` once per decision vector; serves both costs and constraints.
+
+    One is made per solve (the constraint and cost callbacks of one program share it) and
+    dropped with the program: it remembers only the last point the solver asked for, a
+    pure function of that point, and is never shared between solves."""
 
     def __init__(self, fun):
         self.fun = fun

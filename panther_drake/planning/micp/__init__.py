@@ -3,7 +3,7 @@
 Modules:
 
 - :mod:`.cspace`: R1's configuration space (4.4) and its inner triangulation (4.9)-(4.10).
-- :mod:`.ellipsoids`: the per-cell minimum-trace bounding ellipsoids (4.16), cached, with a
+- :mod:`.ellipsoids`: the per-cell minimum-trace bounding ellipsoids (4.16), with a
   sampling check of how conservative they are.
 - :mod:`.r1`: the MIQCP (4.19) (big-M, as the thesis) and a convex-hull formulation of the
   cell disjunction; returns a :class:`~panther_drake.planning.plan.JumpPlan`.

@@ -10,13 +10,13 @@ beyond the vertices do not change ``X``; :func:`check_conservativeness` measures
 the implication also holds in the cells' interiors, and :func:`cell_ellipsoids` can inflate
 ``X_k`` by the worst sampled ratio so that it does at every sample.
 
-Solved once per C-space discretization with Drake (Clarabel, SCS fallback) and cached in
-memory (keyed by the :class:`~.cspace.CSpaceConfig`, which is frozen and hashable).
+Solved with Drake (Clarabel, SCS fallback) each time :func:`cell_ellipsoids` is called,
+once per :func:`~panther_drake.planning.micp.r1.plan_r1` (its polish step reuses them): no
+results are kept between calls.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,8 +88,16 @@ def _ratios(cell: Cell, X: np.ndarray, config: CSpaceConfig, n: int,
     return lam, retained
 
 
-@functools.lru_cache(maxsize=16)
-def _cached(config: CSpaceConfig, inflate: bool, n_check: int, seed: int) -> CellEllipsoids:
+def cell_ellipsoids(config: CSpaceConfig | None = None, inflate: bool = True,
+                    n_check: int = 400, seed: int = 0) -> CellEllipsoids:
+    """The triangulation of ``config`` and the SDP (4.16) solution per cell.
+
+    With ``inflate`` each ``X_k`` is scaled by ``max(1, lambda_max)`` over ``n_check``
+    samples of its cell (see :func:`check_conservativeness`), so the relaxed constraint
+    implies (4.11) at every sample and not only at the vertices.  Deterministic for a given
+    ``seed`` (the triangulation's and the samples' random generator).
+    """
+    config = config or CSpaceConfig()
     cells = tuple(triangulate(config, seed))
     rng = np.random.default_rng(seed)
     Xs, Ls, infl = [], [], []
@@ -104,17 +112,6 @@ def _cached(config: CSpaceConfig, inflate: bool, n_check: int, seed: int) -> Cel
         Ls.append(_factor(factor * X))
         infl.append(factor)
     return CellEllipsoids(config, cells, np.array(Xs), np.array(Ls), np.array(infl))
-
-
-def cell_ellipsoids(config: CSpaceConfig | None = None, inflate: bool = True,
-                    n_check: int = 400, seed: int = 0) -> CellEllipsoids:
-    """The triangulation of ``config`` and the SDP (4.16) solution per cell (cached).
-
-    With ``inflate`` each ``X_k`` is scaled by ``max(1, lambda_max)`` over ``n_check``
-    samples of its cell (see :func:`check_conservativeness`), so the relaxed constraint
-    implies (4.11) at every sample and not only at the vertices.
-    """
-    return _cached(config or CSpaceConfig(), bool(inflate), int(n_check), int(seed))
 
 
 def check_conservativeness(ell: CellEllipsoids, n_samples: int = 1000, seed: int = 1) -> dict:

@@ -215,27 +215,32 @@ def _stance_maps(M: int, T: float, n_nodes: int):
 
 
 def build_program(terrain: Terrain, config: R1PlanConfig | None = None,
-                  fixed: dict | None = None) -> R1Program:
+                  fixed: dict | None = None, ellipsoids: CellEllipsoids | None = None
+                  ) -> R1Program:
     """Builds the MIQCP (4.19) for ``terrain`` (see :func:`_build`)."""
     # numpy's spurious "invalid value in matmul" on object arrays (see math/bezier.py).
     with np.errstate(invalid="ignore"):
-        return _build(terrain, config, fixed)
+        return _build(terrain, config, fixed, ellipsoids)
 
 
-def _build(terrain: Terrain, config: R1PlanConfig | None,
-           fixed: dict | None) -> R1Program:
+def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
+           ellipsoids: CellEllipsoids | None) -> R1Program:
     """Builds the MIQCP (4.19) for ``terrain``.
 
     ``fixed`` (used by the polish step) maps ``"b_fp"``, ``"b_cs"``, ``"b_mc"`` to 0/1
     arrays and ``"t_air"`` to aerial times: those variables become constants (so the
-    flight kinematics (4.5) are exact and the program is convex).
+    flight kinematics (4.5) are exact and the program is convex).  ``ellipsoids``: the
+    cells and torque ellipsoids (4.16) of ``config.cspace`` if already solved (the polish
+    step reuses the first build's); None solves them (:func:`cell_ellipsoids`).
     """
     t_start = time.perf_counter()
     cfg = config or R1PlanConfig()
     terrain = terrain.validate()
     if terrain.goal is None:
         raise ValueError(f"terrain {terrain.name!r} has no goal region")
-    ell = cell_ellipsoids(cfg.cspace)
+    ell = ellipsoids if ellipsoids is not None else cell_ellipsoids(cfg.cspace)
+    if ell.config != cfg.cspace:
+        raise ValueError("build_program: the ellipsoids are of another C-space config")
     par = cfg.params
     m, tau = par.total_mass, par.torque_limit  # (4.2) D = m I; (4.11) tau_max
     M, Nt, Nj = cfg.bezier_order, cfg.n_nodes, cfg.n_jumps
@@ -714,7 +719,7 @@ def _polish(rp: R1Program, get, plan: JumpPlan) -> tuple[JumpPlan, bool, str]:
              "b_cs": [np.round(get(b)) for b in rp.b_cs],
              "b_mc": [np.round(get(b)) for b in rp.b_mc]}
     try:
-        rp2 = build_program(rp.terrain, rp.config, fixed=fixed)
+        rp2 = build_program(rp.terrain, rp.config, fixed=fixed, ellipsoids=rp.ellipsoids)
     except ValueError as e:
         return plan, False, f"polish skipped: {e}"
     prog = rp2.prog

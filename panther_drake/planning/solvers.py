@@ -1,12 +1,12 @@
-"""Mixed-integer back ends for Drake ``MathematicalProgram`` s (DESIGN.md, "Solvers: MICP").
+"""Mixed-integer back ends for Drake ``MathematicalProgram`` s (the MICP of Chapter 4).
 
 :func:`solve_mip` solves a mixed-integer convex program (binaries, linear constraints,
 bounding boxes, Lorentz and rotated Lorentz cones, linear / convex quadratic / L2-norm
 costs) with one of:
 
 - ``"bnb"``: Drake's ``MixedIntegerBranchAndBound`` with Clarabel relaxations, run in a
-  forked child process with a wall-clock limit (it has no time limit of its own and can
-  use GBs of memory; DESIGN.md).  A killed child has no incumbent to return.
+  forked child process with a wall-clock limit and a memory limit (it has neither of its
+  own, and its tree grows without bound).  A killed child has no incumbent to return.
 - ``"scip"``: SCIP (pyscipopt) through :func:`to_scip`, a translator from the program's
   bindings (cones become SOC-detectable quadratic constraints on auxiliary variables,
   quadratic and norm costs become epigraph variables).  Native time limit, incumbent and
@@ -126,8 +126,9 @@ def available_solvers() -> dict[str, bool]:
 def resolve_solver(name: str, prog: MathematicalProgram | None = None) -> str:
     """``auto`` -> the best usable back end; otherwise checks that ``name`` is usable.
 
-    ``auto`` picks Mosek, else Gurobi, else (measured on the R1 MIQCPs, see the issue 5
-    report) Drake's B&B for programs with cones and SCIP for MILPs (e.g. the polygon form).
+    ``auto`` picks Mosek, else Gurobi, else Drake's B&B for programs with cones and SCIP
+    for MILPs (e.g. the polygon form): chosen from the R1 programs' solve times
+    (benchmarks/README.md, ``micp``).
     """
     if name not in SOLVERS:
         raise ValueError(f"unknown solver {name!r}; choose one of {', '.join(SOLVERS)}")

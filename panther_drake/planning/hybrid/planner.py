@@ -44,8 +44,9 @@ __all__ = ["HybridConfig", "HybridResult", "plan_hybrid", "verify_plan"]
 @dataclass(frozen=True)
 class HybridConfig:
     rrt: RRTConfig = field(default_factory=RRTConfig)
-    #: TO^1 of the planner: the feasibility form is enough to certify a stance and
-    #: is 3-5x faster; set ``minimize_torque=True`` for the torque-optimal (5.1a).
+    #: TO^1 of the planner: the feasibility form (chosen: it is enough to certify a stance,
+    #: and faster, benchmarks/README.md ``hybrid``); ``minimize_torque=True`` for the
+    #: torque-optimal (5.1a).
     to: StanceTOConfig = field(default_factory=lambda: StanceTOConfig(minimize_torque=False))
     shortcut: ShortcutConfig = field(default_factory=ShortcutConfig)
     #: Budget of one planning run (s); chosen.
@@ -306,7 +307,7 @@ def _to_plan(sols: list[StanceSolution], mass: float, info: dict) -> JumpPlan:
 
 def verify_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None = None,
                 to_config: StanceTOConfig | None = None) -> dict:
-    """Independent re-verification of a plan (the acceptance of the issue).
+    """Independent re-verification of a plan against the true constraints.
 
     Per stance: :func:`check_stance` (torques from the leg's own IK and Jacobian,
     friction with the segment's mu, workspace), foothold on a segment; between

@@ -61,7 +61,7 @@ class RRTConfig:
     #: Sampling budget of one RRT run; chosen.
     max_samples: int = 20000
     #: Weights of the metric (Section 5.3.2).
-    weights: tuple[float, float, float, float] = (10.0, 30.0, 0.1, 0.01)
+    weights: tuple[float, float, float, float] = tuple(METRIC_WEIGHTS.tolist())
 
     def __post_init__(self) -> None:
         if self.n_try < 1 or self.n_reject < 1 or self.max_samples < 1:

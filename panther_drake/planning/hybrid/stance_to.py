@@ -14,7 +14,7 @@ and liftoff ``x_LO = P_out(s_LO)`` (5.1d), both with free ``s``.  The first
 stance starts at rest and the last one ends at rest; their free ends only
 obey the workspace (Section 5.2.1).
 
-Transcription (our choice, the issue asks to justify it).  The GRF is a
+Transcription (chosen; why: below).  The GRF is a
 Bezier polynomial of order ``M`` (coefficients ``alpha_F``, Section 4.2.1);
 because the reduced dynamics (4.2) are a double integrator, velocity and
 position are Bezier polynomials whose coefficients are *linear* maps of
@@ -122,8 +122,9 @@ class StanceTOConfig:
     #: Major iteration limit of the solver.
     max_iterations: int = 200
     #: Enforce the joint speed limit of Table 2.1 (33.4 rad/s) at the nodes, with
-    #: ``torque_margin``.  Not in (5.1); without it the massless-leg model lets R1
-    #: leave the ground at 5+ m/s, far beyond what its motors can follow (chosen).
+    #: ``torque_margin``.  Not in (5.1); chosen: without it the massless-leg model lets
+    #: R1 leave the ground far faster than its motors can follow (benchmarks/README.md,
+    #: ``hybrid``).
     joint_speed_limit: bool = True
     #: DC-motor torque-speed line at the nodes, ``|tau + (tau_max / qd_max) qd| <= tau_max``
     #: per joint (the voltage limit: the torque a joint can *deliver* falls linearly to

@@ -32,7 +32,8 @@ equations become nonlinear equalities solved by SNOPT (IPOPT fallback) from the 
 solution; if that fails the MIP plan is kept and its continuity error is reported.
 
 Torque ellipses can be replaced by inscribed regular polygons (``torque_polygon``), which is
-conservative and turns the program into a MILP (SCIP's strength, DESIGN.md).
+conservative and turns the program into a MILP, the form SCIP solves fastest
+(benchmarks/README.md, ``micp``).
 
 The returned :class:`~panther_drake.planning.plan.JumpPlan` carries the solver report in
 ``plan.info``; :func:`verify_plan` re-checks it against the true (unrelaxed) constraints.
@@ -52,13 +53,12 @@ from panther_drake.math.bezier import bernstein_basis, integration_operator
 from panther_drake.planning import solvers
 from panther_drake.planning.micp.cspace import CSpaceConfig, in_cspace, joint_torques
 from panther_drake.planning.micp.ellipsoids import CellEllipsoids, cell_ellipsoids
-from panther_drake.planning.plan import GRAVITY, JumpPlan, StancePhase
+from panther_drake.planning.plan import A_G, GRAVITY, JumpPlan, StancePhase
 from panther_drake.planning.terrain import Terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params
 
 FORMULATIONS = ("bigm", "hull")
 OBJECTIVES = ("goal_l2", "goal_l1", "feasibility")
-A_G = np.array([0.0, -GRAVITY])  # Table 4.1
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,8 @@
 """``panther plan r1``: a small solve with plot and metrics, infeasible, and bad input."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -43,3 +45,19 @@ def test_bad_input_one_line(args, fragment, capsys):
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert fragment in err and "\n" not in err
+
+
+def test_plan_help_and_rejected_arguments_do_not_import_pydrake():
+    """The plan parsers check terrain names against panther_drake.catalog: ``--help`` and a
+    rejected argument answer (status 0 / 2) before pydrake or numba is imported."""
+    code = ("import sys\nfrom panther_drake.cli import main\nrcs = []\n"
+            "for argv in (['plan', 'r1', '--help'], ['plan', 'hybrid', '--help'],"
+            " ['plan', 'r1', '--terrain', 'moon'], ['plan', 'hybrid', '--terrain', 'moon'],"
+            " ['plan', 'hybrid', '--terrain', 'flat', '--max-time', '0']):\n"
+            "    try:\n        rcs.append(main(argv))\n"
+            "    except SystemExit as e:\n        rcs.append(e.code)\n"
+            "print(rcs, sorted(m for m in sys.modules if m.startswith(('pydrake', 'numba'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[0, 0, 2, 2, 2] []"
+    assert out.stderr.count("unknown terrain 'moon'") == 2

@@ -16,13 +16,17 @@ import sys
 from pathlib import Path
 
 from panther_drake import catalog
+from panther_drake.cli.common import positive_float
+from panther_drake.cli.plan import terrain_type
 
 
 def add_parser(plan_subparsers) -> None:
     hy = plan_subparsers.add_parser("hybrid", help="hybrid sampling/optimization planner (Ch. 5)")
     hy.add_argument("--terrain", required=True,
-                    help=f"one of {', '.join(catalog.HYBRID_TERRAINS)}, benchmark:h=H,w=W, "
-                         "or a YAML file")
+                    type=terrain_type((*catalog.HYBRID_TERRAINS, "experiment"),
+                                      {"benchmark": "benchmark:h=H,w=W"}),
+                    help=f"one of {', '.join(catalog.HYBRID_TERRAINS)}, experiment (Fig. 5.1), "
+                         "benchmark:h=H,w=W (Fig. 5.7(a), m), or a YAML file")
     hy.add_argument("--seed", type=int, default=0, help="RRT seed (default 0)")
     hy.add_argument("--plot", metavar="FILE.png", help="plot terrain, tree, path and stances")
     hy.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
@@ -30,7 +34,8 @@ def add_parser(plan_subparsers) -> None:
     hy.add_argument("--execute", action="store_true",
                     help="execute the plan on R1's Drake plant (sim.r1_execute)")
     hy.add_argument("--map", metavar="FILE.npz", help="reachability map (default: shipped)")
-    hy.add_argument("--max-time", type=float, default=30.0, help="planning budget (s)")
+    hy.add_argument("--max-time", type=positive_float, default=30.0,
+                    help="planning budget (s)")
     hy.add_argument("--quasi-static", action="store_true",
                     help="run the quasi-static baseline (Section 5.4.3) instead")
     hy.set_defaults(handler=_cmd_hybrid)
@@ -64,8 +69,6 @@ def _cmd_hybrid(args) -> int:
     from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map
     from panther_drake.planning.terrains import hybrid_terrain
 
-    if not args.max_time > 0:
-        raise ValueError(f"--max-time must be positive, got {args.max_time}")
     terrain = hybrid_terrain(args.terrain)
     rmap = ReachabilityMap.load(args.map) if args.map else load_default_map()
     if args.quasi_static:

@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 from panther_drake import catalog
+from panther_drake.cli.plan import terrain_type
 
 
 def _positive(text: str) -> float:
@@ -39,7 +40,7 @@ def _count(text: str) -> int:
 def add_parser(plan_subparsers) -> None:
     """Adds ``r1`` to ``panther plan``."""
     p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)")
-    p.add_argument("--terrain", default="parkour",
+    p.add_argument("--terrain", default="parkour", type=terrain_type(catalog.MICP_TERRAINS),
                    help=f"one of {', '.join(catalog.MICP_TERRAINS)} or a terrain YAML file")
     p.add_argument("--jumps", type=_count, default=2, help="number of jumps (default 2)")
     p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",

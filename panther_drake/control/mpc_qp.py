@@ -88,16 +88,15 @@ class CondensedQp:
     """The dense QP and the maps back to forces and states.
 
     ``du = du_fixed + scatter(z)`` (N, 12) with ``z`` the stance forces
-    (``mask`` (N * 12,) marks them, step-major); ``x_k = s[k] + z @ Gt[k]`` for
-    ``k = 0..N`` with ``s`` (N+1, 12) the affine part of the prediction and
-    ``Gt`` (N+1, nz, 12) its sensitivities, ``Gt[k] = (d x_k / d z)^T``.
+    (``mask`` (N * 12,) marks them, step-major); ``x_k = [1, z] @ Mt[k]`` for
+    ``k = 0..N`` with ``Mt`` (N+1, 1 + nz, 12) the transposed prediction
+    ``[s_k | G_k]^T`` (affine part and sensitivities, see :func:`_prediction`).
     """
 
     qp: QpProblem
     mask: np.ndarray
     du_fixed: np.ndarray
-    s: np.ndarray
-    Gt: np.ndarray
+    Mt: np.ndarray
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """Force variations ``du`` (N, 12) from the QP solution ``z``."""
@@ -105,7 +104,7 @@ class CondensedQp:
 
     def trajectory(self, z: np.ndarray) -> np.ndarray:
         """Predicted states ``x_0..x_N`` (N+1, 12) from ``z``."""
-        return predict_states(self.s, self.Gt, np.ascontiguousarray(z, dtype=float))
+        return predict_states(self.Mt, np.ascontiguousarray(z, dtype=float))
 
     def states(self, z: np.ndarray) -> np.ndarray:
         """Predicted states ``x_1..x_N`` (N, 12) from ``z``."""
@@ -127,12 +126,14 @@ def scatter_forces(du_fixed: np.ndarray, mask: np.ndarray, z: np.ndarray) -> np.
 
 
 @njit
-def predict_states(s: np.ndarray, Gt: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """``x_k = s_k + G_k z`` for every k: (N+1, 12)."""
-    X = s.copy()
-    if z.size > 0:
-        for k in range(s.shape[0]):
-            X[k] += z @ Gt[k]
+def predict_states(Mt: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``x_k = s_k + G_k z = [1, z] @ Mt[k]`` for every k: (N+1, 12)."""
+    z1 = np.empty(1 + z.size)
+    z1[0] = 1.0
+    z1[1:] = z
+    X = np.empty((Mt.shape[0], NX))
+    for k in range(Mt.shape[0]):
+        X[k] = z1 @ Mt[k]
     return X
 
 
@@ -157,82 +158,72 @@ def _stance_columns(contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @njit
 def _prediction(A: np.ndarray, B: np.ndarray, d: np.ndarray, x0: np.ndarray,
-                du_fixed: np.ndarray, mask: np.ndarray,
-                cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eliminate the states (3.41b): ``x_k = s_k + G_k z``.
+                du_fixed: np.ndarray, mask: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Eliminate the states (3.41b): ``x_k = s_k + G_k z``, as ``M_k = [s_k | G_k]``
+    (12, 1 + nz) with the affine part in column 0 riding along:
 
-    ``s_0 = x_0``, ``s_{k+1} = A_k s_k + B_k du_fixed,k + d_k`` (swing forces fixed)
-    and ``G_0 = 0``, ``G_{k+1} = A_k G_k + B~_k``, ``B~_k`` the columns of ``B_k`` of
-    the stance forces of step k, placed in the columns of their variables.  ``x_k``
-    depends on the forces of steps < k only: ``G_k`` has ``cols[k]`` nonzero columns.
-    ``G_k`` is stored transposed, ``Gt[k]`` (nz, 12), so that they are a contiguous
-    prefix of rows (the products go to BLAS).
+        M_0 = [x_0 | 0],   M_{k+1} = A_k M_k + [B_k du_fixed,k + d_k | B~_k],
+
+    ``B~_k`` the columns of ``B_k`` of the stance forces of step k (swing forces fixed
+    at ``du_fixed``), placed in the columns of their variables.  ``x_k`` depends on the
+    forces of steps < k only: ``M_k`` has ``1 + cols[k]`` nonzero columns.  Stored
+    transposed, ``Mt[k] = M_k^T`` (1 + nz, 12), so that they are a contiguous prefix of
+    rows (the products go to BLAS).
     """
     N, nz = A.shape[0], cols[-1]
-    s = np.empty((N + 1, NX))
-    Gt = np.zeros((N + 1, nz, NX))
-    s[0] = x0
+    Mt = np.zeros((N + 1, 1 + nz, NX))
+    Mt[0, 0] = x0
     for k in range(N):
-        s[k + 1] = A[k] @ s[k] + B[k] @ du_fixed[k] + d[k]
-        c = cols[k]
-        if c > 0:
-            Gt[k + 1, :c] = Gt[k, :c] @ A[k].T
-        j = c
+        m = 1 + cols[k]
+        np.dot(Mt[k, :m], A[k].T, Mt[k + 1, :m])
+        Mt[k + 1, 0] += B[k] @ du_fixed[k] + d[k]
+        j = m
         for i in range(NU):
             if mask[k * NU + i]:
-                Gt[k + 1, j] = B[k, :, i]
+                for r in range(NX):
+                    Mt[k + 1, j, r] = B[k, r, i]
                 j += 1
-    return s, Gt
+    return Mt
 
 
 @njit
-def _cost_to_go(A: np.ndarray, E: np.ndarray, W: np.ndarray, f: np.ndarray,
-                s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The quadratic and linear weights of ``x_k`` in the cost from step k on
-    (3.31)-(3.38), (3.41a), by a backward recursion over ``k = N..1``:
-
-        P_N = Q_N,  P_k = Q_k + A_k^T P_{k+1} A_k,     Q_k = E_k^T diag(W_k) E_k,
-        q_N = y_N,  q_k = y_k + A_k^T q_{k+1},         y_k = E_k^T diag(W_k) (E_k s_k - f_k),
-
-    so that ``sum_{j >= k} |E_j x_j - f_j|^2_W`` has ``x_k``-Hessian ``2 P_k`` and
-    (about the affine prediction ``s``) gradient ``2 q_k``.  Row ``k - 1`` holds step k.
-    """
-    N = A.shape[0]
-    P = np.empty((N, NX, NX))
-    q = np.empty((N, NX))
-    for k in range(N - 1, -1, -1):  # row k: x_{k+1}
-        EtW = E[k].T * W[k]
-        P[k] = EtW @ E[k]
-        q[k] = EtW @ (E[k] @ s[k + 1] - f[k])
-        if k < N - 1:
-            P[k] += A[k + 1].T @ (P[k + 1] @ A[k + 1])
-            q[k] += A[k + 1].T @ q[k + 1]
-    return P, q
+def _is_identity(M: np.ndarray) -> bool:
+    """``M`` is exactly the identity matrix."""
+    for i in range(M.shape[0]):
+        for j in range(M.shape[1]):
+            if M[i, j] != (1.0 if i == j else 0.0):
+                return False
+    return True
 
 
 @njit
-def _hessian_gradient(P: np.ndarray, q: np.ndarray, Gt: np.ndarray, Ru: np.ndarray,
-                      g: np.ndarray, mask: np.ndarray,
+def _hessian_gradient(Mt: np.ndarray, E: np.ndarray, f: np.ndarray, W: np.ndarray,
+                      Ru: np.ndarray, g: np.ndarray, mask: np.ndarray,
                       cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``H`` and ``f`` of (3.43) in the stance forces ``z``.
+    """``H`` and ``f`` of (3.43) in the stance forces ``z``, from the cost (3.31)-(3.38),
+    (3.41a).
 
-    The forces of step i act on ``x_{i+1}`` through ``B~_i`` and on later states only
-    through ``x_{i+1}``, so the state part of the Hessian couples them to the forces
-    of steps ``j <= i`` by ``H_ij = 2 B~_i^T P_{i+1} G_{i+1, j}`` (the block ``j = i``
-    of ``G_{i+1}`` is ``B~_i``) and the gradient is ``2 B~_i^T q_{i+1}``.  The force
-    cost (3.38) adds ``2 Ru`` and ``-2 Ru g``.  The lower triangle is computed and
-    mirrored: ``H`` is symmetric to the bit.
+    With ``x_k = s_k + G_k z`` the state cost is ``sum_k |r_k + L_k z|^2`` with the
+    weighted residuals ``[r_k | L_k] = sqrt(2 W_k) (E_k M_k - [f_k | 0])`` (the 2 of
+    ``1/2 z^T H z``).  Stacked over the steps, ``H = L^T L + 2 Ru`` (one Gram product)
+    and ``f = L^T r - 2 Ru g``.  ``L_k`` has ``cols[k]`` nonzero columns (the forces of the
+    steps before k).  The lower triangle is mirrored: ``H`` is symmetric to the bit.
     """
-    N, nz = P.shape[0], cols[-1]
-    H = np.zeros((nz, nz))
-    grad = np.zeros(nz)
-    for i in range(N):
-        lo, hi = cols[i], cols[i + 1]
-        if hi == lo:
-            continue
-        Bt = Gt[i + 1, lo:hi]  # B~_i^T (m_i, 12)
-        H[lo:hi, :hi] = 2.0 * ((Bt @ P[i]) @ Gt[i + 1, :hi].T)
-        grad[lo:hi] = 2.0 * (Bt @ q[i])
+    N, nz = E.shape[0], Mt.shape[1] - 1
+    Lt = np.zeros((1 + nz, N * NX))  # [r | L]^T, step k in columns 12 (k - 1) ..
+    for k in range(1, N + 1):
+        m = 1 + cols[k]
+        # E_k = I (no desired rotation): no product.
+        EMt = Mt[k, :m] if _is_identity(E[k - 1]) else Mt[k, :m] @ E[k - 1].T
+        w = np.sqrt(2.0 * W[k - 1])
+        for j in range(NX):
+            col = NX * (k - 1) + j
+            Lt[0, col] = w[j] * (EMt[0, j] - f[k - 1, j])
+            for a in range(1, m):
+                Lt[a, col] = w[j] * EMt[a, j]
+    L_T = Lt[1:]
+    H = L_T @ L_T.T
+    grad = L_T @ Lt[0]
     for a in range(nz):
         for b in range(a + 1, nz):
             H[a, b] = H[b, a]
@@ -290,21 +281,20 @@ def condense_arrays(A, B, d, x0, E, f, W, Ru, g, u_lin, contact, frames, constra
                     fz_min, fz_max):
     """:func:`condense` on the arrays of a :class:`HorizonProblem` (``constrained`` is
     ``mu is not None``).  Returns ``H, f, A_in, lb, ub`` of the QP and ``mask, du_fixed,
-    s, Gt`` of the :class:`CondensedQp`."""
+    Mt`` of the :class:`CondensedQp`."""
     mask, cols = _stance_columns(contact)
     nz = cols[-1]
     du_fixed = np.zeros_like(u_lin)
     for i in range(mask.size):  # swing legs: du = -u_lin (zero force)
         if not mask[i]:
             du_fixed.flat[i] = -u_lin.flat[i]
-    s, Gt = _prediction(A, B, d, x0, du_fixed, mask, cols)
-    P, q = _cost_to_go(A, E, W, f, s)
-    H, grad = _hessian_gradient(P, q, Gt, Ru, g, mask, cols)
+    Mt = _prediction(A, B, d, x0, du_fixed, mask, cols)
+    H, grad = _hessian_gradient(Mt, E, f, W, Ru, g, mask, cols)
     if constrained and nz > 0:
         A_in, lb, ub = _force_constraints(contact, frames, mu, fz_min, fz_max, u_lin, nz)
     else:
         A_in, lb, ub = np.zeros((0, nz)), np.zeros(0), np.zeros(0)
-    return H, grad, A_in, lb, ub, mask, du_fixed, s, Gt
+    return H, grad, A_in, lb, ub, mask, du_fixed, Mt
 
 
 def condense(h: HorizonProblem) -> CondensedQp:
@@ -316,15 +306,14 @@ def condense(h: HorizonProblem) -> CondensedQp:
     :func:`condense_arrays`):
 
     1. **Prediction** ``x_k = s_k + G_k z`` (:func:`_prediction`), forward in k.
-    2. **Cost** (3.31)-(3.38), (3.41a): the cost-to-go weights ``P_k``, ``q_k`` of
-       the states, backward in k (:func:`_cost_to_go`), then the Hessian and the
-       gradient in the forces (:func:`_hessian_gradient`).
+    2. **Cost** (3.31)-(3.38), (3.41a): the Hessian and the gradient in the forces
+       from the weighted residuals of the predicted states (:func:`_hessian_gradient`).
     3. **Constraints** (3.40) on ``u_lin + du`` (:func:`_force_constraints`).
 
     A pure function of ``h``: nothing is cached between calls.
     """
     constrained = h.mu is not None
-    H, grad, A_in, lb, ub, mask, du_fixed, s, Gt = condense_arrays(
+    H, grad, A_in, lb, ub, mask, du_fixed, Mt = condense_arrays(
         h.A, h.B, h.d, h.x0, h.E, h.f, h.W, h.Ru, h.g, h.u_lin, h.contact, h.frames,
         constrained, float(h.mu) if constrained else 0.0, h.fz_min, h.fz_max)
-    return CondensedQp(QpProblem(H, grad, A_in, lb, ub), mask, du_fixed, s, Gt)
+    return CondensedQp(QpProblem(H, grad, A_in, lb, ub), mask, du_fixed, Mt)

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from panther_drake.jit import njit
+
 __all__ = [
     "QP_SOLVERS",
     "DaqpSolver",
@@ -42,6 +44,15 @@ __all__ = [
 
 #: A finite stand-in for infinite bounds, for back ends that need one.
 _BIG = 1e20
+
+
+@njit
+def _crossed_bounds(lb: np.ndarray, ub: np.ndarray) -> bool:
+    """Some ``lb > ub`` (compiled: the MPC builds a QP every step)."""
+    for i in range(lb.size):
+        if lb[i] > ub[i]:
+            return True
+    return False
 
 
 @dataclass
@@ -64,7 +75,7 @@ class QpProblem:
                 f"QP: A must be ({m}, {n}) with lb, ub of length {m}; got A {self.A.shape}, "
                 f"ub {self.ub.shape}"
             )
-        if (self.lb > self.ub).any():
+        if _crossed_bounds(self.lb, self.ub):
             raise ValueError("QP: infeasible bounds (some lb > ub)")
 
     @property

@@ -4,10 +4,11 @@ Read top to bottom, one MPC step is
 
 1. :func:`linearize_srb` -- the variation-based linearization of the SRB model
    (3.8) about an operating point: the rotation rows (3.15)-(3.25) in
-   :func:`_rotation_rows`, the angular-velocity rows (3.16)-(3.17),
-   (3.26)-(3.28) in :func:`_angular_velocity_rows`, assembled into the discrete
-   affine dynamics (3.29)-(3.30) by :func:`_linearize_step`, for every horizon
-   step by :func:`_linearize`;
+   :func:`_rotation_rows`; the discrete affine dynamics (3.29)-(3.30) with the
+   angular-velocity rows (3.16)-(3.17), (3.26)-(3.28) in
+   :func:`_operating_point_rows` (what the operating point fixes) and
+   :func:`_foothold_rows` (the torque of ``u_op`` about the footholds), for every
+   horizon step by :func:`_linearize`;
 2. :func:`_tracking_cost` -- the cost (3.31)-(3.38) with the linearized
    orientation error (3.36); decay ``gamma`` and terminal weights (3.41a) are
    fixed by the configuration (:class:`RfMpc`);
@@ -63,11 +64,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from panther_drake.control.mpc_qp import HorizonProblem, condense
-from panther_drake.control.qp import QpSolver, make_qp_solver
-from panther_drake.dynamics.srb import SrbParams, _wrench
+from panther_drake.control.mpc_qp import (
+    HorizonProblem,
+    condense_arrays,
+    predict_states,
+)
+from panther_drake.control.qp import QpProblem, QpSolver, make_qp_solver
+from panther_drake.dynamics.srb import SrbParams, net_wrench, rotation_of_state
 from panther_drake.jit import njit
-from panther_drake.math.so3 import hat3, log3, log_so3, mm, mv, orthonormalize, vee_skew3
+from panther_drake.math.so3 import (
+    cross3,
+    hat3,
+    log3,
+    log_so3,
+    mm,
+    mv,
+    orthonormalize,
+    vee_skew3,
+)
 
 __all__ = [
     "SCHEMES",
@@ -230,62 +244,69 @@ def _rotation_rows(M: np.ndarray, w: np.ndarray,
 
 
 @njit
-def _angular_velocity_rows(p: np.ndarray, R: np.ndarray, w: np.ndarray, F: np.ndarray,
-                           tau: np.ndarray, inertia: np.ndarray, body_torque: bool
-                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The constants of (3.27), ``I w_dot = C^c + C^dp p + C^xi xi + C^w w + C^du du``,
-    at the operating point ``(p, R, w)`` with the wrench ``(F, tau)`` (3.7) of ``u_op``
-    (world frame).  Returns ``(C^c, C^dp, C^xi, C^w)`` of (3.28); ``C^du`` is
-    ``R^T [hat(r_1) .. hat(r_4)]``.
+def _operating_point_rows(p: np.ndarray, R: np.ndarray, w: np.ndarray, u: np.ndarray,
+                          M: np.ndarray, inertia: np.ndarray, inertia_inv: np.ndarray,
+                          mass: float, a_g: np.ndarray, dt: float, A: np.ndarray,
+                          B: np.ndarray, d: np.ndarray) -> None:
+    """The part of (3.29)-(3.30), ``x+ = A x + B du + d`` with ``x = [p, v, xi, w]`` and
+    ``du = u - u_op``, that does not depend on the footholds, into ``A`` (12, 12), ``B``
+    (12, 12), ``d`` (12,), linearized about ``(p, R, w, u)`` with ``xi+`` in the tangent
+    space of ``R_b`` (``M = R_b^T R``, see :func:`_rotation_rows`):
 
-    Both slips of the printed (3.16)/(3.28) are fixed (module docstring): ``C^xi``
-    is ``hat(R^T tau_op)`` (``(I x b^T) N = hat(b)``), ``hat(tau_op)`` as printed with
-    ``body_torque=False``; and it has no ``- C^w hat(w_op)`` term, since the
-    gyroscopic term depends on ``w`` only.
+    - ``p+ = p + dt v``, ``v+ = v + dt (F / M + a_g)``, ``F = sum_i (u_op,i + du_i)``;
+    - the ``xi`` rows (3.25);
+    - of ``w+ = w + dt I^-1 (...)`` (3.27): ``C^w = hat(I w_op) - hat(w_op) I`` (the
+      linearized gyroscopic term), ``C^dp = R^T sum_i hat(u_i)`` (the torque of u_op
+      about a moved CoM) and the part ``hat(w_op) I w_op - C^dp p_op`` of ``C^c`` (3.28).
+
+    :func:`_foothold_rows` adds the rest.
     """
+    A[:, :] = 0.0
+    B[:, :] = 0.0
+    d[:] = 0.0
+    for i in range(12):
+        A[i, i] = 1.0
+    F = u[0:3] + u[3:6] + u[6:9] + u[9:12]
+    for i in range(3):
+        A[i, 3 + i] = dt
+        for leg in range(4):
+            B[3 + i, 3 * leg + i] = dt / mass
+    d[3:6] = (dt / mass) * F + dt * a_g
+    A[6:9, 6:9], A[6:9, 9:12], d[6:9] = _rotation_rows(M, w, dt)
     Iw = mv(inertia, w)
-    C_w = hat3(Iw) - mm(hat3(w), inertia)  # d(-w x I w)/dw
-    tau_B = mv(R.T, tau)  # R^T tau_op
-    C_xi = hat3(tau_B if body_torque else tau)
-    C_p = mm(R.T, hat3(F))  # R^T sum_i hat(u_i): the torque of u_op about a moved CoM
-    # -hat(w) I w - C^w w = hat(w) I w: the constant of the linearized gyroscopic term.
-    C_c = mv(hat3(w), Iw) - mv(C_p, p) + tau_B
-    return C_c, C_p, C_xi, C_w
+    C_w = hat3(Iw) - mm(hat3(w), inertia)
+    C_p = mm(R.T, hat3(F))
+    dt_I_inv = dt * inertia_inv
+    A[9:12, 0:3] = mm(dt_I_inv, C_p)
+    A[9:12, 9:12] += mm(dt_I_inv, C_w)
+    d[9:12] = mv(dt_I_inv, cross3(w, Iw) - mv(C_p, p))
 
 
 @njit
-def _linearize_step(p: np.ndarray, R: np.ndarray, w: np.ndarray, u: np.ndarray,
-                    feet: np.ndarray, M: np.ndarray, body_torque: bool, inertia: np.ndarray,
-                    inertia_inv: np.ndarray, mass: float, a_g: np.ndarray, dt: float,
-                    A: np.ndarray, B: np.ndarray, d: np.ndarray) -> None:
-    """The discrete affine dynamics (3.29)-(3.30) of one step into ``A`` (12, 12),
-    ``B`` (12, 12), ``d`` (12,): ``x+ = A x + B du + d`` with ``x = [p, v, xi, w]``,
-    ``du = u - u_op``, linearized about ``(p, R, w, u)`` with feet ``feet`` (4, 3) and
-    ``xi+`` in the tangent space of ``R_b`` (``M = R_b^T R``, see
-    :func:`_rotation_rows`)."""
-    F, tau = _wrench(p, feet, u.reshape((4, 3)))  # (3.7) of u_op, world frame
-    r_hat = np.zeros((3, 12))  # [hat(r_1) .. hat(r_4)], r_i = p_i^f - p
-    for i in range(4):
-        r_hat[:, 3 * i:3 * i + 3] = hat3(feet[i] - p)
-    I3 = np.eye(3)
-    dt_I_inv = dt * inertia_inv
-    A[:] = np.eye(12)
-    B[:] = 0.0
-    # p+ = p + dt v; v+ = v + dt (F / M + a_g), with F = sum_i (u_op,i + du_i).
-    A[0:3, 3:6] = dt * I3
-    for i in range(4):
-        B[3:6, 3 * i:3 * i + 3] = (dt / mass) * I3
-    d[0:3] = 0.0
-    d[3:6] = (dt / mass) * F + dt * a_g
-    # xi+ (3.25).
-    A[6:9, 6:9], A[6:9, 9:12], d[6:9] = _rotation_rows(M, w, dt)
-    # w+ = w + dt I^-1 (3.27).
-    C_c, C_p, C_xi, C_w = _angular_velocity_rows(p, R, w, F, tau, inertia, body_torque)
-    A[9:12, 0:3] = mm(dt_I_inv, C_p)
-    A[9:12, 6:9] = mm(dt_I_inv, C_xi)
-    A[9:12, 9:12] = I3 + mm(dt_I_inv, C_w)
-    B[9:12, :] = mm(mm(dt_I_inv, R.T), r_hat)  # dt I^-1 C^du
-    d[9:12] = mv(dt_I_inv, C_c)
+def _foothold_rows(p: np.ndarray, R: np.ndarray, u: np.ndarray, feet: np.ndarray,
+                   body_torque: bool, dt_I_inv: np.ndarray, A: np.ndarray, B: np.ndarray,
+                   d: np.ndarray) -> None:
+    """The footholds' part of (3.27)-(3.28), added to the rows of ``w+`` of ``A``, ``B``,
+    ``d`` (``dt_I_inv = dt I^-1``): the torque ``tau_op = sum_i r_i x u_op,i`` (3.7),
+    ``r_i = p_i^f - p``, enters ``C^c`` as ``R^T tau_op`` and ``C^xi = hat(R^T tau_op)``;
+    and ``C^du = R^T [hat(r_1) .. hat(r_4)]``.
+
+    Both slips of the printed (3.16)/(3.28) are fixed (module docstring): ``C^xi`` is
+    ``hat(R^T tau_op)`` (``(I x b^T) N = hat(b)``), ``hat(tau_op)`` as printed with
+    ``body_torque=False``; and it has no ``- C^w hat(w_op)`` term, since the
+    gyroscopic term depends on ``w`` only.
+    """
+    _, tau = net_wrench(p, feet, u.reshape((4, 3)))
+    tau_B = mv(R.T, tau)
+    A[9:12, 6:9] = mm(dt_I_inv, hat3(tau_B if body_torque else tau))
+    d[9:12] += mv(dt_I_inv, tau_B)
+    r_hat = np.zeros((3, 12))  # [hat(r_1) .. hat(r_4)]
+    for leg in range(4):
+        rx, ry, rz = feet[leg, 0] - p[0], feet[leg, 1] - p[1], feet[leg, 2] - p[2]
+        r_hat[0, 3 * leg + 1], r_hat[0, 3 * leg + 2] = -rz, ry
+        r_hat[1, 3 * leg + 0], r_hat[1, 3 * leg + 2] = rz, -rx
+        r_hat[2, 3 * leg + 0], r_hat[2, 3 * leg + 1] = -ry, rx
+    B[9:12, :] = mm(mm(dt_I_inv, R.T), r_hat)
 
 
 @njit
@@ -296,21 +317,33 @@ def _at(a: np.ndarray, k: int) -> int:
 
 @njit
 def _linearize(p, R, w, u, feet, R_next, body_torque, inertia, inertia_inv, mass, a_g, dt):
-    """:func:`_linearize_step` over a batch: ``p`` (K, 3), ``R`` (K, 3, 3), ``w``
-    (K, 3), ``u`` (K, 12), ``feet`` (K, 4, 3), ``R_next`` (K, 3, 3) or None (scheme 2:
-    ``R_b = R``); a batch of one is broadcast.  Returns ``A``, ``B`` (K, 12, 12), ``d``
-    (K, 12)."""
+    """(3.29)-(3.30) over a batch: ``p`` (K, 3), ``R`` (K, 3, 3), ``w`` (K, 3), ``u``
+    (K, 12), ``feet`` (K, 4, 3), ``R_next`` (K, 3, 3) or None (scheme 2: ``R_b = R``);
+    a batch of one is broadcast.  Returns ``A``, ``B`` (K, 12, 12), ``d`` (K, 12).
+
+    With one operating point for all K (the LTI scheme 2 over a horizon) only the
+    footholds change, and :func:`_operating_point_rows` runs once."""
     K = max(p.shape[0], R.shape[0], w.shape[0], u.shape[0], feet.shape[0])
+    one_point = max(p.shape[0], R.shape[0], w.shape[0], u.shape[0]) == 1
     if R_next is not None:
         K = max(K, R_next.shape[0])
+        one_point = one_point and R_next.shape[0] == 1
     A = np.empty((K, 12, 12))
     B = np.empty((K, 12, 12))
     d = np.empty((K, 12))
+    A_op, B_op, d_op = np.empty((12, 12)), np.empty((12, 12)), np.empty(12)
+    dt_I_inv = dt * inertia_inv
     for k in range(K):
-        Rk = R[_at(R, k)]
-        M = np.eye(3) if R_next is None else mm(R_next[_at(R_next, k)].T, Rk)
-        _linearize_step(p[_at(p, k)], Rk, w[_at(w, k)], u[_at(u, k)], feet[_at(feet, k)], M,
-                        body_torque, inertia, inertia_inv, mass, a_g, dt, A[k], B[k], d[k])
+        pk, Rk, uk, fk = p[_at(p, k)], R[_at(R, k)], u[_at(u, k)], feet[_at(feet, k)]
+        if k > 0 and one_point and np.array_equal(fk, feet[_at(feet, k - 1)]):
+            A[k], B[k], d[k] = A[k - 1], B[k - 1], d[k - 1]  # same footholds: same rows
+            continue
+        if k == 0 or not one_point:
+            M = np.eye(3) if R_next is None else mm(R_next[_at(R_next, k)].T, Rk)
+            _operating_point_rows(pk, Rk, w[_at(w, k)], uk, M, inertia, inertia_inv, mass,
+                                  a_g, dt, A_op, B_op, d_op)
+        A[k], B[k], d[k] = A_op, B_op, d_op
+        _foothold_rows(pk, Rk, uk, fk, body_torque, dt_I_inv, A[k], B[k], d[k])
     return A, B, d
 
 
@@ -395,15 +428,17 @@ def _tracking_cost(R_lin: np.ndarray, p_d: np.ndarray, v_d: np.ndarray, R_d: np.
         f[k - 1, 3:6] = v_d[k]
         f[k - 1, 6:9] = -log3(RdT_Rl)
         f[k - 1, 9:12] = b
-        E[k - 1] = np.eye(12)
+        for i in range(12):
+            E[k - 1, i, i] = 1.0
         E[k - 1, 9:12, 6:9] = -hat3(b)
     return E, f
 
 
 @njit
-def _horizon_problem(p, v, R, w, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, inertia,
-                     inertia_inv, mass, a_g, dt):
-    """Dynamics (3.30) and cost (3.31)-(3.38) of the N steps, in the chosen scheme:
+def _horizon_problem(x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, inertia, inertia_inv,
+                     mass, a_g, dt):
+    """Dynamics (3.30) and cost (3.31)-(3.38) of the N steps from the SRB state ``x``
+    (3.6), in the chosen scheme:
 
     - scheme 2 (``lti``): every step about the measured ``(p, R, w)`` and ``u_op``, with
       the footholds of the step; ``R_lin = R``, ``u_lin = u_op``, ``xi_0 = 0`` (3.41d);
@@ -413,6 +448,7 @@ def _horizon_problem(p, v, R, w, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, ine
     Returns ``A, B, d, x0, E, f, g, u_lin, R_lin`` (``g = u_d - u_lin``, (3.38)).
     """
     N = u_d.shape[0]
+    p, v, R, w = x[0:3].copy(), x[3:6].copy(), rotation_of_state(x), x[15:18].copy()
     if lti:
         A, B, d = _linearize(p.reshape((1, 3)), R.reshape((1, 3, 3)), w.reshape((1, 3)),
                              u_op.reshape((1, 12)), p_feet, None, True, inertia, inertia_inv,
@@ -449,6 +485,50 @@ def _force_bounds(contact: np.ndarray, fz_min: float, fz_max: float, absolute: b
             if bad < 0 and contact[k, leg] and cap < fz_min:
                 bad = 4 * k + leg
     return lo, hi, bad
+
+
+@njit
+def _step_qp(x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, contact, frames, W, Ru, lti,
+             constrained, mu, fz_min, fz_max, absolute, fz_max_factor, inertia, inertia_inv,
+             mass, a_g, gravity, dt):
+    """One compiled call for the QP of a step: :func:`_horizon_problem`,
+    :func:`_force_bounds` and :func:`~panther_drake.control.mpc_qp.condense_arrays`
+    (every array that crosses the Python boundary costs about a microsecond).
+    Returns ``H, f, A_in, lb, ub`` of (3.43), the prediction ``Mt`` of
+    :func:`~panther_drake.control.mpc_qp._prediction` and the infeasible leg-step of
+    :func:`_force_bounds` (-1 if none)."""
+    A, B, d, x0, E, f, g, u_lin, _ = _horizon_problem(
+        x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, inertia, inertia_inv, mass, a_g, dt)
+    lo, hi, bad = _force_bounds(contact, fz_min, fz_max, absolute, fz_max_factor,
+                                mass * gravity)
+    H, grad, A_in, lb, ub, _, _, Mt = condense_arrays(
+        A, B, d, x0, E, f, W, Ru, g, u_lin, contact, frames, constrained, mu, lo, hi)
+    return H, grad, A_in, lb, ub, Mt, bad
+
+
+@njit
+def _solution(z, contact, Mt, x, u_op, u_d, R_d, lti):
+    """The planned forces ``u = u_lin + du`` (N, 12) (``du = z`` on the stance legs,
+    step-major; on swing legs ``du = -u_lin``: the force is exactly zero), the predicted
+    states ``x_0..x_N`` (N+1, 12) and rotations ``R-bar_k = R_lin,k (I + hat(xi_k))``
+    (3.9), not projected onto SO(3).  ``u_lin``, ``R_lin`` are those of the scheme (see
+    :func:`_horizon_problem`): ``u_op`` and ``R`` of the state ``x`` if ``lti``, else
+    the reference ``u_d``, ``R_d``."""
+    u_plan = np.zeros_like(u_d)
+    j = 0
+    for k in range(contact.shape[0]):
+        for leg in range(4):
+            if contact[k, leg]:
+                for i in range(3 * leg, 3 * leg + 3):
+                    u_plan[k, i] = (u_op[i] if lti else u_d[k, i]) + z[j]
+                    j += 1
+    R_lin = rotation_of_state(x).reshape((1, 3, 3)) if lti else R_d
+    X = predict_states(Mt, z)
+    R_pred = np.empty((X.shape[0], 3, 3))
+    for k in range(X.shape[0]):
+        Rl = R_lin[_at(R_lin, k)]
+        R_pred[k] = Rl + mm(Rl, hat3(X[k, 6:9]))
+    return u_plan, X, R_pred
 
 
 # --------------------------------------------------------------------------
@@ -544,29 +624,42 @@ class MpcSolution:
 # --------------------------------------------------------------------------
 # Input checks shared with the EA-MPC
 # --------------------------------------------------------------------------
-def check_state18(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Validated ``(p, v, R, w_B)`` from the SRB state (3.6); ValueError if bad."""
-    x = np.array(x18, dtype=float)  # a copy: the returned parts are views of it
+@njit
+def _state18_error(x: np.ndarray) -> int:
+    """0 if the SRB state (3.6) is finite with a rotation matrix in ``vec(R)``
+    (``R^T R = I`` to 1e-6, ``det R > 0``); 1 if it has NaN or inf; 2 if ``R`` is not
+    a rotation."""
+    if not np.all(np.isfinite(x)):
+        return 1
+    R = rotation_of_state(x)
+    err = np.max(np.abs(mm(R.T, R) - np.eye(3)))
+    c = cross3(R[:, 1], R[:, 2])
+    det = R[0, 0] * c[0] + R[1, 0] * c[1] + R[2, 0] * c[2]
+    return 0 if err <= 1e-6 and det > 0 else 2
+
+
+def _checked_state(x18: np.ndarray) -> np.ndarray:
+    """The SRB state (3.6) as a new (18,) float array; ValueError if it is not one."""
+    x = np.array(x18, dtype=float)
     if x.shape != (18,):
         raise ValueError(f"MPC state must be the SRB 18-vector (3.6), got shape {x.shape}")
-    # Plain floats: for nine numbers this is several times faster than numpy calls.
-    vals = x.tolist()
-    # A sum is non-finite iff an entry is (or it overflows: then look closer).
-    if not math.isfinite(sum(vals)) and not np.all(np.isfinite(x)):
+    error = _state18_error(x)
+    if error == 1:
         raise ValueError("MPC state contains NaN or inf")
-    a0, a1, a2, b0, b1, b2, c0, c1, c2 = vals[6:15]  # the columns a, b, c of R (vec)
-    err = max(abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0), abs(b0 * b0 + b1 * b1 + b2 * b2 - 1.0),
-              abs(c0 * c0 + c1 * c1 + c2 * c2 - 1.0), abs(a0 * b0 + a1 * b1 + a2 * b2),
-              abs(a0 * c0 + a1 * c1 + a2 * c2), abs(b0 * c0 + b1 * c1 + b2 * c2))  # R^T R - I
-    det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
-    if not err <= 1e-6 or det <= 0:
+    if error == 2:
         raise ValueError("MPC state: R is not a rotation matrix (R^T R != I to 1e-6 or det<0)")
+    return x
+
+
+def check_state18(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Validated ``(p, v, R, w_B)`` from the SRB state (3.6); ValueError if bad."""
+    x = _checked_state(x18)
     return x[0:3], x[3:6], x[6:15].reshape(3, 3, order="F").copy(), x[15:18]
 
 
 def check_forces(u: np.ndarray, name: str = "u_op") -> np.ndarray:
     """``u`` as a (12,) float array; ValueError if it is not 12 finite forces."""
-    u = np.asarray(u, dtype=float).reshape(-1)
+    u = np.ascontiguousarray(u, dtype=float).reshape(-1)
     if u.shape != (12,):
         raise ValueError(f"{name} must hold 12 forces (4 legs x 3), got {u.size}")
     # A sum is non-finite iff an entry is (or it overflows: then look closer).
@@ -612,18 +705,6 @@ def fallback_solution(
 # --------------------------------------------------------------------------
 # The MPC
 # --------------------------------------------------------------------------
-@njit
-def _predicted_rotations(R_lin: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """``R-bar_k = R_lin,k (I + hat(xi_k))`` (3.9) of the predicted ``x_k`` (rows of
-    ``X``, ``xi = X[:, 6:9]``), not projected onto SO(3); ``R_lin`` (K, 3, 3), K = 1
-    broadcast."""
-    R_pred = np.empty((X.shape[0], 3, 3))
-    for k in range(X.shape[0]):
-        Rl = R_lin[_at(R_lin, k)]
-        R_pred[k] = Rl + mm(Rl, hat3(X[k, 6:9]))
-    return R_pred
-
-
 class RfMpc:
     """The RF-MPC of Section 3.2.  Holds only its configuration, the SRB model, the
     cost weights fixed by the configuration and the QP back end; everything that
@@ -668,12 +749,9 @@ class RfMpc:
             HorizonProblem, np.ndarray]:
         """:meth:`build`, with ``R_lin`` as (1, 3, 3) in scheme 2 (it broadcasts)."""
         cfg, prm = self.config, self.params
-        p, v, R, w = check_state18(x18)
-        u_op = check_forces(u_op)
-        if ref.horizon != cfg.horizon:
-            raise ValueError(f"reference horizon {ref.horizon} != config horizon {cfg.horizon}")
+        x, u_op = self._checked(x18, u_op, ref)
         A, B, d, x0, E, f, g, u_lin, R_lin = _horizon_problem(
-            p, v, R, w, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet,
+            x, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet,
             cfg.scheme == "operating_point", prm.inertia_B, prm.inertia_B_inv, prm.mass,
             prm.a_g, cfg.dt)
         fz_min, fz_max = force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # (3.40)
@@ -682,29 +760,49 @@ class RfMpc:
                            mu=cfg.mu, fz_min=fz_min, fz_max=fz_max)
         return h, R_lin
 
+    def _checked(self, x18: np.ndarray, u_op: np.ndarray,
+                 ref: MpcReference) -> tuple[np.ndarray, np.ndarray]:
+        """The validated state (3.6) and ``u_op``; ValueError if bad.  ``ref`` was
+        validated when it was constructed."""
+        x, u_op = _checked_state(x18), check_forces(u_op)
+        if ref.horizon != self.config.horizon:
+            raise ValueError(f"reference horizon {ref.horizon} != config horizon "
+                             f"{self.config.horizon}")
+        return x, u_op
+
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
               previous: MpcSolution | None = None) -> MpcSolution:
         """One MPC step: linearize, assemble, solve (3.41); apply ``u_lin,0 + du_0``.
 
-        Raises ValueError on bad input (shapes, NaN, non-orthonormal ``R``);
-        never on a QP failure (see :func:`fallback_solution`).
+        The same kernels as :meth:`build` and
+        :func:`~panther_drake.control.mpc_qp.condense`, in one compiled call.  Raises
+        ValueError on bad input (shapes, NaN, non-orthonormal ``R``, infeasible force
+        bounds); never on a QP failure (see :func:`fallback_solution`).
         """
         t0 = time.perf_counter()
-        h, R_lin = self._build(x18, u_op, ref)
-        cq = condense(h)
-        res = self.qp_solver.solve(cq.qp)
+        cfg, prm = self.config, self.params
+        x, u_op = self._checked(x18, u_op, ref)
+        absolute = cfg.fz_max is not None
+        lti = cfg.scheme == "operating_point"
+        H, grad, A_in, lb, ub, Mt, bad = _step_qp(
+            x, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet, ref.contact, ref.frames,
+            self._W, self._Ru, lti, cfg.mu is not None,
+            0.0 if cfg.mu is None else float(cfg.mu), float(cfg.fz_min),
+            float(cfg.fz_max) if absolute else 0.0, absolute, float(cfg.fz_max_factor),
+            prm.inertia_B, prm.inertia_B_inv, prm.mass, prm.a_g, prm.gravity, cfg.dt)
+        if bad >= 0:
+            force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # raises, with the reason
+        res = self.qp_solver.solve(QpProblem(H, grad, A_in, lb, ub))
         if not res.success:
             sol = fallback_solution(previous, ref, f"qp failed: {res.status}", res.solver)
             sol.qp_time, sol.iterations = res.solve_time, res.iterations
             sol.step_time = time.perf_counter() - t0
             return sol
-        # u = u_lin + du; on swing legs du = -u_lin, so the force is exactly zero.
-        u_plan = cq.forces(res.z) + h.u_lin
-        X = cq.trajectory(res.z)  # x_0..x_N
+        u_plan, X, R_pred = _solution(res.z, ref.contact, Mt, x, u_op, ref.u, ref.R, lti)
         return MpcSolution(
-            u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=_predicted_rotations(R_lin, X),
-            success=True, status=res.status, solver=res.solver, qp_time=res.solve_time,
-            step_time=time.perf_counter() - t0, num_vars=cq.qp.num_vars,
+            u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
+            status=res.status, solver=res.solver, qp_time=res.solve_time,
+            step_time=time.perf_counter() - t0, num_vars=grad.shape[0],
             iterations=res.iterations,
         )
 

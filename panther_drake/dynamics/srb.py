@@ -19,8 +19,9 @@ foot positions are held constant over a step (zero-order hold), while the
 lever arms ``r_i = p_i^f - p`` follow the CoM through the RK stages.
 
 The wrench (3.7), the dynamics (3.8) and the integrator are numba kernels
-(:func:`_wrench`, :func:`_srb_dynamics`, :func:`_rkmk4`); the public functions
-validate their input at the boundary and call them.
+(:func:`net_wrench`, :func:`rotation_of_state`, :func:`_srb_dynamics`, :func:`_rkmk4`;
+the first two are shared with the MPC); the public functions validate their input at
+the boundary and call them.
 """
 
 from __future__ import annotations
@@ -200,22 +201,25 @@ def unpack(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 # Wrench (3.7) and dynamics (3.8)
 # --------------------------------------------------------------------------
 @njit
-def _wrench(p: np.ndarray, feet: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def net_wrench(p: np.ndarray, feet: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(3.7): total force ``F = sum u_i`` (N) and torque ``tau = sum r_i x u_i`` (N m)
     about the CoM ``p``, ``r_i = p_i^f - p``; all world frame, ``feet`` and ``u`` (4, 3)."""
     F = np.zeros(3)
     tau = np.zeros(3)
-    r = np.empty(3)
-    for i in range(4):
-        for j in range(3):
-            r[j] = feet[i, j] - p[j]
-            F[j] += u[i, j]
-        tau += cross3(r, u[i])
+    for i in range(4):  # component by component: numba allocates every small array
+        rx, ry, rz = feet[i, 0] - p[0], feet[i, 1] - p[1], feet[i, 2] - p[2]
+        ux, uy, uz = u[i, 0], u[i, 1], u[i, 2]
+        F[0] += ux
+        F[1] += uy
+        F[2] += uz
+        tau[0] += ry * uz - rz * uy
+        tau[1] += rz * ux - rx * uz
+        tau[2] += rx * uy - ry * ux
     return F, tau
 
 
 @njit
-def _rotation(x: np.ndarray) -> np.ndarray:
+def rotation_of_state(x: np.ndarray) -> np.ndarray:
     """``R_WB`` from the column-major ``vec(R)`` in ``x[6:15]`` of the state (3.6)."""
     return np.ascontiguousarray(x[6:15].reshape((3, 3)).T)
 
@@ -234,8 +238,8 @@ def _srb_dynamics(x: np.ndarray, u: np.ndarray, feet: np.ndarray, ext: np.ndarra
                   a_g: np.ndarray) -> np.ndarray:
     """(3.8): ``x_dot`` of the state (3.6) under the foot forces ``u`` (4, 3) at ``feet``
     (4, 3) and the external wrench ``ext = [force_W, torque_W about the CoM]``."""
-    R, w = _rotation(x), x[15:18]
-    F, tau = _wrench(x[0:3], feet, u)
+    R, w = rotation_of_state(x), x[15:18]
+    F, tau = net_wrench(x[0:3], feet, u)
     R_dot = mm(R, hat3(w))
     xdot = np.empty(18)
     xdot[0:3] = x[3:6]
@@ -259,7 +263,7 @@ def wrench_from_forces(p_com: np.ndarray, p_feet: np.ndarray, forces: np.ndarray
         CoM (N m), ``F = sum u_i``, ``tau = sum (p_i^f - p) x u_i``.
     """
     p = np.ascontiguousarray(_finite_array(p_com, (3,), "p_com"))
-    F, tau = _wrench(p, _feet(p_feet), _forces(forces))
+    F, tau = net_wrench(p, _feet(p_feet), _forces(forces))
     return np.concatenate([F, tau])
 
 
@@ -291,7 +295,7 @@ def _chart_rates(y: np.ndarray, R0: np.ndarray, acc: np.ndarray, u: np.ndarray,
     ``y = [p, v, theta, w_B]``, with ``theta_dot = J_r^{-1}(theta) w_B`` (exact
     ``dexp^{-1}``) and the linear acceleration ``acc`` held (constant forces)."""
     p, theta, w = y[0:3], y[6:9], y[9:12]
-    _, tau = _wrench(p, feet, u)  # the lever arms follow the CoM
+    _, tau = net_wrench(p, feet, u)  # the lever arms follow the CoM
     dy = np.empty(12)
     dy[0:3] = y[3:6]
     dy[3:6] = acc
@@ -307,8 +311,8 @@ def _rkmk4(x: np.ndarray, u: np.ndarray, feet: np.ndarray, ext: np.ndarray,
            dt: float) -> np.ndarray:
     """One RKMK4 step of (3.8): classical RK4 on ``y = [p, v, theta, w_B]`` with
     ``theta(t_k) = 0``, then ``R_{k+1} = R_k exp(hat(theta(t_k + dt)))``."""
-    R0 = _rotation(x)
-    F, _ = _wrench(x[0:3], feet, u)
+    R0 = rotation_of_state(x)
+    F, _ = net_wrench(x[0:3], feet, u)
     acc = (F + ext[0:3]) / mass + a_g
     tau_ext = ext[3:6]
     y = np.zeros(12)

@@ -20,7 +20,7 @@ from panther_drake.dynamics.srb import (
 )
 from panther_drake.math.so3 import exp_so3, hat, vec
 
-# Nominal feet of the author's SRB code (DESIGN.md), FL, FR, HL, HR, on the ground.
+# Nominal feet of the author's SRB code, FL, FR, HL, HR, on the ground.
 FEET = np.array(
     [[0.15, 0.094, 0.0], [0.15, -0.094, 0.0], [-0.15, 0.094, 0.0], [-0.15, -0.094, 0.0]]
 )

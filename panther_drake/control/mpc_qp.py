@@ -20,9 +20,9 @@ the contact frame (rows ``t1, t2, n`` of a rotation, world ``I`` by default):
     |t_j . u| <= mu n . u  (j = 1, 2),        fz_min <= n . u <= fz_max.
 
 Swing legs are **eliminated**: their ``du`` is fixed to ``-u_lin`` (zero
-force) and they are not QP variables, so no degenerate ``[0, 0]`` bounds
-appear (an active-set solver would otherwise see them as equality rows that
-make its working set degenerate).  The state is eliminated too (condensing):
+force) and they are not QP variables, so the QP has no degenerate ``[0, 0]``
+bounds (equality rows that only add work and degeneracy for the back ends).
+The state is eliminated too (condensing):
 ``x_k = s_k + G_k z``, so the QP has ``3 x (number of stance leg-steps)``
 variables, e.g. 72 for a trot with N = 6 and two stance legs per step.  A
 horizon in pure flight has no variables at all and is still well posed (the

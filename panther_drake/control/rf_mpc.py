@@ -17,9 +17,14 @@ Read top to bottom, one MPC step is
    :mod:`panther_drake.control.qp`;
 4. the applied force ``u_lin,0 + du_0`` and the predicted rotations (3.9).
 
-The laws are numba kernels (``panther_drake.jit.njit``): readable array code,
-compiled, called once per stage from :meth:`RfMpc.solve`, which holds no state
-(everything that changes between steps is an argument).
+The laws are numba kernels (``panther_drake.jit.njit``): array code citing the
+equations, compiled.  :meth:`RfMpc.solve` runs them in two compiled calls, one
+before the QP (:func:`_step_qp`: linearization, cost, bounds, condensing) and one
+after (:func:`_solution`), since every array crossing the Python boundary costs
+about a microsecond; :meth:`RfMpc.build` and
+:func:`~panther_drake.control.mpc_qp.condense` expose the same kernels stage by
+stage.  The MPC holds no state: everything that changes between steps is an
+argument.
 
 Frames and units: world frame W (z up); ``p`` (m) and ``v`` (m/s) CoM
 position and velocity in W; ``R = R_WB``; ``w`` (rad/s) the body angular
@@ -209,7 +214,6 @@ def table_b1(name: str, **overrides) -> RfMpcConfig:
         raise ValueError(f"unknown Table B.1 column {name!r}; choose pose, trot, bound or acro")
     cfg.update(overrides)
     return RfMpcConfig(**cfg)
-
 
 
 # --------------------------------------------------------------------------

@@ -38,11 +38,11 @@ _CALLBACK_PREFIXES = ("_calc", "_update", "_initialize", "_publish")
 
 
 def _scenario(name: str, duration: float):
-    from panther_drake.sim.scenarios import SCENARIOS
+    from panther_drake.sim.scenario import SCENARIOS
 
     if name not in SCENARIOS:
         raise ValueError(f"bench sim: unknown scenario {name!r}")
-    scenario = SCENARIOS[name].defaults()
+    scenario = SCENARIOS[name]()
     if not hasattr(scenario, "stack"):
         raise ValueError(f"bench sim: {name!r} is not a locomotion scenario")
     return dataclasses.replace(scenario, duration=float(duration)).validate()
@@ -54,9 +54,10 @@ def run_once(scenario) -> tuple[dict, object]:
     Only ``Simulator.AdvanceTo`` is timed (wall: ``perf_counter``; CPU: ``process_time``).
     """
     from panther_drake.sim import metrics as metrics_mod
-    from panther_drake.sim.panther_control import make_panther_control_diagram
+    from panther_drake.sim.locomotion import make_locomotion_diagram
+    from panther_drake.sim.run import locomotion_logs
 
-    handles = make_panther_control_diagram(scenario)
+    handles = make_locomotion_diagram(scenario)
     simulator = Simulator(handles.diagram)
     simulator.set_target_realtime_rate(0.0)
     context = simulator.get_mutable_context()
@@ -66,22 +67,16 @@ def run_once(scenario) -> tuple[dict, object]:
     simulator.AdvanceTo(scenario.duration)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     handles.last_context = context
-    log = handles.state_logger.FindLog(context)
-    times = log.sample_times()
-    true_body = handles.true_body_logger.FindLog(context).data().T
-    estimate = handles.estimate_logger.FindLog(context).data().T
-    command = handles.command_logger.FindLog(context).data().T
+    logs = handles.logs = locomotion_logs(handles)
     out = {"wall_time_s": wall, "cpu_time_s": cpu,
            "realtime_factor": scenario.duration / wall,
            "cpu_realtime_factor": scenario.duration / cpu}
     tracking_start = min(scenario.command.ramp_end() + scenario.metrics_delay,
                          0.5 * scenario.duration)
-    m = metrics_mod.locomotion_metrics(times, true_body, estimate, command,
-                                       handles.nominal_height, tracking_start)
+    m = metrics_mod.locomotion_metrics(logs["t"], logs["true_body"], logs["estimate"],
+                                       logs["command"], handles.nominal_height, tracking_start)
     out.update({k: m[k] for k in ("fell", "velocity_rms_error_mps", "max_abs_roll_rad",
                                   "max_abs_pitch_rad") if k in m})
-    handles.logs = {"t": times, "state": log.data().T,
-                    "torque": handles.torque_logger.FindLog(context).data().T}
     return out, handles
 
 
@@ -115,18 +110,18 @@ class _Timers:
 
 
 def _leaf_classes() -> list[type]:
-    from panther_drake.sim.panther_control import VelocityCommand
+    from panther_drake.systems.actuator import ActuatorFriction
     from panther_drake.systems.contact_observer import ContactObserver
-    from panther_drake.systems.estimator import GroundTruthState, StateEstimator
     from panther_drake.systems.gait import GaitScheduler
-    from panther_drake.systems.joint_controller import ActuatorFriction, JointController
-    from panther_drake.systems.rf_mpc_controller import RfMpcController
+    from panther_drake.systems.joint import JointController
+    from panther_drake.systems.leg_kinematics import LegKinematics
+    from panther_drake.systems.rf_mpc import RfMpcController
     from panther_drake.systems.sensors import SensorModel
+    from panther_drake.systems.state_estimator import StateEstimator
     from panther_drake.systems.swing import SwingLegController
 
-    return [SensorModel, StateEstimator, GroundTruthState, GaitScheduler, SwingLegController,
-            ContactObserver, JointController, ActuatorFriction, RfMpcController,
-            VelocityCommand]
+    return [SensorModel, LegKinematics, StateEstimator, GaitScheduler, SwingLegController,
+            ContactObserver, JointController, ActuatorFriction, RfMpcController]
 
 
 def callback_breakdown(scenario) -> tuple[dict, dict, object]:
@@ -177,7 +172,7 @@ def plant_step_time(handles, samples: int = 200) -> dict:
     from panther_drake.sim import plant as plant_util
 
     builder = DiagramBuilder()
-    plant, _, model = plant_util.add_panther(builder, handles.scenario.plant, handles.params)
+    plant, _, model = plant_util.add_quadruped(builder, handles.scenario.plant, handles.robot)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -212,7 +207,7 @@ def bench_sim(runs: int = 3, duration: float = 3.0, scenario: str = "trot-walk",
     load0 = os.getloadavg()
     rows = []
     for _ in range(runs):
-        timing, _ = run_once(sc)
+        timing, handles = run_once(sc)
         if timing["fell"]:
             raise RuntimeError(f"bench sim: the robot fell in {scenario}; the benchmark is "
                                "invalid")
@@ -231,11 +226,16 @@ def bench_sim(runs: int = 3, duration: float = 3.0, scenario: str = "trot-walk",
            "metrics_first_run": {k: rows[0][k] for k in
                                  ("fell", "velocity_rms_error_mps", "max_abs_roll_rad",
                                   "max_abs_pitch_rad") if k in rows[0]}}
+    # The headline ratio: the whole stack's CPU per simulated step over one step of the
+    # plant alone, measured in this run (machines differ; ratios compare).
+    out.update(plant_step_time(handles))
+    steps = duration / sc.plant.time_step
+    out["stack_over_plant_step"] = (out["cpu_time_s"]["median"] / steps
+                                    / (1e-3 * out["plant_step_cpu_median_ms"]))
     if breakdown:
-        timing, table, handles = callback_breakdown(sc)
+        timing, table, _ = callback_breakdown(sc)
         out["breakdown_cpu_time_s"] = timing["cpu_time_s"]
         out["breakdown_ms_per_sim_s"] = table
-        out.update(plant_step_time(handles))
     out["load_average_1_5_15_start"] = [round(x, 2) for x in load0]
     out["load_average_1_5_15_end"] = [round(x, 2) for x in os.getloadavg()]
     out["cpus"] = os.cpu_count()

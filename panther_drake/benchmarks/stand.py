@@ -6,15 +6,15 @@ import platform
 
 import numpy as np
 
-from panther_drake.sim.run import simulate_panther
-from panther_drake.sim.scenario import PantherScenario
+from panther_drake.sim.run import simulate_stand
+from panther_drake.sim.scenario import StandScenario
 
 
 def bench_stand(runs: int = 5, duration: float = 3.0) -> dict:
     """Runs the stand scenario ``runs`` times; reports realtime factors and wall times."""
     factors, walls = [], []
     for _ in range(runs):
-        metrics, _ = simulate_panther(PantherScenario(duration=duration))
+        metrics, _ = simulate_stand(StandScenario(duration=duration))
         if metrics["fell"]:
             raise RuntimeError("bench stand: the robot fell; the benchmark is invalid")
         factors.append(metrics["realtime_factor"])

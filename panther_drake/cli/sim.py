@@ -41,8 +41,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"config file not found: {args.config}")
 
     from panther_drake.outputs import write_metrics
-    from panther_drake.sim.run import make_meshcat
-    from panther_drake.sim.scenarios import run_scenario
+    from panther_drake.sim.run import make_meshcat, run_scenario
 
     meshcat = None
     if args.teleop:

@@ -11,7 +11,7 @@ torque does not explain.  ``p_0 = I qdot_0`` is the momentum at the start (the t
 starts at rest, ``p_0 = 0``).  Contact is declared on a joint when ``|r| > r_th``.
 
 For Panther the thesis uses the four knees (``n = 4``); for R1 its one knee.  The core is
-pure numpy: :func:`observer_step` maps ``(state, qdot, tau)`` to the new state, so a
+pure: :func:`observer_step` maps ``(state, qdot, tau)`` to the new state, so a
 ``LeafSystem`` can keep the state in its discrete state.
 """
 
@@ -20,6 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from panther_drake.jit import all_finite, njit
 
 
 @dataclass(frozen=True)
@@ -91,10 +93,48 @@ def observer_step(obs: MomentumObserver, state: np.ndarray, qdot: np.ndarray,
     if state.shape != (3 * n,) or qdot.shape != (n,) or tau.shape != (n,):
         raise ValueError(f"observer_step: state (3n,), qdot (n,), tau (n,) with n = {n}; "
                          f"got {state.shape}, {qdot.shape}, {tau.shape}")
+    return residual_update(state, qdot, tau, obs._inertia_a, obs._gain_a, obs.dt)
+
+
+@njit
+def residual_update(state: np.ndarray, qdot: np.ndarray, tau: np.ndarray,
+                    inertia: np.ndarray, gain: np.ndarray, dt: float) -> np.ndarray:
+    """(2.18) on arrays (no checks): the state after one step, see :func:`observer_step`."""
+    n = inertia.shape[0]
+    out = np.empty(3 * n)
     p0, integral, r_prev = state[:n], state[n:2 * n], state[2 * n:]
-    integral = integral + (tau + r_prev) * obs.dt
-    r = obs._gain_a * (obs._inertia_a * qdot - p0 - integral)  # (2.18)
-    return np.concatenate([p0, integral, r])
+    out[:n] = p0
+    out[n:2 * n] = integral + (tau + r_prev) * dt
+    out[2 * n:] = gain * (inertia * qdot - p0 - out[n:2 * n])  # (2.18)
+    return out
+
+
+@njit
+def knee_observer_update(state: np.ndarray, joints: np.ndarray, tau: np.ndarray,
+                         inertia: np.ndarray, gain: np.ndarray, threshold: np.ndarray,
+                         dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One step of (2.18) on the four knees (joint indices 2, 5, 8, 11 of the 12):
+    ``(state', contact_detected, residual)``.
+
+    ``state`` is ``[p_0 (4), integral (4), r (4), initialized]`` (13): ``p_0`` latches the
+    knees' momentum at the first step; ``joints`` the encoders ``[q, q_dot]`` (24); ``tau``
+    the commanded torques (12).  Contact where ``|r| > threshold``.
+    """
+    if not (all_finite(joints) and all_finite(tau)):
+        raise ValueError("contact observer: joint_state or joint_torques contain NaN/inf")
+    qdot = np.empty(4)
+    tau_knee = np.empty(4)
+    for i in range(4):
+        qdot[i], tau_knee[i] = joints[12 + 3 * i + 2], tau[3 * i + 2]
+    core = state[:12].copy()
+    if state[12] < 0.5:
+        core[:] = 0.0
+        core[:4] = inertia * qdot
+    out = np.empty(13)
+    out[:12] = residual_update(core, qdot, tau_knee, inertia, gain, dt)
+    out[12] = 1.0
+    r = out[8:12].copy()
+    return out, np.where(np.abs(r) > threshold, 1.0, 0.0), r
 
 
 def residual(state: np.ndarray, n: int) -> np.ndarray:

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from panther_drake.jit import all_finite, njit
+
 # ---------------------------------------------------------------------------------------------
 # Thesis constants
 # ---------------------------------------------------------------------------------------------
@@ -564,26 +566,32 @@ def _as_output(x: np.ndarray) -> np.ndarray | float:
     return float(x) if x.ndim == 0 else x
 
 
-def saturation(omega: np.ndarray | float, omega_thr: float) -> np.ndarray | float:
-    """Relaxed sign function ``sat(omega)`` of (2.21), dimensionless, vectorized.
-
-    ``-1`` for ``omega <= -omega_thr``, ``omega / omega_thr`` in between, ``1`` above.
+@njit
+def friction_torque(omega: float, load: float, c1: float, c2: float, omega_thr: float) -> float:
+    """The friction torque (N m) of (2.20) at the output speed ``omega`` (rad/s) with the
+    motor torque ``load`` (N m): ``(c1 + c2 load) sat(omega)``, ``sat`` the relaxed sign
+    function (2.21), ``omega / omega_thr`` clipped to [-1, 1].
 
     The printed (2.21) has ``1/omega_thr`` in the middle branch, a typo: it is neither
-    dimensionless nor continuous.  The continuous relaxed sign function the text describes is
-    ``omega / omega_thr``, which is implemented here.
-
-    Args:
-        omega: Output angular velocity, rad/s (scalar or array).
-        omega_thr: Threshold, rad/s (> 0).
-
-    Returns:
-        A float for scalar input, else an array of ``omega``'s shape.
+    dimensionless nor continuous.  The continuous relaxed sign function the text describes
+    is ``omega / omega_thr``, which is implemented here.
     """
-    if not (math.isfinite(omega_thr) and omega_thr > 0.0):
-        raise ValueError(f"omega_thr must be positive and finite (rad/s), got {omega_thr}")
-    w = np.asarray(omega, dtype=float)
-    return _as_output(np.clip(w / omega_thr, -1.0, 1.0))
+    return (c1 + c2 * load) * min(max(omega / omega_thr, -1.0), 1.0)
+
+
+@njit
+def _friction_flat(omega: np.ndarray, load: np.ndarray, c1: float, c2: float,
+                   omega_thr: float) -> np.ndarray:
+    out = np.empty(omega.shape[0])
+    for k in range(omega.shape[0]):
+        out[k] = friction_torque(omega[k], load[k], c1, c2, omega_thr)
+    return out
+
+
+def saturation(omega: np.ndarray | float, omega_thr: float) -> np.ndarray | float:
+    """Relaxed sign function ``sat(omega)`` of (2.21), dimensionless, vectorized: the
+    factor of :func:`friction_torque` with ``c1 = 1, c2 = 0``."""
+    return friction_compensation(omega, 0.0, 1.0, 0.0, omega_thr)
 
 
 def friction_compensation(
@@ -593,10 +601,9 @@ def friction_compensation(
     c2: float,
     omega_thr: float,
 ) -> np.ndarray | float:
-    """Friction compensation term ``tau_f`` of (2.20), N m, vectorized (broadcasting).
-
-    ``tau_f = c1 sat(omega) + c2 tau_motor sat(omega)``; the output torque is
-    ``tau_output = tau_motor + tau_f`` (Section 2.5.3).
+    """Friction compensation term ``tau_f`` of (2.20), N m, vectorized (broadcasting):
+    :func:`friction_torque` with the commanded motor torque as the load; the output torque
+    is ``tau_output = tau_motor + tau_f`` (Section 2.5.3).
 
     Args:
         omega: Output angular velocity, rad/s.
@@ -604,11 +611,36 @@ def friction_compensation(
         c1: Constant friction torque, N m.
         c2: Load-dependent coefficient, dimensionless.
         omega_thr: Threshold of (2.21), rad/s.
+
+    Returns:
+        A float for scalar inputs, else an array of the broadcast shape.
     """
     _check_friction(c1, c2, omega_thr)
-    sat = np.asarray(saturation(omega, omega_thr))
-    tau = np.asarray(tau_motor, dtype=float)
-    return _as_output((c1 + c2 * tau) * sat)
+    w, tau = np.broadcast_arrays(np.asarray(omega, dtype=float),
+                                 np.asarray(tau_motor, dtype=float))
+    out = _friction_flat(np.ascontiguousarray(w).ravel(), np.ascontiguousarray(tau).ravel(),
+                         float(c1), float(c2), float(omega_thr)).reshape(w.shape)
+    return _as_output(out)
+
+
+@njit
+def actuator_output(tau_cmd: np.ndarray, omega: np.ndarray, c1: float, c2: float,
+                    omega_thr: float) -> np.ndarray:
+    """What joints with friction deliver for the commands ``tau_cmd`` (N m) at the speeds
+    ``omega`` (rad/s): ``tau_cmd - (c1 + c2 |tau_cmd|) sat(omega)``, the friction of (2.20)
+    in its dissipative form (the load term uses ``|tau|``, so that friction always opposes
+    the motion; it equals (2.20) while the motor drives).  The plant side of the friction
+    that the joint controller compensates.
+
+    Raises:
+        ValueError: NaN or inf in the commands or speeds.
+    """
+    if not (all_finite(tau_cmd) and all_finite(omega)):
+        raise ValueError("actuator: joint torques or joint speeds contain NaN or inf")
+    out = np.empty(tau_cmd.shape[0])
+    for k in range(tau_cmd.shape[0]):
+        out[k] = tau_cmd[k] - friction_torque(omega[k], abs(tau_cmd[k]), c1, c2, omega_thr)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

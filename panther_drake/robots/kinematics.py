@@ -26,7 +26,8 @@ import math
 
 import numpy as np
 
-from panther_drake.jit import njit
+from panther_drake.jit import all_finite, njit
+from panther_drake.math.so3 import cross3, mm, mv
 from panther_drake.robots.quadruped import LegGeometry
 
 #: Layout of the vector :func:`leg_kinematics` fills: foot positions ``p_BF`` (4 x 3),
@@ -44,13 +45,17 @@ KINEMATICS_SIZE = 84
 @njit
 def _rot_x(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    R = np.zeros((3, 3))  # entry by entry: nested-list literals are slow in numba
+    R[0, 0], R[1, 1], R[1, 2], R[2, 1], R[2, 2] = 1.0, c, -s, s, c
+    return R
 
 
 @njit
 def _rot_y(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    R = np.zeros((3, 3))
+    R[0, 0], R[0, 2], R[1, 1], R[2, 0], R[2, 2] = c, s, 1.0, -s, c
+    return R
 
 
 @njit
@@ -64,26 +69,20 @@ def leg_frames(legs: LegGeometry, i: int, q: np.ndarray
     """
     s = legs.joint_sign[i]
     R_A = _rot_x(s[0] * q[0])
-    R_T = R_A @ _rot_y(s[1] * q[1])
-    R_S = R_T @ _rot_y(s[2] * q[2])
+    R_T = mm(R_A, _rot_y(s[1] * q[1]))
+    R_S = mm(R_T, _rot_y(s[2] * q[2]))
     p = np.empty((4, 3))
     p[0] = legs.abad_origin[i]
-    p[1] = p[0] + R_A @ legs.hip_origin[i]
-    p[2] = p[1] + R_T @ legs.knee_origin[i]
-    p[3] = p[2] + R_S @ legs.foot_origin[i]
+    p[1] = p[0] + mv(R_A, legs.hip_origin[i])
+    p[2] = p[1] + mv(R_T, legs.knee_origin[i])
+    p[3] = p[2] + mv(R_S, legs.foot_origin[i])
     R = np.empty((3, 3, 3))
     R[0], R[1], R[2] = R_A, R_T, R_S
-    z = np.empty((3, 3))
-    z[0] = np.array([s[0], 0.0, 0.0])
+    z = np.zeros((3, 3))
+    z[0, 0] = s[0]
     z[1] = s[1] * R_A[:, 1]
     z[2] = s[2] * R_A[:, 1]
     return p, R, z
-
-
-@njit
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
 
 
 @njit
@@ -100,23 +99,29 @@ def foot_positions(legs: LegGeometry, q: np.ndarray) -> np.ndarray:
 def leg_kinematics(legs: LegGeometry, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
     """Fills ``out`` (:data:`KINEMATICS_SIZE`) with ``p_BF``, ``J``, ``v_BF``,
     ``J_dot q_dot`` and ``w_BS`` of the four legs (module docstring) for the joint angles
-    ``q`` (12, rad) and rates ``v`` (12, rad/s)."""
+    ``q`` (12, rad) and rates ``v`` (12, rad/s).
+
+    Raises:
+        ValueError: NaN or inf in ``q`` or ``v``.
+    """
+    if not (all_finite(q) and all_finite(v)):
+        raise ValueError("leg kinematics: the joint state contains NaN or inf")
     for i in range(4):
         qi, vi = q[3 * i: 3 * i + 3], v[3 * i: 3 * i + 3]
         p, _, z = leg_frames(legs, i, qi)
         foot = p[3]
         J = np.empty((3, 3))
         for j in range(3):
-            J[:, j] = _cross(z[j], foot - p[j])
-        v_F = J @ vi
+            J[:, j] = cross3(z[j], foot - p[j])
+        v_F = mv(J, vi)
         # Angular velocities w_j of the links and velocities v_j of the joint origins.
         w = np.zeros(3)
         v_j = np.zeros(3)
         bias = np.zeros(3)
         for j in range(3):
             if j > 0:
-                v_j = v_j + _cross(w, p[j] - p[j - 1])
-            bias += vi[j] * (_cross(_cross(w, z[j]), foot - p[j]) + _cross(z[j], v_F - v_j))
+                v_j = v_j + cross3(w, p[j] - p[j - 1])
+            bias += vi[j] * (cross3(cross3(w, z[j]), foot - p[j]) + cross3(z[j], v_F - v_j))
             w = w + z[j] * vi[j]
         out[3 * i: 3 * i + 3] = foot
         out[12 + 9 * i: 12 + 9 * i + 9] = J.ravel()
@@ -164,9 +169,9 @@ def _leg_ik(legs: LegGeometry, i: int, target: np.ndarray, q0: np.ndarray,
             break
         J = np.empty((3, 3))
         for j in range(3):
-            J[:, j] = _cross(z[j], p[3] - p[j])
+            J[:, j] = cross3(z[j], p[3] - p[j])
         # Damped least squares: robust near the workspace boundary.
-        q = q + J.T @ np.linalg.solve(J @ J.T + 1e-8 * np.eye(3), e)
+        q = q + mv(J.T.copy(), np.linalg.solve(mm(J, J.T.copy()) + 1e-8 * np.eye(3), e))
     return q, err
 
 

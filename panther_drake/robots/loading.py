@@ -23,7 +23,12 @@ from panther_drake.robots import biped_r2, hopper_r1
 from panther_drake.robots.biped_r2 import BipedR2Params, biped_r2_urdf
 from panther_drake.robots.hopper_r1 import HopperR1Params, hopper_r1_urdf
 from panther_drake.robots.panther import PantherParams, panther_description, panther_urdf
-from panther_drake.robots.quadruped import LegGeometry, QuadrupedDescription, QuadrupedModel
+from panther_drake.robots.quadruped import (
+    LegGeometry,
+    QuadrupedDescription,
+    QuadrupedModel,
+    StateLayout,
+)
 
 PACKAGE_NAME = "panther_drake"
 #: The directory holding the URDFs (``models/`` of the source tree, or
@@ -94,6 +99,18 @@ def load_biped_r2(plant: MultibodyPlant, params: BipedR2Params | None = None,
                 None if default else biped_r2_urdf(params))
 
 
+def load_quadruped(plant: MultibodyPlant, description: QuadrupedDescription,
+                   parser: Parser | None = None) -> ModelInstanceIndex:
+    """Adds the quadruped of ``description`` (its URDF) to ``plant`` (before ``Finalize``)."""
+    parser = parser or Parser(plant)
+    register_package(parser)
+    if description.urdf.startswith("package://"):
+        (instance,) = parser.AddModels(url=description.urdf)
+    else:
+        (instance,) = parser.AddModels(description.urdf)
+    return instance
+
+
 def position_indices(plant: MultibodyPlant, instance: ModelInstanceIndex,
                      joint_names: tuple[str, ...]) -> np.ndarray:
     """Indices into the plant's ``q`` of the named 1-DoF joints (all of R1's and R2's
@@ -144,7 +161,7 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
             abduction-hip-knee with parallel joint frames, feet without a sphere, or a
             nominal stance out of the legs' reach.
     """
-    from pydrake.geometry import SceneGraph, Sphere
+    from pydrake.geometry import Box, SceneGraph, Sphere
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.multibody.tree import RevoluteJoint
     from pydrake.systems.framework import DiagramBuilder
@@ -155,12 +172,7 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     assert isinstance(scene_graph, SceneGraph)
-    parser = Parser(plant)
-    register_package(parser)
-    if d.urdf.startswith("package://"):
-        (instance,) = parser.AddModels(url=d.urdf)
-    else:
-        (instance,) = parser.AddModels(d.urdf)
+    instance = load_quadruped(plant, d)
     plant.Finalize()
     context = plant.CreateDefaultContext()
 
@@ -255,15 +267,23 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
     else:
         s = np.asarray(d.srb_inertia, dtype=float)
         srb_inertia = np.diag(s) if s.size == 3 else s.reshape(3, 3)
+    boxes = [inspector.GetShape(g) for g in plant.GetCollisionGeometriesForBody(base)]
+    boxes = [b for b in boxes if isinstance(b, Box)]
+    if boxes:
+        body_size = np.array([boxes[0].width(), boxes[0].depth(), boxes[0].height()])
+    else:
+        hips = legs.abad_origin + legs.hip_origin
+        body_size = np.array([np.ptp(hips[:, 0]), np.ptp(hips[:, 1]), 0.05])
     arrays = (com_B, inertia_B, srb_inertia, q_nominal, effort, speed, lower, upper,
-              *legs)
+              body_size, *legs)
     for a in arrays:
         a.setflags(write=False)
     return QuadrupedModel(
         name=d.name, joint_names=tuple(d.joint_names), mass=mass, com_B=com_B,
         inertia_B=inertia_B, srb_inertia_B=srb_inertia, legs=legs, foot_radius=foot_radius,
         nominal_height=float(d.nominal_height), nominal_joint_angles=q_nominal,
-        effort_limit=effort, velocity_limit=speed, position_lower=lower, position_upper=upper)
+        effort_limit=effort, velocity_limit=speed, position_lower=lower, position_upper=upper,
+        body_size=body_size, description=d)
 
 
 @functools.lru_cache(maxsize=4)
@@ -273,3 +293,24 @@ def panther_model(params: PantherParams | None = None) -> QuadrupedModel:
     :func:`~panther_drake.robots.panther.panther_description`.  Memoized: the model is
     immutable and a pure function of ``params``."""
     return quadruped_model(panther_description(params))
+
+
+def state_layout(plant: MultibodyPlant, instance: ModelInstanceIndex,
+                 joint_names: tuple[str, ...], base_link: str = "base") -> StateLayout:
+    """The :class:`~panther_drake.robots.quadruped.StateLayout` of ``instance`` in the
+    finalized ``plant`` (the floating base and the joints named ``joint_names``)."""
+    q_full = np.arange(plant.num_positions(), dtype=float)
+    v_full = np.arange(plant.num_velocities(), dtype=float)
+    q_of = {int(k): i for i, k in enumerate(plant.GetPositionsFromArray(instance, q_full))}
+    v_of = {int(k): i for i, k in enumerate(plant.GetVelocitiesFromArray(instance, v_full))}
+    base = plant.GetBodyByName(base_link, instance)
+    if not base.is_floating_base_body():
+        raise ValueError(f"{base_link!r} is not a floating base")
+    q0, v0 = base.floating_positions_start(), base.floating_velocities_start_in_v()
+    joints = [plant.GetJointByName(n, instance) for n in joint_names]
+    return StateLayout(
+        nq=plant.num_positions(instance), nv=plant.num_velocities(instance),
+        base_q=np.array([q_of[q0 + k] for k in range(7)]),
+        base_v=np.array([v_of[v0 + k] for k in range(6)]),
+        joint_q=np.array([q_of[j.position_start()] for j in joints]),
+        joint_v=np.array([v_of[j.velocity_start()] for j in joints]))

@@ -63,6 +63,26 @@ class LegGeometry(NamedTuple):
     rotor_inertia: np.ndarray
 
 
+class StateLayout(NamedTuple):
+    """Where a quadruped's numbers sit in its MultibodyPlant model-instance state
+    ``[q, v]`` (the plant's ``get_state_output_port(model)``), as indices into ``q`` and
+    ``v`` of the instance.
+
+    Attributes:
+        nq, nv: sizes of the instance's ``q`` and ``v``.
+        base_q: (7,) the floating base's quaternion ``wxyz`` and position ``p_WB``.
+        base_v: (6,) its angular velocity ``w_WB`` and velocity ``v_WB`` (both in W).
+        joint_q, joint_v: (12,) the leg joints in the controllers' order.
+    """
+
+    nq: int
+    nv: int
+    base_q: np.ndarray
+    base_v: np.ndarray
+    joint_q: np.ndarray
+    joint_v: np.ndarray
+
+
 @dataclass
 class QuadrupedDescription:
     """The facts of a quadruped that its URDF does not hold (plain data).
@@ -134,6 +154,9 @@ class QuadrupedModel:
         nominal_joint_angles: (12,) joint angles of the nominal stance (rad).
         effort_limit, velocity_limit: (12,) joint torque (N m) and speed (rad/s) limits.
         position_lower, position_upper: (12,) joint ranges (rad; +-inf if unlimited).
+        body_size: (3,) extents of the base's collision box (m), or of the hips' span when
+            it has none (for drawings).
+        description: what the model was derived from.
     """
 
     name: str
@@ -150,6 +173,8 @@ class QuadrupedModel:
     velocity_limit: np.ndarray
     position_lower: np.ndarray
     position_upper: np.ndarray
+    body_size: np.ndarray
+    description: QuadrupedDescription
 
     @property
     def weight(self) -> float:

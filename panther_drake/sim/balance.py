@@ -385,7 +385,7 @@ def foot_positions(handles, states: np.ndarray) -> np.ndarray:
     LocomotionDiagram's robot per logged model state (T, nq + nv)."""
     plant, model = handles.plant, handles.model
     context = plant.CreateDefaultContext()
-    frames = [plant.GetFrameByName(f"{leg}_foot", model) for leg in ("FL", "FR", "HL", "HR")]
+    frames = [plant.GetFrameByName(name, model) for name in handles.robot.description.foot_links]
     out = np.empty((len(states), 4, 3))
     for k, x in enumerate(states):
         plant.SetPositionsAndVelocities(context, model, x)
@@ -405,11 +405,11 @@ def balance_logs_and_metrics(handles, logs: dict, times: np.ndarray) -> dict:
 
     platform: Platform = handles.platform
     cfg = platform.config
-    state = handles.platform_logger.FindLog(handles.last_context).data().T
+    state = handles.loggers["platform"].FindLog(handles.last_context).data().T
     n = min(len(times), len(state), len(logs["state"]), len(logs["true_body"]))
     logs["platform"] = state
     feet = foot_positions(handles, logs["state"][:n])
-    heights = plate_heights(state[:n], feet, cfg) - handles.params.foot_radius
+    heights = plate_heights(state[:n], feet, cfg) - handles.robot.foot_radius
     logs["foot_height"] = heights
     logs["in_contact"] = heights < 0.0
     # Feet in P: R_WP^T (p_WF - p_WPo); their drift from the first sample (slip).

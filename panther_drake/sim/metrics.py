@@ -167,7 +167,7 @@ def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.nd
 
 def mpc_metrics(status: np.ndarray) -> dict:
     """MPC solve-time statistics from the logged ``status`` port (T, 5) of
-    :class:`panther_drake.systems.rf_mpc_controller.RfMpcController` (one sample per
+    :class:`panther_drake.systems.rf_mpc.RfMpcController` (one sample per
     solve; repeated samples of the same solve count are dropped)."""
     s = np.asarray(status, dtype=float)
     if s.size == 0:

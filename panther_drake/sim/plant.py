@@ -25,6 +25,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, VectorLogSink
 
 from panther_drake.planning.terrain import TerrainBox
+from panther_drake.robots.loading import load_quadruped
+from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.sim.scenario import PlantConfig
 from panther_drake.sim.terrain import add_ground, add_terrain_boxes
 
@@ -60,24 +62,23 @@ def exclude_self_collisions(plant: MultibodyPlant, scene_graph: SceneGraph,
     )
 
 
-def add_panther(builder: DiagramBuilder, config: PlantConfig, params,
-                terrain: Sequence[TerrainBox] = (), base_height: float | None = None,
-                ) -> tuple[MultibodyPlant, SceneGraph, ModelInstanceIndex]:
-    """Panther (``params``, :class:`~panther_drake.robots.panther.PantherParams`) on the
-    configured ground and ``terrain``, finalized, self-collisions filtered.  With
-    ``base_height`` (m) the base is welded level at that height above the world origin
-    (a hanging or propped robot for tests); otherwise it floats."""
-    from panther_drake.robots.loading import load_panther
-
+def add_quadruped(builder: DiagramBuilder, config: PlantConfig, model: QuadrupedModel,
+                  terrain: Sequence[TerrainBox] = (), base_height: float | None = None,
+                  ) -> tuple[MultibodyPlant, SceneGraph, ModelInstanceIndex]:
+    """The quadruped of ``model`` (its description's URDF) on the configured ground and
+    ``terrain``, finalized, self-collisions filtered.  With ``base_height`` (m) the base is
+    welded level at that height above the world origin (a hanging or propped robot for
+    tests); otherwise it floats."""
     plant, scene_graph = add_plant(builder, config)
     add_environment(plant, config, terrain)
-    model = load_panther(plant, params)
+    instance = load_quadruped(plant, model.description)
     if base_height is not None:
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", model),
+        plant.WeldFrames(plant.world_frame(),
+                         plant.GetFrameByName(model.description.base_link, instance),
                          RigidTransform([0.0, 0.0, base_height]))
     plant.Finalize()
-    exclude_self_collisions(plant, scene_graph, model)
-    return plant, scene_graph, model
+    exclude_self_collisions(plant, scene_graph, instance)
+    return plant, scene_graph, instance
 
 
 def joint_indices(plant: MultibodyPlant, model: ModelInstanceIndex,

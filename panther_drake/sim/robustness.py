@@ -69,10 +69,10 @@ class Trial:
 
 def draw_trials(config: RobustnessConfig = RobustnessConfig()) -> list[Trial]:
     """The seeded trials of ``config`` (the same list for the same config)."""
-    from panther_drake.sim.scenarios import _trot_walk
+    from panther_drake.sim.scenario import trot_walk
 
     config.validate()
-    base = _trot_walk()
+    base = trot_walk()
     first = base.command.ramp_end() + 0.5
     last = config.duration - 2.0
     if last <= first:
@@ -93,12 +93,12 @@ def draw_trials(config: RobustnessConfig = RobustnessConfig()) -> list[Trial]:
 
 def trial_scenario(trial: Trial):
     """The ``trot-walk`` :class:`LocomotionScenario` of ``trial``."""
-    from panther_drake.sim.panther_control import PushConfig
-    from panther_drake.sim.scenarios import _trot_walk
+    from panther_drake.sim.scenario import trot_walk
+    from panther_drake.systems.push import PushConfig
 
     push = PushConfig(start_time=trial.push_start, duration=trial.push_duration,
                       force=[0.0, trial.push_force_y, 0.0])
-    return dataclasses.replace(_trot_walk(f"trot-walk-push-{trial.index}"),
+    return dataclasses.replace(trot_walk(f"trot-walk-push-{trial.index}"),
                                duration=trial.duration, pushes=[push],
                                mass_error=trial.mass_error).validate()
 

@@ -1,4 +1,5 @@
-"""Running a built diagram: simulate, record Meshcat, collect metrics."""
+"""Running a built diagram: simulate, record Meshcat, collect logs and metrics; and
+:func:`run_scenario`, what ``panther sim NAME`` does."""
 
 from __future__ import annotations
 
@@ -9,16 +10,19 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from panther_drake.outputs import write_metrics  # noqa: F401  (re-exported for callers)
+from panther_drake.estimation.complementary import body_state_from_plant_state
+from panther_drake.robots.loading import state_layout
 from panther_drake.sim import metrics as metrics_mod
-from panther_drake.sim.panther_control import (
-    LocomotionDiagram,
+from panther_drake.sim.locomotion import LocomotionDiagram, make_locomotion_diagram
+from panther_drake.sim.planar import PlanarDiagram, make_planar_diagram
+from panther_drake.sim.scenario import (
     LocomotionScenario,
-    make_panther_control_diagram,
+    PlanarScenario,
+    ScenarioError,
+    StandScenario,
+    named_scenario,
 )
-from panther_drake.sim.panther_sim import PantherDiagram, make_panther_diagram
-from panther_drake.sim.planar_sim import PlanarDiagram, make_planar_diagram
-from panther_drake.sim.scenario import PantherScenario, PlanarScenario
+from panther_drake.sim.stand import StandDiagram, make_stand_diagram
 
 
 def make_meshcat() -> Meshcat:
@@ -26,13 +30,19 @@ def make_meshcat() -> Meshcat:
     return Meshcat()
 
 
-def _simulate(handles, meshcat: Meshcat | None, record: str | Path | None,
-              realtime_rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Runs a built diagram for its scenario's duration.
+def write_recording(meshcat: Meshcat, path: str | Path) -> Path:
+    """Writes Meshcat's current scene and recording as a self-contained HTML file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path
 
-    Returns ``(times, model_states, joint_torques, wall_time_s)`` from the loggers
-    and keeps the same arrays in ``handles.logs``.
-    """
+
+def simulate(handles, meshcat: Meshcat | None = None, record: str | Path | None = None,
+             realtime_rate: float = 0.0) -> float:
+    """Runs a built diagram (``handles`` with ``diagram``, ``scenario.duration`` and
+    ``set_initial_state``) from a fresh context; returns the wall time (s) of
+    ``AdvanceTo``.  ``handles.last_context`` is the simulator's root context afterwards."""
     simulator = Simulator(handles.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
@@ -49,10 +59,12 @@ def _simulate(handles, meshcat: Meshcat | None, record: str | Path | None,
         meshcat.PublishRecording()
         write_recording(meshcat, record)
     handles.last_context = context
-    log = handles.state_logger.FindLog(context)
-    torques = handles.torque_logger.FindLog(context).data().T
-    handles.logs = {"t": log.sample_times(), "state": log.data().T, "torque": torques}
-    return log.sample_times(), log.data().T, torques, wall
+    return wall
+
+
+def _log(logger, context) -> tuple[np.ndarray, np.ndarray]:
+    log = logger.FindLog(context)
+    return log.sample_times(), log.data().T
 
 
 def _limits(handles) -> np.ndarray:
@@ -61,13 +73,10 @@ def _limits(handles) -> np.ndarray:
                      for i in plant.GetJointActuatorIndices(handles.model)])
 
 
-def simulate_panther(
-    scenario: PantherScenario | None = None,
-    meshcat: Meshcat | None = None,
-    record: str | Path | None = None,
-    realtime_rate: float = 0.0,
-) -> tuple[dict, PantherDiagram]:
-    """Builds and runs Panther's diagram; returns ``(metrics, handles)``.
+def simulate_stand(scenario: StandScenario | None = None, meshcat: Meshcat | None = None,
+                   record: str | Path | None = None,
+                   realtime_rate: float = 0.0) -> tuple[dict, StandDiagram]:
+    """Builds and runs the stand diagram; returns ``(metrics, handles)``.
 
     Args:
         scenario: the run (default: stand).
@@ -77,65 +86,90 @@ def simulate_panther(
     """
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_panther_diagram(scenario, meshcat=meshcat)
-    times, states, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
+    handles = make_stand_diagram(scenario, meshcat=meshcat)
+    wall = simulate(handles, meshcat, record, realtime_rate)
+    times, states = _log(handles.state_logger, handles.last_context)
+    _, torques = _log(handles.torque_logger, handles.last_context)
+    handles.logs = {"t": times, "state": states, "torque": torques}
     nq = handles.plant.num_positions(handles.model)
-    settle = handles.scenario.stand.start_time + handles.scenario.stand.rise_time
-    out = {"scenario": handles.scenario.name, "robot": "panther"}
-    out.update(metrics_mod.timing_metrics(handles.scenario.duration, wall))
+    sc = handles.scenario
+    out = {"scenario": sc.name, "robot": handles.robot.name}
+    out.update(metrics_mod.timing_metrics(sc.duration, wall))
     out.update(metrics_mod.floating_base_metrics(times, states[:, :nq], handles.nominal_height,
-                                                 settle_time=settle))
+                                                 settle_time=sc.stand.start_time
+                                                 + sc.stand.rise_time))
     out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
     return out, handles
 
 
-def simulate_locomotion(
-    scenario: LocomotionScenario | None = None,
-    meshcat: Meshcat | None = None,
-    record: str | Path | None = None,
-    realtime_rate: float = 0.0,
-    teleop: bool = False,
-) -> tuple[dict, LocomotionDiagram]:
-    """Builds and runs Panther on the full control stack with the RF-MPC; returns
-    ``(metrics, handles)`` (see :func:`simulate_panther` for the arguments).
+def true_body_states(handles, states: np.ndarray) -> np.ndarray:
+    """The SRB states (T, 18) of logged robot plant states (T, nq + nv)."""
+    layout = state_layout(handles.plant, handles.model, handles.robot.joint_names,
+                          handles.robot.description.base_link)
+    return np.array([body_state_from_plant_state(x[layout.base_q], x[layout.nq + layout.base_v])
+                     for x in states]).reshape(-1, 18)
 
-    ``handles.logs`` gains ``"true_body"``, ``"estimate"``, ``"command"``, ``"status"``,
-    ``"forces"``, ``"schedule"`` (the FSM's stance flags), ``"detected"`` (the contact
-    observer's), ``"foot_height"`` (sphere bottom above the ground, m) and
-    ``"in_contact"`` (true contact, from the foot heights) (arrays, one row per sample),
-    ``"reference"`` (the reference state X_d[0] each MPC update tracked, 18) and the times
-    ``"t_status"`` and ``"t_reference"`` of the status and reference samples.  With
-    ``teleop`` the command comes from ``meshcat`` (see
-    :func:`make_panther_control_diagram`).
-    """
-    if record is not None and meshcat is None:
-        meshcat = make_meshcat()
-    handles = make_panther_control_diagram(scenario, meshcat=meshcat, teleop=teleop)
-    times, _, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
+
+def foot_heights(handles, states: np.ndarray) -> np.ndarray:
+    """Height (m) of the bottom of each foot sphere (FL, FR, HL, HR) above the flat ground at
+    z = 0, per logged plant state (T, nq + nv); negative means penetration, which for the
+    plant's point contact is exactly when the foot carries a contact force."""
+    plant, model = handles.plant, handles.model
+    context = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(name, model) for name in handles.robot.description.foot_links]
+    out = np.empty((len(states), 4))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, model, x)
+        for i, frame in enumerate(frames):
+            out[k, i] = frame.CalcPoseInWorld(context).translation()[2]
+    return out - handles.robot.foot_radius
+
+
+def locomotion_logs(handles: LocomotionDiagram) -> dict:
+    """The logs of a finished locomotion run (arrays, one row per sample): ``t``,
+    ``state``, ``torque``, ``true_body`` (from the plant state), ``estimate``, ``command``,
+    ``forces``, ``schedule`` (the FSM's stance flags), ``detected`` (the contact
+    observer's), ``foot_height`` (sphere bottom above the ground, m), ``in_contact`` (true
+    contact, from the foot heights), and at the MPC rate ``status`` and ``reference`` (the
+    reference state X_d[0] each update tracked) with their times ``t_status`` and
+    ``t_reference``."""
     context = handles.last_context
-    logs = handles.logs
-    for key, logger in (("true_body", handles.true_body_logger),
-                        ("estimate", handles.estimate_logger),
-                        ("command", handles.command_logger), ("forces", handles.force_logger),
-                        ("schedule", handles.schedule_logger),
-                        ("detected", handles.detected_logger)):
-        logs[key] = logger.FindLog(context).data().T
+    logs: dict = {}
+    for key, logger in handles.loggers.items():
+        t, data = _log(logger, context)
+        logs[key] = data
+        if key == "state":
+            logs["t"] = t
+        elif key in ("status", "reference"):
+            logs[f"t_{key}"] = t
+    logs["true_body"] = true_body_states(handles, logs["state"])
     logs["foot_height"] = foot_heights(handles, logs["state"])
     logs["in_contact"] = logs["foot_height"] < 0.0
-    status_log = handles.status_logger.FindLog(context)
-    logs["status"], logs["t_status"] = status_log.data().T, status_log.sample_times()
-    reference_log = handles.reference_logger.FindLog(context)
-    logs["reference"], logs["t_reference"] = (reference_log.data().T,
-                                              reference_log.sample_times())
+    return logs
+
+
+def simulate_locomotion(scenario: LocomotionScenario | None = None,
+                        meshcat: Meshcat | None = None, record: str | Path | None = None,
+                        realtime_rate: float = 0.0,
+                        teleop: bool = False) -> tuple[dict, LocomotionDiagram]:
+    """Builds and runs the robot on the full control stack with the RF-MPC; returns
+    ``(metrics, handles)`` (see :func:`simulate_stand` for the arguments; ``handles.logs``:
+    :func:`locomotion_logs`).  With ``teleop`` the command comes from ``meshcat``."""
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop)
+    wall = simulate(handles, meshcat, record, realtime_rate)
+    logs = handles.logs = locomotion_logs(handles)
+    times = logs["t"]
     sc = handles.scenario
-    out = {"scenario": sc.name, "robot": "panther", "gait": sc.gait,
+    gait = sc.gait_params()
+    out = {"scenario": sc.name, "robot": handles.robot.name, "gait": sc.gait,
            "command_velocity": list(sc.command.velocity), "ground_truth": sc.ground_truth,
            "mpc_rate_hz": sc.mpc.rate}
     out.update(metrics_mod.timing_metrics(sc.duration, wall))
     out.update(metrics_mod.locomotion_metrics(
         times, logs["true_body"], logs["estimate"], logs["command"], handles.nominal_height,
         sc.command.ramp_end() + sc.metrics_delay))
-    gait = sc.stack_config().gait.gait
     if sc.command.pose_waypoints:
         out.update(metrics_mod.pose_metrics(times, logs["true_body"], logs["command"],
                                             sc.command.start_time))
@@ -145,64 +179,84 @@ def simulate_locomotion(
             times, logs["in_contact"], float(np.max(gait.period)),
             sc.gait_start + float(np.max(gait.period))))
     out.update(metrics_mod.mpc_metrics(logs["status"]))
-    out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
-    if handles.platform is not None:  # balance: logs["platform"], plate-relative contact
+    out.update(metrics_mod.torque_metrics(logs["torque"], _limits(handles)))
+    if handles.platform is not None:  # balance: plate-relative contact and metrics
         from panther_drake.sim.balance import balance_logs_and_metrics
 
         out.update(balance_logs_and_metrics(handles, logs, times))
     return out, handles
 
 
-def foot_heights(handles, states: np.ndarray) -> np.ndarray:
-    """Height (m) of the bottom of each foot sphere (FL, FR, HL, HR) above the flat ground
-    at z = 0, per logged plant state (T, nq + nv); negative means penetration, which for
-    the plant's point contact is exactly when the foot carries a contact force."""
-    plant, model = handles.plant, handles.model
-    context = plant.CreateDefaultContext()
-    frames = [plant.GetFrameByName(f"{leg}_foot", model) for leg in ("FL", "FR", "HL", "HR")]
-    radius = handles.params.foot_radius
-    out = np.empty((len(states), 4))
-    for k, x in enumerate(states):
-        plant.SetPositionsAndVelocities(context, model, x)
-        for i, frame in enumerate(frames):
-            out[k, i] = frame.CalcPoseInWorld(context).translation()[2] - radius
-    return out
-
-
-def simulate_planar(
-    scenario: PlanarScenario | None = None,
-    meshcat: Meshcat | None = None,
-    record: str | Path | None = None,
-    realtime_rate: float = 0.0,
-) -> tuple[dict, PlanarDiagram]:
+def simulate_planar(scenario: PlanarScenario | None = None, meshcat: Meshcat | None = None,
+                    record: str | Path | None = None,
+                    realtime_rate: float = 0.0) -> tuple[dict, PlanarDiagram]:
     """Builds and runs an R1 or R2 diagram; returns ``(metrics, handles)`` (see
-    :func:`simulate_panther` for the arguments)."""
+    :func:`simulate_stand` for the arguments)."""
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
     handles = make_planar_diagram(scenario, meshcat=meshcat)
-    times, states, torques, wall = _simulate(handles, meshcat, record, realtime_rate)
+    wall = simulate(handles, meshcat, record, realtime_rate)
+    times, states = _log(handles.state_logger, handles.last_context)
+    _, torques = _log(handles.torque_logger, handles.last_context)
+    handles.logs = {"t": times, "state": states, "torque": torques}
     plant, model = handles.plant, handles.model
-    nq = plant.num_positions(model)
 
     def column(name):
         return states[:, plant.GetJointByName(name, model).position_start()
                       - plant.GetJointByName("x", model).position_start()]
 
     pitch = column("pitch") if handles.scenario.robot == "r2" else np.zeros_like(times)
-    settle = handles.scenario.stand.start_time + handles.scenario.stand.rise_time
-    out = {"scenario": handles.scenario.name, "robot": handles.scenario.robot,
-           "mass_kg": handles.params.total_mass}
-    out.update(metrics_mod.timing_metrics(handles.scenario.duration, wall))
+    sc = handles.scenario
+    out = {"scenario": sc.name, "robot": sc.robot, "mass_kg": handles.params.total_mass}
+    out.update(metrics_mod.timing_metrics(sc.duration, wall))
     out.update(metrics_mod.planar_metrics(times, column("x"), column("z"), pitch,
-                                          handles.nominal_height, settle_time=settle))
+                                          handles.nominal_height,
+                                          settle_time=sc.stand.start_time + sc.stand.rise_time))
     out.update(metrics_mod.torque_metrics(torques, _limits(handles)))
-    assert states.shape[1] == 2 * nq
     return out, handles
 
 
-def write_recording(meshcat: Meshcat, path: str | Path) -> Path:
-    """Writes Meshcat's current scene and recording as a self-contained HTML file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
-    return path
+#: Simulated time of a teleoperated run without ``duration`` (s).
+TELEOP_DURATION = 300.0
+
+
+def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
+                 record: str | Path | None = None, meshcat: Meshcat | None = None,
+                 realtime_rate: float = 0.0, plot: str | Path | None = None,
+                 teleop: bool = False) -> dict:
+    """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns the
+    metrics.
+
+    Args:
+        meshcat: a live Meshcat to draw in (a recording makes its own when None).
+        realtime_rate: 0 runs as fast as possible; 1 paces the run to the wall clock.
+        plot: write the figure of the run's signals to this PNG (locomotion scenarios,
+            :func:`panther_drake.viz.locomotion_plots.plot_locomotion`).
+        teleop: take the velocity command from ``meshcat`` (gamepad, keys, sliders)
+            instead of the scenario's ramp (locomotion scenarios; needs ``meshcat``);
+            without ``duration`` it runs :data:`TELEOP_DURATION`.
+
+    Raises:
+        ScenarioError: unknown name, bad config file or bad values.
+    """
+    scenario = named_scenario(name, config,
+                              TELEOP_DURATION if teleop and duration is None else duration)
+    locomotion = isinstance(scenario, LocomotionScenario)
+    if plot is not None and not locomotion:
+        raise ScenarioError(f"--plot is only available for the locomotion scenarios, not "
+                            f"{name!r}")
+    if teleop and (not locomotion or meshcat is None):
+        raise ScenarioError(f"--teleop needs a locomotion scenario and a live Meshcat, not "
+                            f"{name!r}" + ("" if meshcat is not None else " without one"))
+    if locomotion:
+        metrics, handles = simulate_locomotion(scenario, meshcat=meshcat, record=record,
+                                               realtime_rate=realtime_rate, teleop=teleop)
+    elif isinstance(scenario, PlanarScenario):
+        metrics, handles = simulate_planar(scenario, meshcat, record, realtime_rate)
+    else:
+        metrics, handles = simulate_stand(scenario, meshcat, record, realtime_rate)
+    if plot is not None:
+        from panther_drake.viz.locomotion_plots import plot_locomotion
+
+        plot_locomotion(handles.logs, plot, title=f"panther sim {name}")
+    return metrics

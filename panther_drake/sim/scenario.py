@@ -1,124 +1,365 @@
-"""Scenario dataclasses: everything a simulation run varies, loadable from YAML.
+"""Scenarios: everything a simulation run varies, as plain data loadable from YAML, and the
+named scenarios of ``panther sim NAME``.
 
-A scenario is plain data (``DESIGN.md``, principle 2).  Load one with
-:func:`load_scenario`, which uses Drake's ``yaml_load_typed`` and then
-:meth:`validate`, so bad values fail with one clear message.
+A scenario is a dataclass; :func:`load_scenario` reads YAML overrides with Drake's
+``yaml_load_typed`` and then validates, so bad values fail with one clear message.  Every
+field means one thing: nothing a scenario holds is overwritten when the diagram is built
+(the gait and its start, the command and the ground-truth switch are the scenario's; the
+systems' configurations hold only what is theirs).
+
+This module must not use string annotations: ``yaml_load_typed`` reads the field types.
 """
 
-
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypeVar
+from typing import NoReturn, TypeVar
 
-from pydrake.common.yaml import yaml_load_typed
+import numpy as np
 
+from panther_drake import catalog
+from panther_drake.control import gait as gait_mod
+from panther_drake.control.joint import JointControllerConfig
+from panther_drake.control.swing import SwingConfig
+from panther_drake.estimation.sensors import SensorConfig
 from panther_drake.planning.terrain import TerrainBox
+from panther_drake.robots.actuator import FrictionParams
+from panther_drake.sim.balance import PlatformConfig
+from panther_drake.systems.contact_observer import MomentumObserverConfig
+from panther_drake.systems.gait import GaitSchedulerConfig, check_bound
+from panther_drake.systems.push import PushConfig
+from panther_drake.systems.rf_mpc import F_MPC_TABLE_B2, RfMpcControllerConfig
+from panther_drake.systems.state_estimator import StateEstimatorConfig
+
+#: The discrete contact approximations a scenario may ask for.
+CONTACT_APPROXIMATIONS = ("sap", "tamsi", "similar", "lagged")
 
 
 class ScenarioError(ValueError):
     """A scenario is malformed or has values out of range."""
 
 
+def _fail(name: str, message: str) -> NoReturn:
+    raise ScenarioError(f"scenario {name!r}: {message}")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+def _positive(s, name: str, value) -> None:
+    if not (_finite(value) and value > 0):
+        _fail(s.name, f"{name} must be a positive finite number, got {value!r}")
+
+
+def _nonnegative(s, name: str, value) -> None:
+    if not (_finite(value) and value >= 0):
+        _fail(s.name, f"{name} must be a non-negative finite number, got {value!r}")
+
+
+def _vector(s, name: str, value, size: int) -> None:
+    if len(value) != size or not all(_finite(v) for v in value):
+        _fail(s.name, f"{name} must be {size} finite numbers, got {value!r}")
+
+
 @dataclass
 class PlantConfig:
-    """How the MultibodyPlant is built."""
+    """How the MultibodyPlant is built.
 
-    #: Discrete time step (s).
+    Attributes:
+        time_step: discrete time step (s).
+        contact_approximation: Drake's discrete contact approximation
+            (:data:`CONTACT_APPROXIMATIONS`).
+        ground_mu: friction of the flat ground.
+        ground: add the flat ground plane at z = 0.
+    """
+
     time_step: float = 1e-3
-    #: Drake's discrete contact approximation: sap, tamsi, similar, lagged.
     contact_approximation: str = "sap"
-    #: Friction of the flat ground.
     ground_mu: float = 0.8
-    #: Add the flat ground plane at z = 0.
     ground: bool = True
+
+    def validate(self, s) -> None:
+        _positive(s, "plant.time_step", self.time_step)
+        _nonnegative(s, "plant.ground_mu", self.ground_mu)
+        if self.contact_approximation not in CONTACT_APPROXIMATIONS:
+            _fail(s.name, f"plant.contact_approximation must be one of "
+                          f"{CONTACT_APPROXIMATIONS}, got {self.contact_approximation!r}")
+
+
+def _validate_terrain(s, terrain: list[TerrainBox]) -> None:
+    for box in terrain:
+        _vector(s, f"terrain[{box.name}].size", box.size, 3)
+        _vector(s, f"terrain[{box.name}].position", box.position, 3)
+        _vector(s, f"terrain[{box.name}].rpy", box.rpy, 3)
+        if min(box.size) <= 0:
+            _fail(s.name, f"terrain box {box.name!r} needs positive sizes, got {box.size}")
 
 
 @dataclass
 class StandConfig:
-    """Joint PD stand-up controller (chosen gains: the thesis has no stand controller)."""
+    """Joint PD stand-up controller (chosen gains: the thesis has no stand controller).
 
-    kp: float = 40.0  # N m / rad, chosen
-    kd: float = 1.0  # N m s / rad, chosen
-    #: Time before the stand-up starts, so the robot lands first (s).
+    Attributes:
+        kp, kd: PD gains (N m/rad, N m s/rad).
+        start_time: time before the stand-up starts, so the robot lands first (s).
+        rise_time: duration of the stand-up from the crouch to the nominal stance (s).
+    """
+
+    kp: float = 40.0  # chosen
+    kd: float = 1.0  # chosen
     start_time: float = 0.3
-    #: Duration of the stand-up from the crouch to the nominal stance (s).
     rise_time: float = 1.0
+
+    def validate(self, s) -> None:
+        _positive(s, "stand.rise_time", self.rise_time)
+        _nonnegative(s, "stand.start_time", self.start_time)
+        _nonnegative(s, "stand.kp", self.kp)
+        _nonnegative(s, "stand.kd", self.kd)
 
 
 @dataclass
-class PantherScenario:
-    """A Panther run: the stand scenario is the default."""
+class StandScenario:
+    """Panther drops in a crouch and stands up on a joint PD controller (``sim stand``).
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        plant: how the plant is built.
+        drop_height: gap between the lowest foot and the ground at t = 0 (m).
+        crouch_leg_length: vertical hip-to-foot distance of the initial crouch (m).
+        initial_xy, initial_rpy: initial base position x, y (m) and roll, pitch, yaw (rad).
+        stand_height: target base height of the stance (m); None: the robot's nominal.
+        stand: the stand controller.
+        terrain: static boxes in the world.
+        log_period: period of the state and torque loggers (s).
+    """
 
     name: str = "stand"
-    #: Simulated time (s).
     duration: float = 3.0
     plant: PlantConfig = field(default_factory=PlantConfig)
-    #: Gap between the lowest foot and the ground at t = 0 (m).
     drop_height: float = 0.05
-    #: Vertical hip-to-foot distance of the initial crouch (m).
     crouch_leg_length: float = 0.13
-    #: Initial base position in x, y (m) and orientation roll, pitch, yaw (rad).
     initial_xy: list[float] = field(default_factory=lambda: [0.0, 0.0])
     initial_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    #: Target CoM height of the stance; None uses PantherParams.nominal_height (m).
     stand_height: float | None = None
     stand: StandConfig = field(default_factory=StandConfig)
     terrain: list[TerrainBox] = field(default_factory=list)
-    #: Period of the state and torque loggers (s).
     log_period: float = 5e-3
 
-    def validate(self) -> "PantherScenario":
+    def validate(self) -> "StandScenario":
         _positive(self, "duration", self.duration)
-        _positive(self, "plant.time_step", self.plant.time_step)
         _positive(self, "log_period", self.log_period)
         _positive(self, "crouch_leg_length", self.crouch_leg_length)
-        _positive(self, "stand.rise_time", self.stand.rise_time)
         _nonnegative(self, "drop_height", self.drop_height)
-        _nonnegative(self, "stand.start_time", self.stand.start_time)
-        _nonnegative(self, "stand.kp", self.stand.kp)
-        _nonnegative(self, "stand.kd", self.stand.kd)
-        _nonnegative(self, "plant.ground_mu", self.plant.ground_mu)
         if self.stand_height is not None:
             _positive(self, "stand_height", self.stand_height)
         _vector(self, "initial_xy", self.initial_xy, 2)
         _vector(self, "initial_rpy", self.initial_rpy, 3)
-        approximations = ("sap", "tamsi", "similar", "lagged")
-        if self.plant.contact_approximation not in approximations:
-            raise ScenarioError(
-                f"scenario {self.name!r}: plant.contact_approximation must be one of "
-                f"{approximations}, got {self.plant.contact_approximation!r}"
-            )
-        for box in self.terrain:
-            _vector(self, f"terrain[{box.name}].size", box.size, 3)
-            _vector(self, f"terrain[{box.name}].position", box.position, 3)
-            _vector(self, f"terrain[{box.name}].rpy", box.rpy, 3)
-            if min(box.size) <= 0:
-                raise ScenarioError(f"scenario {self.name!r}: terrain box {box.name!r} "
-                                    f"needs positive sizes, got {box.size}")
+        self.plant.validate(self)
+        self.stand.validate(self)
+        _validate_terrain(self, self.terrain)
         return self
 
 
-def _finite(value: float) -> bool:
-    return isinstance(value, int | float) and math.isfinite(value)
+@dataclass
+class PlanarScenario:
+    """A run of the planar robots R1 (``robot: r1``) or R2 (``robot: r2``) on their boom.
+
+    Attributes:
+        mass: total mass override (kg); None keeps the robot's (R1 0.91, R2 2.56).
+        stand_height: target hip height above the ground (m), chosen like Panther's stance.
+        (the others as :class:`StandScenario`).
+    """
+
+    name: str = "r1-stand"
+    robot: str = "r1"
+    mass: float | None = None
+    duration: float = 2.0
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    drop_height: float = 0.05
+    crouch_leg_length: float = 0.13
+    stand_height: float = 0.20
+    stand: StandConfig = field(default_factory=StandConfig)
+    terrain: list[TerrainBox] = field(default_factory=list)
+    log_period: float = 5e-3
+
+    def validate(self) -> "PlanarScenario":
+        if self.robot not in ("r1", "r2"):
+            _fail(self.name, f"robot must be 'r1' or 'r2', got {self.robot!r}")
+        if self.mass is not None:
+            _positive(self, "mass", self.mass)
+        _positive(self, "duration", self.duration)
+        _positive(self, "log_period", self.log_period)
+        _positive(self, "crouch_leg_length", self.crouch_leg_length)
+        _positive(self, "stand_height", self.stand_height)
+        _nonnegative(self, "drop_height", self.drop_height)
+        self.plant.validate(self)
+        self.stand.validate(self)
+        _validate_terrain(self, self.terrain)
+        return self
 
 
-def _positive(s: object, name: str, value: float) -> None:
-    if not (_finite(value) and value > 0):
-        raise ScenarioError(f"scenario {getattr(s, 'name', '?')!r}: {name} must be a positive "
-                            f"finite number, got {value!r}")
+@dataclass
+class VelocityCommandConfig:
+    """The user command of a locomotion run: a planar velocity in the heading frame, reached
+    by a ramp, and an optional pose sequence.
+
+    Attributes:
+        velocity: target ``[v_x (m/s), v_y (m/s), yaw_rate (rad/s)]``.
+        start_time: the ramp starts here (s).
+        acceleration: the commanded speed grows at this rate (m/s^2) (the yaw rate scales
+            with it), so the ramp lasts ``|v| / acceleration``.
+        height: commanded base height (m); ``None``: the robot's nominal height.
+        pose_waypoints: a pose command sequence, rows ``[t (s), height offset (m), roll,
+            pitch, yaw_offset (rad)]`` with increasing times, linearly interpolated and held
+            before the first and after the last row (empty: no pose command).
+    """
+
+    velocity: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.0])
+    start_time: float = 1.0
+    acceleration: float = 0.5
+    height: float | None = None
+    pose_waypoints: list[list[float]] = field(default_factory=list)
+
+    def ramp_duration(self) -> float:
+        """Duration of the ramp (s) (0 for a zero command)."""
+        return float(np.hypot(self.velocity[0], self.velocity[1])) / self.acceleration
+
+    def ramp_end(self) -> float:
+        """Time at which the full command is reached (s)."""
+        return self.start_time + self.ramp_duration()
+
+    def validate(self, s) -> None:
+        _vector(s, "command.velocity", self.velocity, 3)
+        _positive(s, "command.acceleration", self.acceleration)
+        _nonnegative(s, "command.start_time", self.start_time)
+        if self.height is not None:
+            _positive(s, "command.height", self.height)
+        if self.pose_waypoints:
+            w = np.asarray(self.pose_waypoints, dtype=float)
+            if w.ndim != 2 or w.shape[1] != 5 or not np.all(np.isfinite(w)):
+                _fail(s.name, "command.pose_waypoints must be rows of 5 finite numbers "
+                              "[t, height offset, roll, pitch, yaw_offset]")
+            if np.any(np.diff(w[:, 0]) <= 0):
+                _fail(s.name, "command.pose_waypoints times must increase")
 
 
-def _nonnegative(s: object, name: str, value: float) -> None:
-    if not (_finite(value) and value >= 0):
-        raise ScenarioError(f"scenario {getattr(s, 'name', '?')!r}: {name} must be a "
-                            f"non-negative finite number, got {value!r}")
+@dataclass
+class ControlStackConfig:
+    """The configurations of the control stack's systems (Fig. 3.7) and of the plant's
+    joint friction.
+
+    Attributes:
+        sensors, estimator, scheduler, swing, observer, joint: the systems' settings.
+        plant_friction: put the joint friction (2.20) of ``friction_*`` between the
+            controller and the plant, so that the compensation matters.
+        friction_c1, friction_c2, friction_omega_thr: the plant's friction (N m, -,
+            rad/s); the defaults are those of FrictionParams (not thesis values).
+        low_level_rate: rate of the swing controller's and the observer's updates (Hz):
+            chosen 1 kHz, the plant's step.
+    """
+
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    estimator: StateEstimatorConfig = field(default_factory=StateEstimatorConfig)
+    scheduler: GaitSchedulerConfig = field(default_factory=GaitSchedulerConfig)
+    swing: SwingConfig = field(default_factory=SwingConfig)
+    observer: MomentumObserverConfig = field(default_factory=MomentumObserverConfig)
+    joint: JointControllerConfig = field(default_factory=JointControllerConfig)
+    plant_friction: bool = True
+    friction_c1: float = FrictionParams.c1
+    friction_c2: float = FrictionParams.c2
+    friction_omega_thr: float = FrictionParams.omega_thr
+    low_level_rate: float = 1000.0  # chosen
+
+    def validate(self) -> "ControlStackConfig":
+        for sub in (self.sensors, self.estimator, self.scheduler, self.swing, self.observer,
+                    self.joint):
+            sub.validate()
+        self.friction()
+        if not (np.isfinite(self.low_level_rate) and self.low_level_rate > 0.0):
+            raise ValueError("ControlStackConfig.low_level_rate must be positive")
+        return self
+
+    def friction(self) -> FrictionParams:
+        """The plant's joint friction."""
+        return FrictionParams(self.friction_c1, self.friction_c2, self.friction_omega_thr)
 
 
-def _vector(s: object, name: str, value: list[float], size: int) -> None:
-    if len(value) != size or not all(_finite(v) for v in value):
-        raise ScenarioError(f"scenario {getattr(s, 'name', '?')!r}: {name} must be {size} "
-                            f"finite numbers, got {value!r}")
+@dataclass
+class LocomotionScenario:
+    """A run of Panther on the full control stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        gait: a gait of :data:`panther_drake.control.gait.GAITS` (Table B.2 timing).
+        gait_start: the gait starts here (s); before it the robot stands on four legs.
+        command: the ramped velocity command.
+        ground_truth: the controllers read the plant's true body state (debugging).
+        plant: how the MultibodyPlant is built.
+        stack: the control stack's systems.
+        mpc: the RF-MPC controller's settings (its horizon and step are the gait
+            scheduler's too).
+        log_period: period of the state loggers (s).
+        metrics_delay: velocity-tracking metrics start this long after the ramp ends (s).
+        initial_xy: initial base position x, y (m).
+        pushes: forces on the base during the run (:class:`PushConfig`).
+        mass_error: the plant's base is ``(1 + mass_error)`` times heavier, by
+            ``mass_error`` times the robot's total mass, distributed like the base's own
+            (same CoM, scaled inertia); the controllers keep the nominal model.
+        platform: the tilting platform of ``balance`` (:mod:`panther_drake.sim.balance`);
+            when enabled it replaces the ground (``plant.ground`` must be false).
+    """
+
+    name: str = "trot-walk"
+    duration: float = 10.0
+    gait: str = "trot-walk"
+    gait_start: float = 0.5
+    command: VelocityCommandConfig = field(default_factory=VelocityCommandConfig)
+    ground_truth: bool = False
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=ControlStackConfig)
+    mpc: RfMpcControllerConfig = field(default_factory=RfMpcControllerConfig)
+    log_period: float = 5e-3
+    metrics_delay: float = 0.5
+    initial_xy: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    pushes: list[PushConfig] = field(default_factory=list)
+    mass_error: float = 0.0
+    platform: PlatformConfig = field(default_factory=PlatformConfig)
+
+    def gait_params(self) -> gait_mod.GaitParams:
+        """The gait named by :attr:`gait`."""
+        return gait_mod.GAITS[self.gait]()
+
+    def validate(self) -> "LocomotionScenario":
+        _positive(self, "duration", self.duration)
+        if self.gait not in gait_mod.GAITS:
+            _fail(self.name, f"gait must be one of {sorted(gait_mod.GAITS)}, got {self.gait!r}")
+        self.command.validate(self)
+        _nonnegative(self, "gait_start", self.gait_start)
+        _nonnegative(self, "metrics_delay", self.metrics_delay)
+        _positive(self, "log_period", self.log_period)
+        self.plant.validate(self)
+        _vector(self, "initial_xy", self.initial_xy, 2)
+        if not (_finite(self.mass_error) and -0.5 < self.mass_error < 1.0):
+            _fail(self.name, f"mass_error must be in (-0.5, 1), got {self.mass_error}")
+        try:
+            for push in self.pushes:
+                push.validate()
+            if self.platform.enabled:
+                self.platform.validate()
+            self.stack.validate()
+            self.mpc.validate()
+            if self.stack.scheduler.bounding_reference:
+                check_bound(self.gait_params())
+        except ValueError as e:
+            _fail(self.name, str(e))
+        if self.platform.enabled and self.plant.ground:
+            _fail(self.name, "the platform brings its own floor: set plant.ground to false")
+        return self
 
 
 T = TypeVar("T")
@@ -126,12 +367,15 @@ T = TypeVar("T")
 
 def load_scenario(schema: type[T], filename: str | Path | None = None,
                   defaults: T | None = None) -> T:
-    """Loads a scenario of type ``schema`` from YAML (keys override ``defaults``).
+    """Loads a scenario of type ``schema`` from YAML (keys override ``defaults``) and
+    validates it.
 
     Raises:
-        ScenarioError: the file is missing, is not valid YAML for the schema,
-            or has out-of-range values.
+        ScenarioError: the file is missing, is not valid YAML for the schema (an unknown
+            key included), or has out-of-range values.
     """
+    from pydrake.common.yaml import yaml_load_typed
+
     scenario = defaults if defaults is not None else schema()
     if filename is not None:
         path = Path(filename)
@@ -142,46 +386,174 @@ def load_scenario(schema: type[T], filename: str | Path | None = None,
         except Exception as e:  # Drake raises RuntimeError with the offending key
             first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
             raise ScenarioError(f"{path}: {first}") from e
-    validate = getattr(scenario, "validate", None)
-    return validate() if validate is not None else scenario
+    return scenario.validate()
 
 
-@dataclass
-class PlanarScenario:
-    """A run of the planar robots R1 (``robot: r1``) or R2 (``robot: r2``) on their boom."""
+# ---------------------------------------------------------------------------------------
+# The named scenarios
+# ---------------------------------------------------------------------------------------
 
-    name: str = "r1-stand"
-    robot: str = "r1"
-    #: Total mass override (kg); None keeps the robot's default (R1 0.91, R2 2.56).
-    mass: float | None = None
-    duration: float = 2.0
-    plant: PlantConfig = field(default_factory=PlantConfig)
-    drop_height: float = 0.05
-    crouch_leg_length: float = 0.13
-    #: Target hip height above the ground (m), chosen like Panther's stance.
-    stand_height: float = 0.20
-    stand: StandConfig = field(default_factory=StandConfig)
-    terrain: list[TerrainBox] = field(default_factory=list)
-    log_period: float = 5e-3
 
-    def validate(self) -> "PlanarScenario":
-        if self.robot not in ("r1", "r2"):
-            raise ScenarioError(f"scenario {self.name!r}: robot must be 'r1' or 'r2', "
-                                f"got {self.robot!r}")
-        if self.mass is not None:
-            _positive(self, "mass", self.mass)
-        _positive(self, "duration", self.duration)
-        _positive(self, "plant.time_step", self.plant.time_step)
-        _positive(self, "log_period", self.log_period)
-        _positive(self, "crouch_leg_length", self.crouch_leg_length)
-        _positive(self, "stand_height", self.stand_height)
-        _positive(self, "stand.rise_time", self.stand.rise_time)
-        _nonnegative(self, "drop_height", self.drop_height)
-        _nonnegative(self, "stand.start_time", self.stand.start_time)
-        _nonnegative(self, "stand.kp", self.stand.kp)
-        _nonnegative(self, "stand.kd", self.stand.kd)
-        for box in self.terrain:
-            _vector(self, f"terrain[{box.name}].size", box.size, 3)
-            _vector(self, f"terrain[{box.name}].position", box.position, 3)
-            _vector(self, f"terrain[{box.name}].rpy", box.rpy, 3)
-        return self
+def _locomotion_stack(**scheduler) -> ControlStackConfig:
+    """The stack of every locomotion scenario: the joint controller's friction compensation
+    uses the load term ``c2 |tau|`` (``friction_load_abs``), the form of the plant's
+    friction model: the printed ``c2 tau`` of (2.20) under-compensates a braking joint by
+    ``2 c2 |tau|``, and in sideways walking, where the stance ABAD joints are back-driven,
+    that left a steady roll."""
+    return ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True),
+                              scheduler=GaitSchedulerConfig(**scheduler))
+
+
+def trot_walk(name: str = "trot-walk",
+              velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)) -> LocomotionScenario:
+    """Walking trot of Fig. 3.11 / Section 3.5.2 (Table B.2 timing: 0.3 s stance, 0.15 s
+    swing; Table B.2 Exp. TrotWalk weights, f_MPC 250 Hz) at ``velocity`` (heading frame,
+    m/s, m/s, rad/s), reached by a 0.5 m/s^2 ramp (chosen) from t = 1 s."""
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="trot-walk",
+        command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
+                                      acceleration=0.5),
+        stack=_locomotion_stack())
+
+
+#: The command of ``trot-walk-turn``: ``[v_x (m/s), v_y (m/s), yaw rate (rad/s)]``, chosen
+#: (the thesis gives no turning rate).
+TURN_COMMAND = (0.3, 0.0, 0.5)
+
+
+def trot_run(name: str = "trot-run",
+             velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)) -> LocomotionScenario:
+    """Running trot of Fig. 3.12 / Section 3.5.3: Table B.2 timing 0.12 s stance, 0.2 s
+    swing (a 40 ms flight twice per 0.32 s cycle), Table B.2 Exp. TrotRun weights
+    (``T_pred`` 0.05 s, ``N_hor`` 6, f_MPC 250 Hz), at ``velocity`` (chosen 0.5 m/s, the
+    walking trot's) reached by the walking trot's ramp.  The reference forces are
+    impulse-scaled (their average over a cycle is the weight; chosen: with 37 % stance the
+    weight shared by the stance legs cannot hold the body up)."""
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="trot-run",
+        command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
+                                      acceleration=0.5),
+        stack=_locomotion_stack(impulse_scaling=True),
+        mpc=RfMpcControllerConfig(table="b2-trot-run", rate=F_MPC_TABLE_B2["b2-trot-run"]),
+        log_period=2e-3)
+
+
+BOUND_T_PRED = 0.025  # s, chosen (see bound)
+BOUND_ACCELERATION = 1.0  # m/s^2, Section 3.3.2 (the bounding simulation's ramp)
+
+
+def bound(name: str = "bound",
+          velocity: tuple[float, float, float] = (1.0, 0.0, 0.0)) -> LocomotionScenario:
+    """Bound of Fig. 3.13 / Section 3.5.3 at ``velocity`` (chosen 1 m/s), reached by the
+    1.0 m/s^2 ramp of Section 3.3.2 from t = 1 s: front and hind pairs half a cycle apart,
+    event-based FSM (touchdowns from the contact observer end or extend the swings,
+    Section 3.5.3), Table B.2 Exp. Bound weights (``N_hor`` 7, gamma 0.8, f_MPC 160 Hz).
+
+    Reference ``(X_d, U_d)``: the planar bounding reference of Section 3.3.5 (Bezier force
+    profiles, impulse scaling, periodic height and pitch), phased by the FSM.  With the
+    generic reference (constant height, zero pitch, constant impulse-scaled forces) the MPC
+    fights the bound's natural pitch oscillation with large horizontal forces and the robot
+    falls below 1 m/s.  The FSM is phase-locked to the gait clock (``phase_lock`` 1,
+    :mod:`panther_drake.control.gait`): without it the pairs' periods drift until the hind
+    legs land during the front stance.
+
+    Timing: stance 0.1 s (Table B.2, Exp. Bound) and swing 0.16 s (Table B.1, Sim. Bound).
+    ``T_pred`` chosen 0.025 s instead of the table's 0.01 s: a 7-step horizon of 0.01 s
+    (70 ms) does not reach past the flight phase.  Swing apex 0.10 m (SwingConfig): with
+    0.15 m (the author's code for the bound) touchdowns come late and off the detections.
+    """
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="bound-short-swing",
+        command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
+                                      acceleration=BOUND_ACCELERATION),
+        stack=_locomotion_stack(bounding_reference=True),  # Section 3.3.5
+        mpc=RfMpcControllerConfig(table="b2-bound", rate=F_MPC_TABLE_B2["b2-bound"],
+                                  dt=BOUND_T_PRED),
+        log_period=2e-3)
+
+
+#: The pose sequence of ``pose`` (chosen, in the manner of Fig. 3.9): ``(channel, value)``
+#: steps of the command ``[height offset (m), roll, pitch, yaw_offset (rad)]``, each reached
+#: by a 0.3 s linear ramp and held 0.7 s (chosen).  The yaw offsets stay within the
+#: GaitScheduler's ``max_yaw_error`` (0.2 rad).
+POSE_STEPS: tuple[tuple[int, float], ...] = (
+    (0, 0.025), (0, -0.025), (0, 0.0), (2, 0.15), (2, -0.15), (2, 0.0),
+    (3, 0.15), (3, -0.15), (3, 0.0))
+POSE_RAMP, POSE_HOLD = 0.3, 0.7  # s, chosen
+
+
+def pose_waypoints(start: float = 1.0, steps=POSE_STEPS, ramp: float = POSE_RAMP,
+                   hold: float = POSE_HOLD) -> list[list[float]]:
+    """Waypoints ``[t, height offset, roll, pitch, yaw_offset]`` of ``steps`` from ``start``."""
+    pose = [0.0, 0.0, 0.0, 0.0]
+    rows, t = [[start, *pose]], start
+    for channel, value in steps:
+        pose[channel] = value
+        t += ramp
+        rows.append([t, *pose])
+        t += hold
+        rows.append([t, *pose])
+    return rows
+
+
+def pose(name: str = "pose") -> LocomotionScenario:
+    """Pose control of Fig. 3.9 / Section 3.5.1: standing on four feet, tracking commanded
+    height, pitch and yaw steps (:data:`POSE_STEPS`), Table B.2 Exp. Pose/Balance weights
+    (``T_pred`` 0.02 s, ``N_hor`` 6, f_MPC 250 Hz)."""
+    waypoints = pose_waypoints()
+    return LocomotionScenario(
+        name=name, duration=waypoints[-1][0] + 0.5, gait="stand",
+        command=VelocityCommandConfig(velocity=[0.0, 0.0, 0.0], start_time=1.0,
+                                      pose_waypoints=waypoints),
+        stack=_locomotion_stack(),
+        mpc=RfMpcControllerConfig(table="b2-pose", rate=F_MPC_TABLE_B2["b2-pose"]))
+
+
+def balance(name: str = "balance") -> LocomotionScenario:
+    """Balance on a tilting platform, Fig. 3.10 / Section 3.5.1: standing on four feet on
+    a plate pivoted on a sphere that tilts along a prescribed roll/pitch motion
+    (:class:`panther_drake.sim.balance.PlatformConfig`: 0.2 rad at 0.5 Hz in roll, 0.2 rad
+    at 0.35 Hz in pitch, chosen; the thesis' operator perturbs it by hand), with the
+    orientation reference level; Table B.2 Exp. Pose/Balance weights (``T_pred`` 0.02 s,
+    ``N_hor`` 6, f_MPC 250 Hz).  The platform replaces the ground (its top is z = 0 at
+    zero tilt)."""
+    return LocomotionScenario(
+        name=name, duration=10.0, gait="stand",
+        command=VelocityCommandConfig(velocity=[0.0, 0.0, 0.0], start_time=1.0),
+        plant=PlantConfig(ground=False),
+        platform=PlatformConfig(enabled=True, start_time=1.0),
+        stack=_locomotion_stack(),
+        mpc=RfMpcControllerConfig(table="b2-pose", rate=F_MPC_TABLE_B2["b2-pose"]))
+
+
+#: The scenarios by name (the names and descriptions are :data:`panther_drake.catalog.
+#: SCENARIOS`): a function returning the scenario's default data.
+SCENARIOS: dict[str, Callable[[], object]] = {
+    "stand": StandScenario,
+    "r1-stand": lambda: PlanarScenario(name="r1-stand", robot="r1"),
+    "r2-stand": lambda: PlanarScenario(name="r2-stand", robot="r2"),
+    "trot-walk": trot_walk,
+    "trot-walk-sideways": lambda: trot_walk("trot-walk-sideways", (0.0, 0.3, 0.0)),
+    "trot-walk-turn": lambda: trot_walk("trot-walk-turn", TURN_COMMAND),
+    "trot-run": trot_run,
+    "bound": bound,
+    "pose": pose,
+    "balance": balance,
+}
+assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
+
+
+def named_scenario(name: str, config: str | Path | None = None,
+                   duration: float | None = None):
+    """Scenario ``name`` with the YAML overrides of ``config`` and the ``duration`` (s).
+
+    Raises:
+        ScenarioError: unknown name, bad config file or bad values.
+    """
+    if name not in SCENARIOS:
+        raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
+    defaults = SCENARIOS[name]()
+    scenario = load_scenario(type(defaults), config, defaults=defaults)
+    if duration is not None:
+        scenario = dataclasses.replace(scenario, duration=duration).validate()
+    return scenario

@@ -8,7 +8,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, Rgba
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import Context, EventStatus, LeafSystem
 
-from panther_drake.control import gait_reference
+from panther_drake.reference import gait_reference
 
 GHOST_PATH = "reference_ghost"
 GHOST_COLOR = Rgba(0.3, 0.6, 1.0, 0.35)

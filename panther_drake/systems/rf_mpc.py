@@ -1,6 +1,6 @@
 """RfMpcController: the RF-MPC of Section 3.2 as a periodic Drake LeafSystem (Fig. 3.7).
 
-The numpy core :class:`panther_drake.control.rf_mpc.RfMpc` does the work; this system
+The core :class:`panther_drake.control.rf_mpc.RfMpc` does the work; this system
 only keeps what changes between MPC steps in its discrete state (the previous solution
 ``u_op`` of Fig. 3.7, the latched stance forces, the previous plan and the status) and
 turns the GaitScheduler's ports into an :class:`~panther_drake.control.rf_mpc.MpcReference`.
@@ -12,10 +12,11 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from panther_drake.control import gait_reference
-from panther_drake.control.qp import QpProblem, QpResult, QpSolver, make_qp_solver
+from panther_drake.control.qp import QpSolver, make_qp_solver
 from panther_drake.control.rf_mpc import MpcReference, MpcSolution, RfMpc, RfMpcConfig
 from panther_drake.dynamics.srb import SrbParams
+from panther_drake.reference import gait_reference
+from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.systems.gait import mpc_reference_fields
 
 #: Layout of the ``status`` output port.
@@ -72,7 +73,8 @@ class RfMpcControllerConfig:
         table: weights: ``"b2-trot-walk"`` (Table B.2, Exp. TrotWalk), another Table B.2
             column (:data:`TABLE_B2`: ``"b2-pose"``, ``"b2-trot-run"``, ``"b2-bound"``) or a
             Table B.1 column name (``"pose"``, ``"trot"``, ``"bound"``, ``"acro"``).
-        mu: friction pyramid coefficient of (3.40): 0.6 (DESIGN.md, RfMpcConfig default).
+        mu: friction pyramid coefficient of (3.40): chosen 0.6 (the thesis gives none for
+            the experiments; 0.6 is a safe value for rubber on common floors).
         solver: QP back end (:data:`panther_drake.control.qp.QP_SOLVERS`).
         scheme: ``"operating_point"`` (scheme 2, Section 3.3.4) or ``"reference"``.
         dt: prediction step ``T_pred`` (s) replacing the table's; ``None`` keeps it.
@@ -80,7 +82,7 @@ class RfMpcControllerConfig:
 
     rate: float = F_MPC_TROT_WALK  # Table B.2
     table: str = "b2-trot-walk"
-    mu: float = 0.6  # DESIGN.md
+    mu: float = 0.6  # chosen
     solver: str = "daqp"
     scheme: str = "operating_point"
     dt: float | None = None
@@ -105,25 +107,6 @@ class RfMpcControllerConfig:
         return table_b1(self.table, **extra)
 
 
-class _CountingSolver(QpSolver):
-    """Delegates to a QP back end and remembers the last result (for the iteration count,
-    which :class:`MpcSolution` does not carry).  ``solve`` is overridden whole; ``_solve``
-    is only the base class's required hook."""
-
-    def __init__(self, inner: QpSolver) -> None:
-        self.inner = inner
-        self.name = inner.name
-        self.last: QpResult | None = None
-
-    def solve(self, problem: QpProblem) -> QpResult:
-        self.last = self.inner.solve(problem)
-        return self.last
-
-    def _solve(self, problem: QpProblem) -> tuple[np.ndarray, bool, str, int]:
-        res = self.inner.solve(problem)
-        return res.z, res.success, res.status, res.iterations
-
-
 class RfMpcController(LeafSystem):
     """The RF-MPC block of Fig. 3.7, periodic at f_MPC.
 
@@ -132,7 +115,7 @@ class RfMpcController(LeafSystem):
             (m, m/s, -, rad/s).
         ``contact_schedule`` (4 N): contact flags of step ``k``, row-major ``(N, 4)``.
         ``reference`` (18 (N+1) + 24 N): ``X_d``, ``U_d``, foot positions (W), see
-            :mod:`panther_drake.control.gait_reference`.
+            :mod:`panther_drake.reference.gait_reference`.
     Output ports (from the discrete state: no direct feedthrough):
         ``stance_forces`` (12): the latched GRFs ``u_op`` (N, W), legs FL, FR, HL, HR.
         ``status`` (5): ``[solve_time (s, whole MPC step), success (1/0), fallbacks
@@ -149,18 +132,18 @@ class RfMpcController(LeafSystem):
     shared by the four feet.
     """
 
-    def __init__(self, config: RfMpcControllerConfig | None = None,
-                 params: SrbParams | None = None, solver: QpSolver | None = None) -> None:
+    def __init__(self, model: QuadrupedModel, config: RfMpcControllerConfig | None = None,
+                 solver: QpSolver | None = None) -> None:
         """Args:
+            model: the robot; its mass and SRB inertia make the MPC's single rigid body.
             config: rate, weights and QP back end (default :class:`RfMpcControllerConfig`).
-            params: the SRB model (default ``SrbParams.panther()``, Table 2.1).
             solver: a QP back end overriding ``config.solver`` (e.g. for tests).
         """
         super().__init__()
         self._config = (config or RfMpcControllerConfig()).validate()
-        self._params = params or SrbParams.panther()
+        self._params = SrbParams(mass=model.mass, inertia_B=model.srb_inertia_B)
         mpc_cfg = self._config.mpc_config()
-        self._solver = _CountingSolver(solver or make_qp_solver(mpc_cfg.solver))
+        self._solver = solver or make_qp_solver(mpc_cfg.solver)
         self._mpc = RfMpc(mpc_cfg, self._params, self._solver)
         n = mpc_cfg.horizon
         self._n = n
@@ -204,7 +187,6 @@ class RfMpcController(LeafSystem):
         u_op = context.get_discrete_state(self._forces).get_value().copy()
         status = context.get_discrete_state(self._status).get_value().copy()
         status[4] += 1.0
-        self._solver.last = None
         try:
             x18 = np.asarray(self._body.Eval(context), dtype=float)
             reference = self._reference.Eval(context)
@@ -216,7 +198,7 @@ class RfMpcController(LeafSystem):
             status[0:4] = [0.0, 0.0, status[2] + 1.0, 0.0]
             discrete_state.set_value(self._status, status)
             return
-        iters = float(self._solver.last.iterations) if self._solver.last is not None else 0.0
+        iters = float(getattr(sol, "iterations", 0))
         status[0] = sol.step_time
         status[1] = 1.0 if sol.success else 0.0
         status[2] += 0.0 if sol.success else 1.0

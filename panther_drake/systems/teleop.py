@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from panther_drake.control import gait_reference
+from panther_drake.reference import gait_reference
 
 #: ``(slider name, key that raises it, key that lowers it, command index)``.
 CONTROLS: tuple[tuple[str, str, str, int], ...] = (

@@ -1,0 +1,324 @@
+"""``make_locomotion_diagram``: a quadruped on its MultibodyPlant with the control stack of
+Fig. 3.7 (sensors, estimator, gait FSM, RF-MPC, swing legs, contact observer, joint
+controller) and the scenario's command.
+
+::
+
+    plant ──state, v_dot──► SensorModel ──imu_*──────────────► StateEstimator ──body_state─┐
+      ▲                         └─joint_state─► LegKinematics ──leg_kinematics─┤ (all)       │
+      │ actuation                   ContactObserver ──contact_detected──► GaitScheduler ◄───┤
+    ActuatorFriction ◄─joint_torques── JointController ◄─stance_forces── RfMpcController ◄─┤
+                                          ▲   ▲ contact_state             (contact_schedule,
+                       SwingLegController ┘   └─────────── GaitScheduler   reference)
+
+The controllers see only the sensors (through the estimator); ``ground_truth`` feeds them
+the plant's true body state instead (debugging only).  Ports, rates and what to change
+where: ``docs/ARCHITECTURE.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Meshcat, SceneGraph
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import MatrixGain, TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
+
+from panther_drake.control.gait import GaitParams
+from panther_drake.reference.gait_reference import COMMAND_SIZE
+from panther_drake.robots.loading import load_quadruped, panther_model, state_layout
+from panther_drake.robots.quadruped import QuadrupedModel
+from panther_drake.sim import plant as plant_util
+from panther_drake.sim.balance import Platform, add_platform, connect_platform
+from panther_drake.sim.scenario import (
+    ControlStackConfig,
+    LocomotionScenario,
+    ScenarioError,
+    VelocityCommandConfig,
+)
+from panther_drake.systems.actuator import ActuatorFriction
+from panther_drake.systems.contact_observer import ContactObserver
+from panther_drake.systems.gait import GaitScheduler
+from panther_drake.systems.joint import JointController
+from panther_drake.systems.leg_kinematics import LegKinematics
+from panther_drake.systems.push import PushForce
+from panther_drake.systems.rf_mpc import RfMpcController
+from panther_drake.systems.sensors import SensorModel
+from panther_drake.systems.state_estimator import GroundTruthState, StateEstimator
+from panther_drake.systems.swing import SwingLegController
+
+
+@dataclass
+class ControlStack:
+    """Handles to the systems :func:`add_control_stack` added."""
+
+    sensors: SensorModel
+    kinematics: LegKinematics
+    estimator: StateEstimator
+    scheduler: GaitScheduler
+    swing: SwingLegController
+    observer: ContactObserver
+    joint_controller: JointController
+    mpc: RfMpcController
+    friction: ActuatorFriction | None
+    ground_truth: GroundTruthState | None
+    #: The body state the controllers use (the estimator's, or the ground truth's).
+    body_state: OutputPort
+
+
+def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
+                      instance: ModelInstanceIndex, robot: QuadrupedModel,
+                      config: ControlStackConfig, gait: GaitParams, gait_start: float,
+                      mpc: RfMpcController, command: OutputPort,
+                      ground_truth: bool = False) -> ControlStack:
+    """Adds the sensors, leg kinematics, estimator, gait scheduler, swing controller,
+    contact observer, joint controller, the MPC ``mpc`` (its horizon and step are the
+    scheduler's) and the plant's joint friction around ``plant`` (finalized), and wires
+    them.
+
+    Args:
+        builder, plant, instance: the builder, its plant and the robot's model instance
+            (actuators in the order of ``robot.joint_names``).
+        robot: the robot model every controller uses.
+        config: the systems' settings.
+        gait, gait_start: the gait and when it starts (s).
+        mpc: the RF-MPC system (added to ``builder`` here).
+        command: an output port (7) with the user command.
+        ground_truth: feed the controllers the plant's true body state.
+    """
+    config.validate()
+    plant_util.check_actuator_order(plant, instance, robot.joint_names)
+    layout = state_layout(plant, instance, robot.joint_names, robot.description.base_link)
+    mpc_cfg = mpc.mpc.config
+    sensors = builder.AddNamedSystem("sensors", SensorModel(layout, config.sensors))
+    kinematics = builder.AddNamedSystem("leg_kinematics", LegKinematics(robot))
+    estimator = builder.AddNamedSystem("state_estimator",
+                                       StateEstimator(robot, config.estimator))
+    scheduler = builder.AddNamedSystem("gait_scheduler", GaitScheduler(
+        robot, gait, gait_start, mpc_cfg.horizon, mpc_cfg.dt, config.swing.step_clip,
+        config.scheduler))
+    swing = builder.AddNamedSystem("swing_controller", SwingLegController(
+        robot, gait, config.swing))
+    observer = builder.AddNamedSystem("contact_observer", ContactObserver(
+        robot, config.observer, config.low_level_rate))
+    joint = builder.AddNamedSystem("joint_controller", JointController(robot, config.joint))
+    builder.AddNamedSystem("rf_mpc", mpc)
+
+    plant_state = plant.get_state_output_port(instance)
+    builder.Connect(plant_state, sensors.GetInputPort("plant_state"))
+    builder.Connect(plant.get_generalized_acceleration_output_port(instance),
+                    sensors.GetInputPort("generalized_acceleration"))
+    builder.Connect(sensors.GetOutputPort("imu"), estimator.GetInputPort("imu"))
+    joint_state = sensors.GetOutputPort("joint_state")
+    for system in (kinematics, swing, observer, joint):
+        builder.Connect(joint_state, system.GetInputPort("joint_state"))
+    for system in (estimator, scheduler, swing, joint):
+        builder.Connect(kinematics.GetOutputPort("leg_kinematics"),
+                        system.GetInputPort("leg_kinematics"))
+
+    truth = None
+    body_state = estimator.GetOutputPort("body_state")
+    if ground_truth:
+        truth = builder.AddNamedSystem("ground_truth", GroundTruthState(layout))
+        builder.Connect(plant_state, truth.GetInputPort("plant_state"))
+        body_state = truth.GetOutputPort("body_state")
+    for system in (scheduler, swing, joint, mpc):
+        builder.Connect(body_state, system.GetInputPort("body_state"))
+    for system in (scheduler, swing):
+        builder.Connect(command, system.GetInputPort("command"))
+
+    contact_state = scheduler.GetOutputPort("contact_state")
+    builder.Connect(contact_state, estimator.GetInputPort("contact_state"))
+    builder.Connect(contact_state, joint.GetInputPort("contact_state"))
+    builder.Connect(scheduler.GetOutputPort("gait_state"), swing.GetInputPort("gait_state"))
+    builder.Connect(observer.GetOutputPort("contact_detected"),
+                    scheduler.GetInputPort("contact_detected"))
+    builder.Connect(scheduler.GetOutputPort("contact_schedule"),
+                    mpc.GetInputPort("contact_schedule"))
+    builder.Connect(scheduler.GetOutputPort("reference"), mpc.GetInputPort("reference"))
+    builder.Connect(mpc.GetOutputPort("stance_forces"), joint.GetInputPort("stance_forces"))
+    builder.Connect(swing.GetOutputPort("swing_torques"), joint.GetInputPort("swing_torques"))
+    torques = joint.GetOutputPort("joint_torques")
+    builder.Connect(torques, observer.GetInputPort("joint_torques"))
+
+    friction = None
+    if config.plant_friction:
+        friction = builder.AddNamedSystem("actuator_friction",
+                                          ActuatorFriction(config.friction()))
+        true_joints = builder.AddNamedSystem("true_joint_state", MatrixGain(
+            plant.MakeStateSelectorMatrix(plant_util.joint_indices(plant, instance,
+                                                                   robot.joint_names))))
+        builder.Connect(plant.get_state_output_port(), true_joints.get_input_port())
+        builder.Connect(torques, friction.GetInputPort("joint_torques"))
+        builder.Connect(true_joints.get_output_port(), friction.GetInputPort("joint_state"))
+        builder.Connect(friction.GetOutputPort("actuation"),
+                        plant.get_actuation_input_port(instance))
+    else:
+        builder.Connect(torques, plant.get_actuation_input_port(instance))
+    return ControlStack(sensors, kinematics, estimator, scheduler, swing, observer, joint, mpc,
+                        friction, truth, body_state)
+
+
+def command_trajectory(config: VelocityCommandConfig, height: float,
+                       duration: float) -> PiecewisePolynomial:
+    """The command (7) ``[s(t) v_x, s(t) v_y, s(t) yaw_rate, height + dh(t), roll(t),
+    pitch(t), yaw_offset(t)]`` as a piecewise-linear trajectory over ``[0, duration]``:
+    ``s`` rises linearly from 0 at ``start_time`` to 1 at the ramp's end, the pose follows
+    the waypoints (held before the first and after the last).  Both are linear between the
+    union of their breakpoints, so the first-order hold is exact."""
+    ramp = max(config.ramp_duration(), 1e-6)  # a zero ramp: a 1 us step
+    waypoints = np.asarray(config.pose_waypoints, dtype=float).reshape(-1, 5)
+    knots = {0.0, config.start_time, config.start_time + ramp, *waypoints[:, 0].tolist()}
+    end = max(duration, max(knots)) + 1.0
+    times = np.array(sorted(k for k in knots | {end} if k >= 0.0))
+    s = np.clip((times - config.start_time) / ramp, 0.0, 1.0)
+    values = np.zeros((COMMAND_SIZE, times.size))
+    values[0:3] = np.outer(np.asarray(config.velocity, dtype=float), s)
+    values[3] = height
+    if waypoints.size:
+        for j in range(4):
+            values[3 + j] += np.interp(times, waypoints[:, 0], waypoints[:, 1 + j])
+    return PiecewisePolynomial.FirstOrderHold(times, values)
+
+
+@dataclass
+class LocomotionDiagram:
+    """A built locomotion diagram and the handles a run needs."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    model: ModelInstanceIndex
+    robot: QuadrupedModel
+    scenario: LocomotionScenario
+    stack: ControlStack
+    command: LeafSystem  # a TrajectorySource, or the TeleopCommand with teleop
+    #: Loggers by name: ``state`` (the robot's plant state), ``torque`` (12), ``estimate``
+    #: (18), ``command`` (7), ``status`` (MPC, 5), ``forces`` (12), ``schedule`` (the FSM's
+    #: stance flags, 4), ``detected`` (the observer's, 4), and, at the MPC rate like the
+    #: status, ``reference`` (X_d[0] each MPC update tracked, 18); ``platform`` (4) with
+    #: the balance platform.
+    loggers: dict[str, VectorLogSink]
+    meshcat: Meshcat | None
+    nominal_height: float
+    platform: Platform | None = None
+    #: After a run: the logs (:func:`panther_drake.sim.run.simulate_locomotion`) and the
+    #: simulator's root context.
+    logs: dict | None = None
+    last_context: Context | None = None
+
+    def set_initial_state(self, context: Context) -> None:
+        """The robot standing at its nominal height and joint angles, 2 mm above ground;
+        the scenario's mass error added to the base."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        robot, sc = self.robot, self.scenario
+        base = self.plant.GetBodyByName(robot.description.base_link, self.model)
+        self.plant.SetFreeBodyPose(plant_context, base, RigidTransform(
+            [sc.initial_xy[0], sc.initial_xy[1], robot.nominal_height + 0.002]))
+        for name, q in zip(robot.joint_names, robot.nominal_joint_angles, strict=True):
+            self.plant.GetJointByName(name, self.model).set_angle(plant_context, q)
+        if sc.mass_error != 0.0:
+            base.SetMass(plant_context, base.default_mass() + sc.mass_error * robot.mass)
+
+
+def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
+                            meshcat: Meshcat | None = None,
+                            robot: QuadrupedModel | None = None,
+                            teleop: bool = False) -> LocomotionDiagram:
+    """Builds the robot (default Panther) with the control stack and the RF-MPC.
+
+    Args:
+        scenario: what to run (validated here); default :class:`LocomotionScenario`
+            (``trot-walk``).
+        meshcat: if given, the robot, contact-force arrows and the reference body pose
+            (a translucent ghost, :class:`panther_drake.systems.ghost.ReferenceGhost`) are
+            drawn in it.
+        robot: the robot model (plant and controllers).
+        teleop: the velocity command comes from a person through ``meshcat`` (gamepad,
+            keys or sliders, :class:`panther_drake.systems.teleop.TeleopCommand`) instead
+            of the scenario's ramp.
+
+    Raises:
+        ScenarioError: bad scenario values, or ``teleop`` without ``meshcat``.
+    """
+    scenario = (scenario or LocomotionScenario()).validate()
+    robot = robot or panther_model()
+    builder = DiagramBuilder()
+    plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
+    plant_util.add_environment(plant, scenario.plant, [])
+    platform = add_platform(plant, scenario.platform) if scenario.platform.enabled else None
+    instance = load_quadruped(plant, robot.description)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, instance)
+
+    height = scenario.command.height or robot.nominal_height
+    if teleop:
+        if meshcat is None:
+            raise ScenarioError("teleop needs a Meshcat to read the commands from")
+        from panther_drake.systems.teleop import TeleopCommand
+
+        command = builder.AddNamedSystem("teleop_command", TeleopCommand(meshcat, height))
+        command_port = command.GetOutputPort("command")
+    else:
+        command = builder.AddNamedSystem("velocity_command", TrajectorySource(
+            command_trajectory(scenario.command, height, scenario.duration)))
+        command_port = command.get_output_port()
+    mpc = RfMpcController(robot, scenario.mpc)
+    stack = add_control_stack(builder, plant, instance, robot, scenario.stack,
+                              scenario.gait_params(), scenario.gait_start, mpc, command_port,
+                              scenario.ground_truth)
+    if scenario.pushes:
+        push = builder.AddNamedSystem("push", PushForce(
+            scenario.pushes, plant.GetBodyByName(robot.description.base_link,
+                                                 instance).index()))
+        builder.Connect(push.GetOutputPort("spatial_forces"),
+                        plant.get_applied_spatial_force_input_port())
+    period, mpc_period = scenario.log_period, 1.0 / scenario.mpc.rate
+    log = plant_util.add_logger
+    loggers = {
+        "state": log(builder, plant.get_state_output_port(instance), period, "state_log"),
+        "torque": log(builder, stack.joint_controller.GetOutputPort("joint_torques"), period,
+                      "torque_log"),
+        "estimate": log(builder, stack.estimator.GetOutputPort("body_state"), period,
+                        "estimate_log"),
+        "command": log(builder, command_port, period, "command_log"),
+        "status": log(builder, mpc.GetOutputPort("status"), mpc_period, "mpc_status_log"),
+        "forces": log(builder, mpc.GetOutputPort("stance_forces"), period, "force_log"),
+        "schedule": log(builder, stack.scheduler.GetOutputPort("contact_state"), period,
+                        "contact_state_log"),
+        "detected": log(builder, stack.observer.GetOutputPort("contact_detected"), period,
+                        "contact_detected_log"),
+        "reference": log(builder, mpc.GetOutputPort("reference_state"), mpc_period,
+                         "reference_log"),
+    }
+    if platform is not None:
+        connect_platform(builder, plant, platform, scenario.duration)
+        loggers["platform"] = log(builder, plant.get_state_output_port(platform.model),
+                                  period, "platform_log")
+    if meshcat is not None:
+        # A fixed camera that sees the whole commanded path: from the side of its middle,
+        # back far enough for its length.
+        v = np.asarray(scenario.command.velocity[:2], dtype=float)
+        travel = v * max(scenario.duration - scenario.command.start_time, 0.0)
+        middle = np.array([travel[0] / 2, travel[1] / 2, 0.15])
+        distance = max(1.2, 0.8 * float(np.linalg.norm(travel)))
+        plant_util.add_meshcat(builder, plant, scene_graph, meshcat,
+                               camera=middle + np.array([0.4, -1.0, 0.4]) * distance,
+                               target=middle)
+        from panther_drake.systems.ghost import ReferenceGhost
+
+        ghost = builder.AddNamedSystem("reference_ghost", ReferenceGhost(
+            meshcat, mpc.horizon, tuple(robot.body_size)))
+        builder.Connect(stack.scheduler.GetOutputPort("reference"), ghost.get_input_port())
+    diagram = builder.Build()
+    diagram.set_name(f"{robot.name}_{scenario.name}")
+    return LocomotionDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,
+                             model=instance, robot=robot, scenario=scenario, stack=stack,
+                             command=command, loggers=loggers, meshcat=meshcat,
+                             nominal_height=height, platform=platform)
+

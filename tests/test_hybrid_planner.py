@@ -164,3 +164,17 @@ def test_cli(tmp_path):
         assert key in m
     assert main(["plan", "hybrid", "--terrain", "moon"]) == 2
     assert main(["plan", "reachability", "--plot", str(tmp_path / "map.png")]) == 0
+
+
+def test_cli_execute_writes_scalar_metrics(tmp_path, capsys):
+    """``--execute`` runs the plan on R1's plant, prints the tracking and writes it to the
+    metrics without the per-sample arrays."""
+    from panther_drake.cli import main
+
+    js = tmp_path / "m.json"
+    assert main(["plan", "hybrid", "--terrain", "flat", "--seed", "2", "--execute",
+                 "--metrics", str(js)]) == 0
+    assert "execution: CoM RMS" in capsys.readouterr().out
+    ex = json.loads(js.read_text())["execution"]
+    assert ex["stances_reached"] == ex["n_stances"] and not ex["fell"]
+    assert not {"times", "com", "com_plan"} & set(ex)

@@ -94,13 +94,11 @@ def _cmd_hybrid(args) -> int:
     if args.execute:
         if result.plan is None:
             raise ValueError(f"no plan to execute: {result.message}")
-        try:
-            from panther_drake.sim.r1_execute import execute_plan
-        except ImportError as e:
-            raise ValueError("--execute needs panther_drake.sim.r1_execute, "
-                             "which is not available") from e
-        exec_metrics = execute_plan(result.plan, terrain, record=args.record)
-        metrics["execution"] = exec_metrics
+        from panther_drake.sim.r1_execute import execute_plan
+
+        ex = execute_plan(result.plan, terrain, record=args.record)
+        metrics["execution"] = {k: v for k, v in ex.items()
+                                if k not in ("times", "com", "com_plan")}  # scalars only
     if args.metrics:
         write_metrics(metrics, args.metrics)
     print(f"{terrain.name}: {'solved' if result.success else 'FAILED: ' + result.message} "
@@ -108,6 +106,12 @@ def _cmd_hybrid(args) -> int:
           f"{metrics['time_shortcut_s']:.3f}, TO {metrics['time_to_s']:.3f}); tree "
           f"{metrics['tree_nodes']} nodes, {metrics['jumps']} jumps "
           f"(RRT path {metrics['path_jumps']}), TO^2 uses {metrics['to2_uses']}")
+    if args.execute:
+        ex = metrics["execution"]
+        print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
+              f"{ex['com_max_deviation_m']:.3f} m, max |tau| {ex['max_abs_torque']:.2f} N m, "
+              f"stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
+              f"{[round(x, 3) for x in ex['final_com']]}, reached goal: {ex['reached_goal']}")
     for label, path in (("plot", args.plot), ("recording", args.record),
                         ("metrics", args.metrics)):
         if path:

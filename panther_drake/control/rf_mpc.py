@@ -76,7 +76,7 @@ from panther_drake.control.mpc_qp import (
 )
 from panther_drake.control.qp import QpProblem, QpSolver, make_qp_solver
 from panther_drake.dynamics.srb import SrbParams, net_wrench, rotation_of_state
-from panther_drake.jit import njit
+from panther_drake.jit import njit, specialize
 from panther_drake.math.so3 import (
     cross3,
     hat3,
@@ -564,15 +564,15 @@ class MpcReference:
     frames: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        self.u = np.ascontiguousarray(self.u, dtype=float)
+        self.u = np.require(self.u, dtype=float, requirements=("C", "W"))
         if self.u.ndim != 2 or self.u.shape[1] != 12:
             raise ValueError(f"reference u must be (N, 12), got {self.u.shape}")
         n = self.u.shape[0]
         shapes = {"p": (n + 1, 3), "v": (n + 1, 3), "R": (n + 1, 3, 3), "w": (n + 1, 3),
                   "contact": (n, 4), "p_feet": (n, 4, 3)}
         for name, shape in shapes.items():
-            a = np.ascontiguousarray(getattr(self, name),
-                                     dtype=bool if name == "contact" else float)
+            a = np.require(getattr(self, name), dtype=bool if name == "contact" else float,
+                           requirements=("C", "W"))
             if a.shape != shape:
                 raise ValueError(f"reference {name} must have shape {shape}, got {a.shape}")
             if name != "contact" and not np.all(np.isfinite(a)):
@@ -583,7 +583,7 @@ class MpcReference:
         if self.frames is None:
             self.frames = np.tile(np.eye(3), (n, 4, 1, 1))
         else:
-            self.frames = np.ascontiguousarray(self.frames, dtype=float)
+            self.frames = np.require(self.frames, dtype=float, requirements=("C", "W"))
             if self.frames.shape != (n, 4, 3, 3):
                 raise ValueError(f"reference frames must be ({n}, 4, 3, 3)")
 
@@ -663,7 +663,7 @@ def check_state18(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
 
 def check_forces(u: np.ndarray, name: str = "u_op") -> np.ndarray:
     """``u`` as a (12,) float array; ValueError if it is not 12 finite forces."""
-    u = np.ascontiguousarray(u, dtype=float).reshape(-1)
+    u = np.array(u, dtype=float).reshape(-1)  # a copy: C-contiguous and writable
     if u.shape != (12,):
         raise ValueError(f"{name} must hold 12 forces (4 legs x 3), got {u.size}")
     # A sum is non-finite iff an entry is (or it overflows: then look closer).
@@ -709,6 +709,13 @@ def fallback_solution(
 # --------------------------------------------------------------------------
 # The MPC
 # --------------------------------------------------------------------------
+def _zero_reference(N: int) -> MpcReference:
+    """A reference of horizon N with every value zero (for the argument types only)."""
+    return MpcReference(p=np.zeros((N + 1, 3)), v=np.zeros((N + 1, 3)),
+                        R=np.zeros((N + 1, 3, 3)), w=np.zeros((N + 1, 3)), u=np.zeros((N, 12)),
+                        contact=np.zeros((N, 4), bool), p_feet=np.zeros((N, 4, 3)))
+
+
 class RfMpc:
     """The RF-MPC of Section 3.2.  Holds only its configuration, the SRB model, the
     cost weights fixed by the configuration and the QP back end; everything that
@@ -736,6 +743,13 @@ class RfMpc:
         W[-1] = gam[N] * cfg.q_final
         self._W = W
         self._Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))
+        # The two compiled calls of solve, looked up once for the types of the arguments
+        # solve passes (validated: float64 or bool, C-contiguous, writable); numba's type
+        # dispatch costs microseconds per call.
+        x, u, ref = np.zeros(18), np.zeros(12), _zero_reference(N)
+        self._step_qp = specialize(_step_qp, *self._step_args(x, u, ref))
+        self._solution = specialize(_solution, np.zeros(0), ref.contact,
+                                    np.zeros((N + 1, 1, 12)), x, u, ref.u, ref.R, True)
 
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple[
             HorizonProblem, np.ndarray, np.ndarray]:
@@ -774,6 +788,17 @@ class RfMpc:
                              f"{self.config.horizon}")
         return x, u_op
 
+    def _step_args(self, x: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple:
+        """The arguments of :func:`_step_qp` for the validated state ``x`` and ``u_op``."""
+        cfg, prm = self.config, self.params
+        absolute = cfg.fz_max is not None
+        return (x, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet, ref.contact,
+                ref.frames, self._W, self._Ru, cfg.scheme == "operating_point",
+                cfg.mu is not None, 0.0 if cfg.mu is None else float(cfg.mu),
+                float(cfg.fz_min), float(cfg.fz_max) if absolute else 0.0, absolute,
+                float(cfg.fz_max_factor), prm.inertia_B, prm.inertia_B_inv, prm.mass,
+                prm.a_g, prm.gravity, float(cfg.dt))
+
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
               previous: MpcSolution | None = None) -> MpcSolution:
         """One MPC step: linearize, assemble, solve (3.41); apply ``u_lin,0 + du_0``.
@@ -786,14 +811,7 @@ class RfMpc:
         t0 = time.perf_counter()
         cfg, prm = self.config, self.params
         x, u_op = self._checked(x18, u_op, ref)
-        absolute = cfg.fz_max is not None
-        lti = cfg.scheme == "operating_point"
-        H, grad, A_in, lb, ub, Mt, bad = _step_qp(
-            x, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet, ref.contact, ref.frames,
-            self._W, self._Ru, lti, cfg.mu is not None,
-            0.0 if cfg.mu is None else float(cfg.mu), float(cfg.fz_min),
-            float(cfg.fz_max) if absolute else 0.0, absolute, float(cfg.fz_max_factor),
-            prm.inertia_B, prm.inertia_B_inv, prm.mass, prm.a_g, prm.gravity, cfg.dt)
+        H, grad, A_in, lb, ub, Mt, bad = self._step_qp(*self._step_args(x, u_op, ref))
         if bad >= 0:
             force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # raises, with the reason
         res = self.qp_solver.solve(QpProblem(H, grad, A_in, lb, ub))
@@ -802,7 +820,9 @@ class RfMpc:
             sol.qp_time, sol.iterations = res.solve_time, res.iterations
             sol.step_time = time.perf_counter() - t0
             return sol
-        u_plan, X, R_pred = _solution(res.z, ref.contact, Mt, x, u_op, ref.u, ref.R, lti)
+        z = np.require(res.z, dtype=float, requirements=("C", "W"))
+        u_plan, X, R_pred = self._solution(z, ref.contact, Mt, x, u_op, ref.u, ref.R,
+                                           cfg.scheme == "operating_point")
         return MpcSolution(
             u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
             status=res.status, solver=res.solver, qp_time=res.solve_time,

@@ -1,86 +1,87 @@
 """The ContactObserver system around the momentum residual (2.18): its maths on the knees,
-ports, and touchdowns of a swinging leg on the ground driving the event-based FSM."""
+ports, and touchdowns of swinging legs on the ground driving the event-based FSM."""
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from test_swing import build_hanging_leg
 
-from panther_drake.control import gait_fsm
-from panther_drake.estimation.contact import observer_step, residual
-from panther_drake.robots.actuator import J_OUT
-from panther_drake.systems.contact_observer import KNEES, ContactObserver, MomentumObserverConfig
+from panther_drake.control import gait
+from panther_drake.robots.loading import panther_model
+from panther_drake.systems.contact_observer import ContactObserver, MomentumObserverConfig
 
 DT = 1e-3
-
-
-def simulate_knee(tau_ext, tau_cmd, k_i=100.0, inertia=J_OUT["knee"], steps=200):
-    """Four free knees ``I q_ddot = tau + tau_ext`` (explicit Euler) observed by (2.18)
-    with the configuration's core observer."""
-    obs = MomentumObserverConfig(k_i=k_i, inertia=inertia).observer(DT)
-    qdot = np.zeros(4)
-    state = obs.initial_state()
-    rs = []
-    for _ in range(steps):
-        qdot = qdot + (tau_cmd + tau_ext) / inertia * DT
-        state = observer_step(obs, state, qdot, tau_cmd)
-        rs.append(residual(state, 4))
-    return np.array(rs)
-
-
-def test_residual_is_a_first_order_estimate_of_the_external_torque():
-    tau_ext = np.array([0.3, -0.2, 0.0, 0.5])
-    tau_cmd = np.array([0.1, 0.1, -0.4, 0.0])
-    rs = simulate_knee(tau_ext, tau_cmd)
-    # Closed form of the discrete observer: r_k = tau_ext (1 - (1 - K dt)^k).
-    k = np.arange(1, 201)[:, None]
-    assert rs == pytest.approx(tau_ext * (1 - (1 - 100 * DT) ** k), abs=1e-9)
-    assert rs[-1] == pytest.approx(tau_ext, abs=1e-4)
-    # The commanded torque alone (no contact) leaves no residual.
-    assert np.abs(simulate_knee(np.zeros(4), tau_cmd)).max() < 1e-9
+MODEL = panther_model()
+KNEES = [2, 5, 8, 11]
 
 
 def test_config():
     cfg = MomentumObserverConfig()
-    assert cfg.inertia == J_OUT["knee"] == 1.06e-3  # Table 2.2
-    assert cfg.observer(DT).inertia == (1.06e-3,) * 4
-    with pytest.raises(ValueError, match="threshold"):
-        MomentumObserverConfig(threshold=0.0)
-    with pytest.raises(ValueError, match="rate"):
-        ContactObserver(rate=0.0)
+    obs = cfg.observer(MODEL.knee_rotor_inertia, DT)
+    assert obs.inertia == pytest.approx((1.06e-3,) * 4, rel=1e-3)  # Table 2.2, J_out K
+    assert obs.gain == (100.0,) * 4 and obs.threshold == (0.15,) * 4 and obs.dt == DT
+    for kwargs, message in (({"threshold": 0.0}, "threshold"), ({"k_i": -1.0}, "k_i"),
+                            ({"k_i": np.nan}, "k_i")):
+        with pytest.raises(ValueError, match=message):
+            MomentumObserverConfig(**kwargs)
+    with pytest.raises(ValueError, match="rate must be positive"):
+        ContactObserver(MODEL, rate=0.0)
 
 
-def test_system_ports_and_update():
-    obs = ContactObserver(MomentumObserverConfig(k_i=50.0, threshold=0.1))
-    assert [obs.get_input_port(i).get_name() for i in range(2)] == ["joint_state",
-                                                                    "joint_torques"]
-    assert obs.GetOutputPort("contact_detected").size() == 4
+def test_ports_and_no_direct_feedthrough():
+    obs = ContactObserver(MODEL)
+    sizes = {obs.get_input_port(i).get_name(): obs.get_input_port(i).size()
+             for i in range(obs.num_input_ports())}
+    assert sizes == {"joint_state": 24, "joint_torques": 12}
+    outs = {obs.get_output_port(i).get_name(): obs.get_output_port(i).size()
+            for i in range(obs.num_output_ports())}
+    assert outs == {"contact_detected": 4, "residual": 4}
+    for i in range(obs.num_input_ports()):
+        for j in range(obs.num_output_ports()):
+            assert not obs.HasDirectFeedthrough(i, j)
+
+
+def test_system_update_on_fixed_inputs():
+    """Knees moving at constant rates against constant commanded torques: the first update
+    latches p_0 = I q_dot (r = -K tau dt), then the ground "holds" the knee and
+    r -> -tau at the rate K (r_k = -tau (1 - (1 - K dt)^(k+1))), detected above the
+    threshold; the hips and ABADs are not watched."""
+    obs = ContactObserver(MODEL, MomentumObserverConfig(k_i=50.0, threshold=0.1))
     sim = Simulator(obs)
     ctx = sim.get_mutable_context()
     joints = np.zeros(24)
-    joints[12 + KNEES] = [1.0, 2.0, 0.0, -1.0]
+    joints[12 + np.array(KNEES)] = [1.0, 2.0, 0.0, -1.0]
+    joints[12:14] = [5.0, -3.0]  # a moving ABAD and hip
     obs.GetInputPort("joint_state").FixValue(ctx, joints)
     tau = np.zeros(12)
-    tau[KNEES] = [0.0, 0.0, 0.5, 0.0]
+    tau[KNEES] = [0.0, 0.0, 0.5, -0.05]
+    tau[0] = 2.0
     obs.GetInputPort("joint_torques").FixValue(ctx, tau)
     sim.AdvanceTo(0.5 * DT)  # the update at t = 0
-    # First update: p_0 = I q_dot (the knees were moving), so r = -K tau dt.
     r = obs.GetOutputPort("residual").Eval(ctx)
-    assert r == pytest.approx(-50.0 * np.array([0.0, 0.0, 0.5, 0.0]) * DT)
-    # A constant knee rate against a constant commanded torque: the ground holds the
-    # knee, r -> -tau, detected above the threshold.
-    sim.AdvanceTo(0.3)
-    assert obs.GetOutputPort("residual").Eval(ctx)[2] == pytest.approx(-0.5, abs=1e-5)
-    assert np.array_equal(obs.GetOutputPort("contact_detected").Eval(ctx), [0, 0, 1, 0])
+    np.testing.assert_allclose(r, -50.0 * tau[KNEES] * DT, rtol=1e-12)
+    sim.AdvanceTo(0.1 + 0.5 * DT)  # 101 updates
+    r = obs.GetOutputPort("residual").Eval(ctx)
+    np.testing.assert_allclose(r, -tau[KNEES] * (1 - (1 - 50.0 * DT) ** 101), rtol=1e-9,
+                               atol=1e-15)
+    np.testing.assert_array_equal(obs.GetOutputPort("contact_detected").Eval(ctx),
+                                  [0, 0, 1, 0])
+    joints[12 + 5] = np.nan
+    obs.GetInputPort("joint_state").FixValue(ctx, joints)
+    with pytest.raises(ValueError, match="contact observer: joint_state or joint_torques "
+                                         "contain NaN"):
+        sim.AdvanceTo(0.2)
 
 
 def touchdown_phases(base_height, duration):
-    gait = gait_fsm.bound(t_stance=0.1, t_swing=0.2, event_based=True)
-    sim, _, (_, _, contact, _, phase) = build_hanging_leg(base_height, gait, events=True)
+    """Swing phases at which the event-based bound's legs touched down (the FSM's
+    swing-to-stance switches), the observer's detections driving it."""
+    bound = gait.bound(t_stance=0.1, t_swing=0.2, event_based=True)
+    sim, logs = build_hanging_leg(base_height, bound, events=True)
     sim.AdvanceTo(duration)
     ctx = sim.get_context()
-    c = contact.FindLog(ctx).data().T
-    s = phase.FindLog(ctx).data().T[:, 4:8]
+    c = logs[2].FindLog(ctx).data().T
+    s = logs[4].FindLog(ctx).data().T[:, 4:8]
     return [s[k - 1, i] for k in range(1, len(c)) for i in range(4)
             if c[k - 1, i] < 0.5 and c[k, i] > 0.5]
 

@@ -1,12 +1,13 @@
-"""Panther's URDF against its parameters (Table 2.1, 2.2) and the analytic kinematics."""
+"""Panther's URDF against its parameters (Table 2.1, 2.2); the nominal stance they define.
+(The robot model's kinematics are tested against the plant in test_quadruped_model.py.)"""
 
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
+from pydrake.multibody.tree import SpatialInertia
 
-from panther_drake.robots import actuator, leg, panther_kinematics
-from panther_drake.robots.loading import MODELS_DIR, load_panther
+from panther_drake.robots import actuator, kinematics
+from panther_drake.robots.loading import MODELS_DIR, load_panther, panther_model
 from panther_drake.robots.panther import (
     JOINT_NAMES_PER_LEG,
     LEG_NAMES,
@@ -137,60 +138,22 @@ def test_composite_inertia_is_the_closest_valid_one():
             assert np.linalg.norm(b + rest - target) >= best - 1e-12
 
 
-def _random_leg_q(rng):
-    return np.array([rng.uniform(-0.8, 0.8), rng.uniform(-np.pi, np.pi), rng.uniform(-2.8, -0.05)])
-
-
-def test_kinematics_match_plant(panther):
-    plant, model, context = panther
-    rng = np.random.default_rng(1)
-    base = plant.GetBodyByName("base", model).body_frame()
-    for _ in range(20):
-        q = np.concatenate([_random_leg_q(rng) for _ in LEG_NAMES])
-        _set_joints(plant, model, context, q)
-        for i, n in enumerate(LEG_NAMES):
-            q_leg = q[3 * i: 3 * i + 3]
-            foot = plant.GetFrameByName(f"{n}_foot", model)
-            p = plant.CalcPointsPositions(context, foot, np.zeros(3), base).ravel()
-            np.testing.assert_allclose(panther_kinematics.foot_position(q_leg, n, PARAMS), p,
-                                       atol=1e-9)
-            Jv = plant.CalcJacobianTranslationalVelocity(
-                context, JacobianWrtVariable.kV, foot, np.zeros(3), base, base)
-            cols = [plant.GetJointByName(f"{n}_{j}", model).velocity_start()
-                    for j in JOINT_NAMES_PER_LEG]
-            np.testing.assert_allclose(panther_kinematics.foot_jacobian(q_leg, n, PARAMS),
-                                       Jv[:, cols], atol=1e-9)
-
-
-def test_inverse_kinematics_round_trip():
-    rng = np.random.default_rng(2)
-    for _ in range(50):
-        n = LEG_NAMES[rng.integers(4)]
-        q = np.array([rng.uniform(-0.7, 0.7), rng.uniform(-1.5, 1.5), rng.uniform(-2.7, -0.1)])
-        if leg.foot_position(q[1:], PARAMS.thigh_length, PARAMS.shank_length)[1] >= 0:
-            continue  # IK returns the foot-below-the-ABAD-axis solution
-        p = panther_kinematics.foot_position(q, n, PARAMS)
-        q_ik = panther_kinematics.inverse_kinematics(p, n, PARAMS)
-        assert q_ik[2] < 0  # knee-backward branch
-        np.testing.assert_allclose(panther_kinematics.foot_position(q_ik, n, PARAMS), p,
-                                   atol=1e-10)
-        np.testing.assert_allclose(q_ik, q, atol=1e-8)  # the branch is the one we sampled
-
-
-def test_kinematics_reject_bad_input():
-    with pytest.raises(ValueError, match="reach"):
-        panther_kinematics.inverse_kinematics(np.array([0.15, 0.1, -0.5]), "FL", PARAMS)
-    with pytest.raises(ValueError, match="unknown leg"):
-        panther_kinematics.foot_position(np.zeros(3), "XX", PARAMS)
-    with pytest.raises(ValueError, match="NaN"):
-        panther_kinematics.foot_jacobian(np.array([0.0, np.nan, -1.0]), "FL", PARAMS)
-    with pytest.raises(ValueError):
+def test_bad_parameters_raise():
+    with pytest.raises(ValueError, match="leg link masses exceed"):
         PantherParams(total_mass=0.3)
+    with pytest.raises(ValueError, match="thigh_length must be positive"):
+        PantherParams(thigh_length=0.0)
+    with pytest.raises(ValueError, match="out of the legs' reach"):
+        PantherParams(nominal_height=0.5)
 
 
 def test_nominal_stance_puts_feet_under_hips():
+    """PantherParams' nominal joint angles (the URDF's source) put every foot centre
+    straight below its hip, one foot radius above the ground at the nominal height."""
     q = PARAMS.nominal_joint_angles()
+    feet = kinematics.foot_positions(panther_model().legs, q)
     for i, n in enumerate(LEG_NAMES):
-        p = panther_kinematics.foot_position(q[3 * i: 3 * i + 3], n, PARAMS)
-        np.testing.assert_allclose(p[:2], PARAMS.hip_position(n)[:2], atol=1e-12)
-        assert p[2] == pytest.approx(-(PARAMS.nominal_height - PARAMS.foot_radius), abs=1e-12)
+        np.testing.assert_allclose(feet[i, :2], PARAMS.hip_position(n)[:2], atol=1e-12)
+        assert feet[i, 2] == pytest.approx(-(PARAMS.nominal_height - PARAMS.foot_radius),
+                                           abs=1e-12)
+    assert q[2] < 0.0  # the knee bends backward (Section 2.1.1)

@@ -144,9 +144,9 @@ def _stage_times(N: int, problems: list, runs: int) -> dict:
 
 
 def first_step_times() -> dict:
-    """Wall times (s) of the first and second MPC step (Table B.1 trot, a standing
-    reference) and first and second SRB integrator step of this process, and their
-    total ``steps_s``."""
+    """Wall times (s) of the first MPC step (Table B.1 trot, a standing reference; the
+    construction of the :class:`RfMpc` included) and of the second, the first and second
+    SRB integrator step of this process, and their total ``steps_s``."""
     from panther_drake.control.rf_mpc import MpcReference
     from panther_drake.dynamics.srb import srb_step
 
@@ -160,16 +160,17 @@ def first_step_times() -> dict:
                        u=np.tile(weight, (N, 1)), contact=np.ones((N, 4), bool),
                        p_feet=np.tile(feet, (N, 1, 1)))
     x = rest_state(np.array([0.0, 0.0, 0.2]))
-    mpc = RfMpc(cfg, prm)
     out = {}
+    t2 = time.perf_counter()
+    mpc = RfMpc(cfg, prm)  # looks its compiled calls up (compiles them on a cold cache)
     for key, fn in (("mpc_step", lambda: mpc.solve(x, weight, ref)),
                     ("srb_step", lambda: srb_step(x, weight, feet, prm, 1e-3))):
-        t2 = time.perf_counter()
         fn()
         t3 = time.perf_counter()
         fn()
         out[f"first_{key}_s"] = t3 - t2
         out[f"second_{key}_s"] = time.perf_counter() - t3
+        t2 = time.perf_counter()
     out["steps_s"] = time.perf_counter() - t1
     return out
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
 from panther_drake.cli import main
+from panther_drake.robots.loading import panther_model
 from panther_drake.studies import STUDIES, run_study, singularity
 
 
@@ -50,6 +52,21 @@ def test_trot_fast_from_the_cli(tmp_path):
     assert max(m["max_abs_velocity_error_mps"]) < 0.1
     assert max(m["max_abs_orientation_error_rad"]) < 0.02
     assert m["final_velocity_mps"][0] == pytest.approx(0.5, abs=0.06)
+
+
+def test_the_trot_study_simulates_the_model_it_is_given():
+    """A model 20 % heavier than Panther: the MPC and the simulated body both carry its
+    weight (the mean vertical force over whole gait periods is its weight, not Panther's)
+    and it still trots."""
+    from panther_drake.studies import trot
+
+    model = panther_model()
+    heavy = dataclasses.replace(model, mass=1.2 * model.mass)
+    log = trot.simulate(t_final=0.9, model=heavy)  # two periods of 0.45 s
+    assert not log.fell
+    fz = log.u[:-1, 2::3].sum(axis=1).mean()
+    assert fz == pytest.approx(heavy.mass * 9.81, rel=0.02)
+    assert abs(fz - model.mass * 9.81) > 0.15 * model.mass * 9.81
 
 
 def test_unknown_study_is_a_one_line_error(capsys):

@@ -38,8 +38,9 @@ from panther_drake.control.qp import QP_SOLVERS
 from panther_drake.control.rf_mpc import RfMpc, table_b1
 from panther_drake.dynamics.srb import SrbParams
 from panther_drake.reference.trot import TrotReference
-from panther_drake.sim.srb_runner import SrbRunConfig, nominal_feet, run_srb
+from panther_drake.robots.loading import panther_model
 from panther_drake.studies.common import rest_state
+from panther_drake.studies.srb_runner import SrbRunConfig, nominal_feet, run_srb
 
 __all__ = ["bench_mpc", "first_step_times", "record_trot_problems"]
 
@@ -61,9 +62,11 @@ def record_trot_problems(horizon: int, steps: int = 500) -> list:
     """MPC problems of a trot rollout (``steps`` MPC ticks at 100 Hz)."""
     prm = SrbParams.panther()
     p0 = np.array([0.0, 0.0, 0.2])
+    model = panther_model()
     rec = _Recorder(RfMpc(table_b1("trot", horizon=horizon), prm))  # Table B.1, Sim. TrotWalk
-    log = run_srb(rec, TrotReference(p0=tuple(p0)), GaitSchedule.trot(), rest_state(p0),
-                  nominal_feet(p0), prm, SrbRunConfig(t_final=steps / 100.0))
+    log = run_srb(rec, TrotReference(mass=prm.mass, p0=tuple(p0)), GaitSchedule.trot(),
+                  rest_state(p0), nominal_feet(model, p0), model,
+                  SrbRunConfig(t_final=steps / 100.0), params=prm)
     if log.fell:
         raise RuntimeError("bench mpc: the trot rollout fell; the benchmark is invalid")
     return rec.calls[:steps]
@@ -150,10 +153,11 @@ def first_step_times() -> dict:
     from panther_drake.control.rf_mpc import MpcReference
     from panther_drake.dynamics.srb import srb_step
 
+    model = panther_model()
     t1 = time.perf_counter()
     prm = SrbParams.panther()
     cfg = table_b1("trot")
-    N, feet = cfg.horizon, nominal_feet(np.array([0.0, 0.0, 0.2]))
+    N, feet = cfg.horizon, nominal_feet(model, np.array([0.0, 0.0, 0.2]))
     weight = np.tile([0.0, 0.0, prm.mass * prm.gravity / 4], 4)
     ref = MpcReference(p=np.tile([0.0, 0.0, 0.2], (N + 1, 1)), v=np.zeros((N + 1, 3)),
                        R=np.tile(np.eye(3), (N + 1, 1, 1)), w=np.zeros((N + 1, 3)),

@@ -27,36 +27,45 @@ import numpy as np
 
 from panther_drake.math.bezier import bezier_eval
 from panther_drake.math.so3 import exp_so3
+from panther_drake.robots.quadruped import GRAVITY
 
 __all__ = ["BoundingReference"]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class BoundingReference:
     """Periodic bounding reference (see the module docstring).
 
+    The robot enters as the four numbers the planar model needs (``mass``,
+    ``inertia_yy``, ``half_length``, ``height``), so this pure core knows no robot;
+    every field is keyword-only.
+
     Attributes:
+        mass: total mass M (kg).
+        inertia_yy: pitch inertia I_yy of the single rigid body (kg m^2, about the CoM).
+        half_length: lever arm of the foot pairs (m): the hips' distance ahead of and
+            behind the CoM along body x (Table 2.1's body length / 2 for Panther).
+        height: mean CoM height (m).
         t_stance: stance time of each pair (s) (Table B.1, Sim. Bound: 0.1).
         t_swing: swing time of each leg (s) (Table B.1, Sim. Bound: 0.16).
         v_target: final forward speed (m/s); accel: ramp (m/s^2).
-        height: mean CoM height (m).
-        half_length: lever arm of the foot pairs (m), L/2 (Table 2.1: L = 0.301).
         shape: Bezier coefficients of the force profile (chosen: smooth, zero
             at touchdown and lift-off).
-        mass (kg), inertia_yy (kg m^2): Table 2.1.
+        gravity: g (m/s^2).
         t_start: the bounding cycle starts here (front stance first) (s).
+        samples: grid points per period of the orbit's quadrature.
     """
 
+    mass: float
+    inertia_yy: float
+    half_length: float
+    height: float
     t_stance: float = 0.1  # Table B.1, Sim. Bound, T_st
     t_swing: float = 0.16  # Table B.1, Sim. Bound, T_sw
     v_target: float = 2.5  # Section 3.3.2
     accel: float = 1.0  # Section 3.3.2
-    height: float = 0.2
-    half_length: float = 0.301 / 2  # Table 2.1, body length / 2
     shape: tuple[float, ...] = (0.0, 0.8, 1.0, 1.0, 0.8, 0.0)
-    mass: float = 5.5  # Table 2.1
-    inertia_yy: float = 0.112  # Table 2.1
-    gravity: float = 9.81
+    gravity: float = GRAVITY
     t_start: float = 0.0
     samples: int = 2000
     _grid: np.ndarray = field(init=False, repr=False)

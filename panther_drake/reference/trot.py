@@ -2,7 +2,8 @@
 
 A reference gives the desired SRB state at time ``t`` -- ``p_d`` (m, W),
 ``v_d`` (m/s, W), ``R_d`` (``R_WB``) and ``w_d`` (rad/s, body frame) -- and the
-desired forces for a contact pattern.
+desired forces for a contact pattern.  The robot enters as numbers (its mass and the
+CoM height to start from), so this pure core knows no robot.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+
+from panther_drake.robots.quadruped import GRAVITY
 
 __all__ = ["PoseReference", "Reference", "TrotReference", "weight_split"]
 
@@ -27,7 +30,7 @@ class Reference(Protocol):
         ...
 
 
-def weight_split(contact: np.ndarray, mass: float, gravity: float = 9.81) -> np.ndarray:
+def weight_split(contact: np.ndarray, mass: float, gravity: float = GRAVITY) -> np.ndarray:
     """(3.46): ``u^{x,y} = 0``, ``u^z_i = b_i / sum(b) M g``; zeros in pure flight."""
     b = np.asarray(contact, dtype=float).reshape(4)
     n = b.sum()
@@ -42,19 +45,20 @@ class TrotReference:
     """Constant acceleration from rest to a target velocity (Section 3.3.5, trotting).
 
     Attributes:
+        mass: the robot's mass M (kg), for the force reference (3.46).
+        p0: initial CoM position (3,) (m, W).
         v_target: final CoM velocity (3,) (m/s), world.
         accel: magnitude of the constant acceleration (m/s^2).
-        p0: initial CoM position (3,) (m).
         t_start: the robot rests until this time (s).
-        mass, gravity: for the force reference (3.46) (kg, m/s^2).
+        gravity: g (m/s^2), for (3.46).
     """
 
-    v_target: tuple[float, float, float] = (0.5, 0.0, 0.0)
-    accel: float = 0.5
-    p0: tuple[float, float, float] = (0.0, 0.0, 0.2)
+    mass: float
+    p0: tuple[float, float, float]
+    v_target: tuple[float, float, float] = (0.5, 0.0, 0.0)  # Section 3.3.1
+    accel: float = 0.5  # Section 3.3.1
     t_start: float = 0.0
-    mass: float = 5.5  # Table 2.1, total mass
-    gravity: float = 9.81
+    gravity: float = GRAVITY
 
     def __post_init__(self) -> None:
         if not self.accel > 0:
@@ -80,12 +84,13 @@ class TrotReference:
 
 @dataclass(frozen=True)
 class PoseReference:
-    """A constant pose: CoM ``p`` (m) and orientation ``R`` held at rest."""
+    """A constant pose held at rest: CoM ``p`` (3,) (m, W) and orientation ``R`` (``R_WB``);
+    the forces are the weight ``mass * gravity`` (kg, m/s^2) split by (3.46)."""
 
-    p: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.2]))
+    mass: float
+    p: np.ndarray
     R: np.ndarray = field(default_factory=lambda: np.eye(3))
-    mass: float = 5.5  # Table 2.1, total mass
-    gravity: float = 9.81
+    gravity: float = GRAVITY
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return np.asarray(self.p, float), np.zeros(3), np.asarray(self.R, float), np.zeros(3)

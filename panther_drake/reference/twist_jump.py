@@ -16,7 +16,7 @@ the landing-pose deviation (chordal ``|R_land - R(T)|_F^2``, ~``2 |e_R|^2``).
 Constraints: fixed initial state; bounded final state (CoM at least 0.2 m
 behind its start and between 0.15 m and 0.6 m high, landing angular velocity
 bounded); fixed contact sequence and timing; kinematic reachability (each
-foot within the leg length 0.28 m of its hip at lift-off, Table 2.1: thigh +
+foot within the leg length of its hip at lift-off, Table 2.1: thigh +
 shank); collision avoidance (the CoM at least 0.12 m from the slope plane at
 every flight sample); friction pyramid and normal-force bounds; and a via
 pose: at the end of the hind stance the body x axis is within
@@ -28,16 +28,18 @@ from it).
 Solver.  Drake's ``MathematicalProgram`` with SNOPT (default) or IPOPT; the
 cost and constraints are one Python function evaluated on ``AutoDiffXd``, so
 the gradients are exact (no finite differences) and one evaluation gives the
-value and the full Jacobian (one AutoDiff evaluation: ~75 ms).  Measured on
-this machine (2 cores shared with other jobs, from :func:`_initial_guess`):
-SNOPT reaches ``kSolutionFound`` after 441 evaluations in 67 s (142 s with
-IPOPT running alongside; bit-identical result on repeat) (cost 0.0730,
-landing error 3e-4 rad, max violation 6e-14, min kappa^-1 of the reference
-0.020); IPOPT (tol 1e-8) stops at its 500-iteration limit after 656 s (cost
-0.0758, violation 4e-5), so SNOPT is the default.  The study metrics report
-the numbers of the run at hand.  The result is cached on disk
-(:func:`optimize_twist_jump`), keyed by the setup, the inertial parameters,
-the solver, ``max_iter`` and :data:`TO_VERSION`.
+value and the full Jacobian.  SNOPT is the default because, from the same
+:func:`_initial_guess`, it reaches ``kSolutionFound`` in a few hundred
+evaluations while IPOPT stops at its iteration limit with a worse cost and a
+larger violation (chosen by measurement; the numbers are in
+``benchmarks/README.md``, section ``studies``).  The study metrics report the
+run at hand.  The result is cached on disk (:func:`optimize_twist_jump`), keyed
+by the setup, the inertial parameters, the solver, ``max_iter`` and
+:data:`TO_VERSION`.
+
+The robot enters as numbers: its hip positions, leg reach and nominal CoM height in
+:class:`TwistJumpSetup`, its single rigid body in the
+:class:`~panther_drake.dynamics.srb.SrbParams` passed to each function.
 """
 
 from __future__ import annotations
@@ -54,11 +56,9 @@ import numpy as np
 
 from panther_drake.dynamics.srb import SrbParams, srb_step, state_from
 from panther_drake.math.so3 import exp_so3, log_so3
-from panther_drake.robots.panther import PantherParams
-from panther_drake.sim.srb_runner import hips_body
 
 __all__ = ["ContactSequence", "TrajectoryReference", "TwistJumpPlan", "TwistJumpSetup",
-           "optimize_twist_jump", "rollout_generic", "simulate_jump"]
+           "optimize_twist_jump", "rollout_generic", "simulate_jump", "to_params"]
 
 
 @dataclass(frozen=True)
@@ -84,19 +84,38 @@ class ContactSequence:
         return -math.inf
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TwistJumpSetup:
-    """Geometry and timing of the jump (Section 3.3.3; chosen values marked)."""
+    """Geometry and timing of the jump (Section 3.3.3; chosen values marked).
 
+    The robot's numbers (``hips_B``, ``leg_reach``, ``height``) have no default: the
+    caller takes them from its robot model (the study:
+    :func:`panther_drake.studies.twist_jump.jump_setup`).  Every field is a float or a
+    tuple, so the setup keys the on-disk cache of :func:`optimize_twist_jump`.
+
+    Attributes:
+        hips_B: the four hips (FL, FR, HL, HR) relative to the CoM, body frame (m).
+        leg_reach: largest hip-to-foot distance (m): thigh + shank (Table 2.1).
+        height: nominal CoM height above the ground, here the slope (m).
+        slope_deg: slope angle (deg).
+        t_four, t_hind, t_flight: durations of the four-foot stance, the hind stance and
+            the flight (s).
+        mu: friction coefficient of the pyramid (3.40).
+        fz_max: per-foot normal force bound (N).
+        s_com: the CoM's start up the slope (m).
+        dt: TO integration step (s).
+    """
+
+    hips_B: tuple[tuple[float, float, float], ...]
+    leg_reach: float
+    height: float
     slope_deg: float = 45.0  # Section 3.3.3
     t_four: float = 0.1  # Section 3.3.3: four feet in contact
     t_hind: float = 0.1  # Section 3.3.3: hind feet in contact
     t_flight: float = 0.3  # Section 3.3.3: aerial phase
-    mu: float = 0.6  # DESIGN.md default
+    mu: float = 0.6  # chosen: the MPC's default (MpcConfig.mu; the thesis gives none)
     fz_max: float = 150.0  # chosen: per-foot normal force bound (N)
     s_com: float = 0.4  # chosen: CoM 0.4 m up the slope
-    height: float = 0.2  # nominal CoM height above the slope (m)
-    leg_reach: float = 0.28  # Table 2.1: thigh + shank (m)
     dt: float = 0.01  # TO integration step (s)
 
     @property
@@ -123,7 +142,7 @@ class TwistJumpSetup:
         F = self.frame
         R0 = exp_so3(np.array([0.0, -self.angle, 0.0]))  # nose up, body z = slope normal
         p0 = self.s_com * F[0] + self.height * F[2]
-        feet = p0 + (hips_body(PantherParams()) - [0.0, 0.0, self.height]) @ R0.T
+        feet = p0 + (np.asarray(self.hips_B, float) - [0.0, 0.0, self.height]) @ R0.T
         return state_from(p0, np.zeros(3), R0, np.zeros(3)), feet, R0
 
 
@@ -184,8 +203,10 @@ def rollout_generic(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams,
     phase (slope-frame variables ``z`` (24,), N), feet fixed.  Works on float
     arrays and on object arrays of ``AutoDiffXd`` (exact derivatives of every
     output with respect to ``z``): only +, -, * are used, no branches on values.
-    ``R`` is not re-projected; over the 0.5 s at 10 ms RK4 it stays orthonormal to
-    ~1e-6 and within ~1e-5 of :func:`simulate_jump` (RKMK4 at 1 ms; tested).
+    ``R`` is not re-projected onto SO(3), which keeps the rollout to those three
+    operations; over the short jump it stays orthonormal and agrees with
+    :func:`simulate_jump` (RKMK4 at 1 ms) to the tolerances asserted in
+    ``tests/test_twist_jump.py``.
     Returns arrays of shapes (K+1, 3), (K+1, 3), (K+1, 3, 3), (K+1, 3).
     """
     dt = setup.dt if dt is None else float(dt)
@@ -263,7 +284,7 @@ def _outputs(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams) -> np.ndar
     cost = W_EFFORT * (z_flat @ z_flat) + W_LAND * (dR * dR).sum()
     i1 = round(setup.t_four / setup.dt)
     i2 = round((setup.t_four + setup.t_hind) / setup.dt)
-    hips = hips_body(PantherParams())
+    hips = np.asarray(setup.hips_B, float)
 
     def reach2(i: int, j: int):  # squared hip-to-foot distance at sample i
         d = P[i] + Rs[i] @ hips[j] - feet[j]
@@ -400,32 +421,52 @@ def _violation(z: np.ndarray, setup: TwistJumpSetup, params: SrbParams) -> float
     return float(max(v))
 
 
+#: Decimals (of kg and kg m^2) to which the TO rounds the inertial parameters it is given.
+PARAM_DECIMALS = 12
+
+
+def to_params(params: SrbParams) -> SrbParams:
+    """The inertial parameters the TO integrates and its cache is keyed by: ``params``
+    with mass and inertia rounded to :data:`PARAM_DECIMALS` decimals.
+
+    Why: SNOPT's path from the mirror-symmetric :func:`_initial_guess` depends on the
+    last bits of the problem data (a mass a few ulps off, as a mass summed from a URDF's
+    links is, ends at the iteration limit instead of the optimum), so the plan is made a
+    function of the physical parameters, not of how their floats were computed.  The
+    rounding moves them by at most 5e-13 (kg, kg m^2), far below anything (3.8)
+    resolves."""
+    return SrbParams(mass=round(float(params.mass), PARAM_DECIMALS),
+                     inertia_B=np.round(params.inertia_B, PARAM_DECIMALS),
+                     gravity=params.gravity)
+
+
 def _cache_path(setup: TwistJumpSetup, params: SrbParams, solver_name: str, max_iter: int,
                 cache_dir: str | Path | None) -> Path:
     root = Path(cache_dir if cache_dir is not None else os.environ.get(
         "PANTHER_CACHE_DIR", Path.home() / ".cache" / "panther_drake"))
     key = json.dumps({"v": TO_VERSION, "setup": asdict(setup), "solver": solver_name,
                       "max_iter": int(max_iter),
-                      "mass": params.mass, "inertia": np.round(params.inertia_B, 12).tolist(),
+                      "mass": params.mass,
+                      "inertia": np.round(params.inertia_B, PARAM_DECIMALS).tolist(),
                       "g": params.gravity}, sort_keys=True)
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     return root / f"twist_jump_to_{digest}.npz"
 
 
-def optimize_twist_jump(setup: TwistJumpSetup | None = None, params: SrbParams | None = None,
-                        solver: str = "snopt", max_iter: int = 500,
-                        cache_dir: str | Path | None = None,
+def optimize_twist_jump(setup: TwistJumpSetup, params: SrbParams, solver: str = "snopt",
+                        max_iter: int = 500, cache_dir: str | Path | None = None,
                         use_cache: bool = True) -> TwistJumpPlan:
     """Solve the 24-variable TO (Drake ``MathematicalProgram``, exact gradients).
 
-    ``solver`` is ``"snopt"`` (default, measured faster) or ``"ipopt"``.  The
-    result is cached in ``cache_dir`` (default ``$PANTHER_CACHE_DIR`` or
-    ``~/.cache/panther_drake``) under a key of the setup, the inertial
-    parameters, the solver, ``max_iter`` and :data:`TO_VERSION`;
-    ``use_cache=False`` forces a solve (and refreshes the file).
+    ``setup`` holds the geometry, ``params`` the single rigid body (3.8) the TO
+    integrates, as :func:`to_params` rounds it; the plan's reference is simulated with
+    the same.  ``solver`` is ``"snopt"`` (default, see the module docstring) or
+    ``"ipopt"``.  The result is cached in ``cache_dir`` (default ``$PANTHER_CACHE_DIR``
+    or ``~/.cache/panther_drake``) under a key of the setup, the rounded inertial
+    parameters, the solver, ``max_iter`` and :data:`TO_VERSION`; ``use_cache=False``
+    forces a solve (and refreshes the file).
     """
-    setup = setup or TwistJumpSetup()
-    params = params or SrbParams.panther()
+    params = to_params(params)
     path = _cache_path(setup, params, solver, max_iter, cache_dir)
     if use_cache and path.exists():
         d = np.load(path, allow_pickle=False)

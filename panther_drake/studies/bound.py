@@ -19,24 +19,39 @@ import numpy as np
 
 from panther_drake.control.gait import GaitSchedule
 from panther_drake.control.rf_mpc import RfMpc, table_b1
-from panther_drake.dynamics.srb import SrbParams
 from panther_drake.math.so3 import log_so3
-from panther_drake.reference.bounding import BoundingReference
-from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, nominal_feet, run_srb
-from panther_drake.studies.common import pyplot, rest_state, save_figure
+from panther_drake.robots.loading import panther_model
+from panther_drake.robots.quadruped import QuadrupedModel
+from panther_drake.studies.common import (
+    bounding_reference,
+    nominal_com,
+    pyplot,
+    rest_state,
+    save_figure,
+)
+from panther_drake.studies.srb_runner import (
+    SrbLog,
+    SrbRunConfig,
+    nominal_feet,
+    run_srb,
+    srb_params,
+)
 
 __all__ = ["plot", "poincare_section", "run", "simulate"]
 
-P0 = np.array([0.0, 0.0, 0.2])
 
-
-def simulate(t_final: float = 4.0, v_target: float = 2.5, accel: float = 1.0) -> SrbLog:
-    prm = SrbParams.panther()
+def simulate(t_final: float = 4.0, v_target: float = 2.5, accel: float = 1.0,
+             model: QuadrupedModel | None = None) -> SrbLog:
+    """The bound of ``model`` (default Panther) from rest in its nominal stance, ramping
+    at ``accel`` (m/s^2) to ``v_target`` (m/s), for ``t_final`` (s)."""
+    model = model or panther_model()
+    prm = srb_params(model)
     gait = GaitSchedule.bound(t_stance=0.1, t_swing=0.16)  # Table B.1, Sim. Bound
-    ref = BoundingReference(t_stance=gait.t_stance, t_swing=gait.t_swing, v_target=v_target,
-                            accel=accel, mass=prm.mass, inertia_yy=prm.inertia_B[1, 1])
+    ref = bounding_reference(model, t_stance=gait.t_stance, t_swing=gait.t_swing,
+                             v_target=v_target, accel=accel)
     mpc = RfMpc(table_b1("bound"), prm)  # Table B.1, Sim. Bound
-    return run_srb(mpc, ref, gait, rest_state(P0), nominal_feet(P0), prm,
+    p0 = nominal_com(model)
+    return run_srb(mpc, ref, gait, rest_state(p0), nominal_feet(model, p0), model,
                    SrbRunConfig(t_final=t_final))
 
 
@@ -51,9 +66,10 @@ def poincare_section(log: SrbLog, period: float = 0.26) -> np.ndarray:
     return np.array(out)
 
 
-def run(fast: bool = False) -> tuple[dict, SrbLog]:
+def run(fast: bool = False, model: QuadrupedModel | None = None) -> tuple[dict, SrbLog]:
+    """The study's metrics and log (``fast``: 3.4 s instead of 5 s)."""
     t_final = 3.4 if fast else 5.0
-    log = simulate(t_final)
+    log = simulate(t_final, model=model)
     sec = poincare_section(log)
     steps = np.linalg.norm(np.diff(sec[:, 1:], axis=0), axis=1)
     last = log.t >= log.t[-1] - 0.52  # the last two cycles

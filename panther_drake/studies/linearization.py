@@ -19,17 +19,19 @@ import numpy as np
 
 from panther_drake.control.gait import GaitSchedule
 from panther_drake.control.rf_mpc import RfMpc, psi_prediction_error, table_b1
-from panther_drake.dynamics.srb import SrbParams, state_from
-from panther_drake.reference.bounding import BoundingReference
-from panther_drake.sim.srb_runner import (
+from panther_drake.dynamics.srb import state_from
+from panther_drake.robots.loading import panther_model
+from panther_drake.robots.quadruped import QuadrupedModel
+from panther_drake.studies.common import bounding_reference, pyplot, save_figure
+from panther_drake.studies.srb_runner import (
     Push,
     SrbLog,
     SrbRunConfig,
     hips_body,
     nominal_feet,
     run_srb,
+    srb_params,
 )
-from panther_drake.studies.common import pyplot, save_figure
 
 __all__ = ["SCHEME_LABELS", "plot", "psi_series", "run", "simulate"]
 
@@ -38,18 +40,23 @@ SCHEME_LABELS = {"reference": "scheme 1 (about the reference, LTV)",
 PUSH_PEAK_N = 27.0  # Section 3.3.4
 
 
-def simulate(scheme: str, t_final: float = 3.0, push: Push | None = None) -> SrbLog:
-    prm = SrbParams.panther()
+def simulate(scheme: str, t_final: float = 3.0, push: Push | None = None,
+             model: QuadrupedModel | None = None) -> SrbLog:
+    """One run of ``model`` (default Panther) with linearization ``scheme``
+    (``"reference"`` or ``"operating_point"``) for ``t_final`` (s); ``push`` defaults to
+    the study's push at the FR hip."""
+    model = model or panther_model()
+    prm = srb_params(model)
     gait = GaitSchedule.bound(t_stance=0.1, t_swing=0.16)  # Table B.1, Sim. Bound
-    ref = BoundingReference(t_stance=gait.t_stance, t_swing=gait.t_swing, v_target=1.0,
-                            accel=1e6, mass=prm.mass, inertia_yy=prm.inertia_B[1, 1])
+    ref = bounding_reference(model, t_stance=gait.t_stance, t_swing=gait.t_swing,
+                             v_target=1.0, accel=1e6)
     p, v, R, w = ref.state(0.0)
-    feet = nominal_feet(p, R)
+    feet = nominal_feet(model, p, R)
     feet[:, 2] = 0.0
-    if push is None:
-        push = Push(1.0, 0.5, (0.0, PUSH_PEAK_N, 0.0), tuple(hips_body()[1]))  # FR shoulder
+    if push is None:  # at the FR shoulder
+        push = Push(1.0, 0.5, (0.0, PUSH_PEAK_N, 0.0), tuple(hips_body(model)[1]))
     mpc = RfMpc(table_b1("bound", scheme=scheme), prm)  # Table B.1, Sim. Bound
-    return run_srb(mpc, ref, gait, state_from(p, v, R, w), feet, prm,
+    return run_srb(mpc, ref, gait, state_from(p, v, R, w), feet, model,
                    SrbRunConfig(t_final=t_final, push=push))
 
 
@@ -68,9 +75,11 @@ def psi_series(log: SrbLog) -> tuple[np.ndarray, np.ndarray]:
     return np.array(ts), np.array(psi)
 
 
-def run(fast: bool = False) -> tuple[dict, dict[str, SrbLog]]:
+def run(fast: bool = False,
+        model: QuadrupedModel | None = None) -> tuple[dict, dict[str, SrbLog]]:
+    """The study's metrics and the two logs by scheme (``fast``: 2 s instead of 3 s)."""
     t_final = 2.0 if fast else 3.0
-    logs = {s: simulate(s, t_final) for s in ("reference", "operating_point")}
+    logs = {s: simulate(s, t_final, model=model) for s in ("reference", "operating_point")}
     m = {"study": "linearization", "figure": "3.6", "fast": fast, "t_final_s": t_final,
          "push_peak_N": PUSH_PEAK_N, "push_window_s": [1.0, 1.5]}
     for s, log in logs.items():

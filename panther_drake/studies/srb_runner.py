@@ -13,6 +13,20 @@ force profiles applied at a body point (:class:`Push`).
 The MPC never raises inside the loop (a failed QP falls back on the previous
 plan); the run stops early, with ``fell=True``, if the body leaves the
 reference by more than ``fall_distance`` or (3.8) diverges.
+
+The robot is a :class:`~panther_drake.robots.quadruped.QuadrupedModel`: the single
+rigid body is :func:`srb_params` (its mass and ``srb_inertia_B``, Table 2.1's inertia
+for Panther), the hips of (2.17) are :func:`hips_body` and the nominal stance is
+:func:`nominal_com_height` / :func:`nominal_feet` (with :func:`hip_height` the
+``z0^h`` of (2.17)).  The body frame of the SRB state (3.6) is the model's base frame
+B, as everywhere in the control stack: a robot's URDF puts B at the CoM of the nominal
+stance (Panther's does, see :mod:`panther_drake.robots.panther`), and
+:func:`hips_body` refuses a model whose ``com_B`` is off by more than
+:data:`COM_TOLERANCE`.
+
+Why here, beside the studies: the path is pure numpy (no Drake system), so it is not
+part of :mod:`panther_drake.sim`, whose runs are Drake diagrams; it is the test bench of
+the Chapter 3 studies and of ``panther bench mpc``, both in the top layer.
 """
 
 from __future__ import annotations
@@ -30,9 +44,10 @@ from panther_drake.control.rf_mpc import MpcReference, MpcSolution
 from panther_drake.dynamics.srb import SrbParams, srb_step
 from panther_drake.math.so3 import log_so3
 from panther_drake.reference.trot import Reference
-from panther_drake.robots.panther import LEG_NAMES, PantherParams
+from panther_drake.robots.quadruped import QuadrupedModel
 
-__all__ = ["Push", "SrbLog", "SrbRunConfig", "hips_body", "nominal_feet", "run_srb"]
+__all__ = ["COM_TOLERANCE", "Push", "SrbLog", "SrbRunConfig", "hip_height", "hips_body",
+           "nominal_com_height", "nominal_feet", "run_srb", "srb_params"]
 
 
 class Controller(Protocol):
@@ -42,18 +57,51 @@ class Controller(Protocol):
               previous: MpcSolution | None = None) -> MpcSolution: ...
 
 
-def hips_body(params: PantherParams | None = None) -> np.ndarray:
-    """Hip positions (4, 3) in B (m): (+-L/2, +-(W/2 + d), 0), FL FR HL HR."""
-    p = params or PantherParams()
-    return np.array([p.hip_position(n) for n in LEG_NAMES])
+def srb_params(model: QuadrupedModel) -> SrbParams:
+    """The single rigid body (3.8) of ``model``: its mass (kg) and ``srb_inertia_B``
+    (kg m^2, about the CoM, B axes)."""
+    return SrbParams(mass=model.mass, inertia_B=model.srb_inertia_B)
 
 
-def nominal_feet(p_com: np.ndarray, R: np.ndarray | None = None, height: float = 0.2,
-                 params: PantherParams | None = None) -> np.ndarray:
-    """Feet (4, 3) in W below the hips of a body at ``p_com`` with orientation ``R``,
-    ``height`` (m) below the CoM along the body z axis."""
+#: How far (m) the nominal-stance CoM may sit from the base frame's origin for the SRB
+#: path, which takes them as one point (chosen: far below any effect on (3.8), far above
+#: the rounding of the model's derivation).
+COM_TOLERANCE = 1e-6
+
+
+def hips_body(model: QuadrupedModel) -> np.ndarray:
+    """Hip positions (4, 3) in B (m), FL FR HL HR: the model's ``hip_positions_B`` (for
+    Panther ``(+-L/2, +-(W/2 + d), 0)``), relative to the CoM since B sits there.
+
+    Raises:
+        ValueError: the model's CoM is more than :data:`COM_TOLERANCE` from B's origin.
+    """
+    off = float(np.linalg.norm(model.com_B))
+    if off > COM_TOLERANCE:
+        raise ValueError(f"{model.name}: the nominal-stance CoM is {off:.3g} m from the base "
+                         "frame's origin; the SRB path needs the base frame at the CoM")
+    return np.array(model.hip_positions_B, dtype=float)
+
+
+def nominal_com_height(model: QuadrupedModel) -> float:
+    """Height (m) of the CoM (= B's origin) above flat ground in the nominal stance."""
+    return float(model.nominal_height)
+
+
+def hip_height(model: QuadrupedModel) -> float:
+    """Mean height (m) of the hips above flat ground in the nominal stance: the
+    ``z0^h`` of (2.17)."""
+    return float(model.nominal_height + np.mean(hips_body(model)[:, 2]))
+
+
+def nominal_feet(model: QuadrupedModel, p_com: np.ndarray, R: np.ndarray | None = None,
+                 height: float | None = None) -> np.ndarray:
+    """Feet (4, 3) in W straight below the hips of a body at ``p_com`` (m, W) with
+    orientation ``R`` (``R_WB``), ``height`` (m; default :func:`nominal_com_height`)
+    below the CoM along the body z axis."""
     R = np.eye(3) if R is None else np.asarray(R, float)
-    r_B = hips_body(params) - np.array([0.0, 0.0, height])
+    h = nominal_com_height(model) if height is None else float(height)
+    r_B = hips_body(model) - np.array([0.0, 0.0, h])
     return np.asarray(p_com, float)[None, :] + r_B @ R.T
 
 
@@ -90,8 +138,10 @@ class SrbRunConfig:
         push: optional disturbance.
         fall_distance: the run stops (fell) if ``|p - p_d|`` exceeds this (m)
             or the orientation error exceeds ``fall_angle`` (rad).
-        foot_max_offset: clip of (2.17) (m).
-        z0: nominal hip height for (2.17) (m).
+        foot_max_offset: clip of (2.17) (m) (chosen: the author's public RF-MPC code
+            clips at 0.15 m).
+        z0: nominal hip height ``z0^h`` of (2.17) (m); ``None``: the model's
+            (:func:`hip_height`).
         contact_frame: optional ground frame (3x3, rows t1, t2, n) for the
             friction pyramid of every foot (default: flat ground, world axes).
     """
@@ -103,7 +153,7 @@ class SrbRunConfig:
     fall_distance: float = 0.5
     fall_angle: float = 1.5
     foot_max_offset: float = 0.15
-    z0: float = 0.2
+    z0: float | None = None
     contact_frame: tuple | None = None
 
 
@@ -148,7 +198,8 @@ class SrbLog:
 
 def _build_reference(t: float, x: np.ndarray, feet: np.ndarray, stance_since: np.ndarray,
                      horizon: int, dt: float, gait: GaitSchedule, reference: Reference,
-                     hips_B: np.ndarray, params: SrbParams, cfg: SrbRunConfig) -> MpcReference:
+                     hips_B: np.ndarray, z0: float, params: SrbParams,
+                     cfg: SrbRunConfig) -> MpcReference:
     """Sample the reference and the contact schedule over the horizon; predicted
     footholds of legs landing inside the horizon come from (2.17)."""
     states = [reference.state(t + k * dt) for k in range(horizon + 1)]
@@ -164,7 +215,7 @@ def _build_reference(t: float, x: np.ndarray, feet: np.ndarray, stance_since: np
             else:  # lands at `start`: (2.17) about the reference hip at touchdown
                 p_d, v_d, R_d, _ = reference.state(start)
                 p_feet[k, leg] = foot_placement(
-                    p_d + R_d @ hips_B[leg], v_now, v_d, gait.t_stance, cfg.z0,
+                    p_d + R_d @ hips_B[leg], v_now, v_d, gait.t_stance, z0,
                     params.gravity, cfg.foot_max_offset)
     u_d = np.array([reference.forces(t + k * dt, contact[k]) for k in range(horizon)])
     frames = None
@@ -182,10 +233,10 @@ def run_srb(
     gait: GaitSchedule,
     x0: np.ndarray,
     feet0: np.ndarray,
-    params: SrbParams | None = None,
+    model: QuadrupedModel,
     config: SrbRunConfig | None = None,
     u0: np.ndarray | None = None,
-    hips_B: np.ndarray | None = None,
+    params: SrbParams | None = None,
 ) -> SrbLog:
     """Simulate the SRB model (3.8) under the MPC; see the module docstring.
 
@@ -196,12 +247,18 @@ def run_srb(
         gait: contact schedule.
         x0: initial SRB state (18,).
         feet0: initial foot positions (4, 3) in W (m).
+        model: the robot: its hips for (2.17) and, unless ``params`` is given, its
+            single rigid body (:func:`srb_params`).
+        config: run settings.
         u0: initial ``u_op`` (12,); default: the reference forces at t = 0.
-        hips_B: hip positions in B (4, 3) for (2.17); default Panther's.
+        params: the simulated body's inertial parameters, to simulate a body other than
+            the one the controller assumes (a model mismatch); default
+            ``srb_params(model)``.
     """
-    params = params or SrbParams.panther()
+    params = srb_params(model) if params is None else params
     cfg = config or SrbRunConfig()
-    hips_B = hips_body() if hips_B is None else np.asarray(hips_B, float)
+    hips_B = hips_body(model)
+    z0 = hip_height(model) if cfg.z0 is None else float(cfg.z0)
     mpc_cfg = controller.config
     N, dt_mpc = int(mpc_cfg.horizon), float(mpc_cfg.dt)
     n_sub = max(1, round(1.0 / (cfg.f_mpc * cfg.dt_sim)))
@@ -241,13 +298,13 @@ def run_srb(
             w_W = R @ x[15:18]
             r_hip = R @ hips_B[leg]
             feet[leg] = foot_placement(x[0:3] + r_hip, x[3:6] + np.cross(w_W, r_hip), v_d,
-                                       gait.t_stance, cfg.z0, params.gravity,
+                                       gait.t_stance, z0, params.gravity,
                                        cfg.foot_max_offset)
             stance_since[leg] = t
         contact = new_contact
         if i % n_sub == 0:  # MPC tick
             ref = _build_reference(t, x, feet, stance_since, N, dt_mpc, gait, reference,
-                                   hips_B, params, cfg)
+                                   hips_B, z0, params, cfg)
             sol = controller.solve(x, u_op, ref, previous=sol)
             u_op = sol.u.copy()
             t_mpc.append(t)

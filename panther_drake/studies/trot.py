@@ -3,8 +3,9 @@
 RF-MPC with Table B.1, Sim. TrotWalk (N 6, T_pred 0.08 s, f_MPC 100 Hz, T_st
 0.3 s, T_sw 0.15 s) on the SRB model (3.8) integrated at 1 ms; the reference
 is (3.46) with constant acceleration (Section 3.3.5); swing feet land where
-(2.17) says.  Expectations (Section 3.3.1): velocity deviation within
-+-0.1 m/s, orientation deviation within +-0.02 rad.
+(2.17) says.  The robot starts at rest in its nominal stance.  Expectations
+(Section 3.3.1): velocity deviation within +-0.1 m/s, orientation deviation within
++-0.02 rad.
 """
 
 from __future__ import annotations
@@ -15,33 +16,43 @@ import numpy as np
 
 from panther_drake.control.gait import GaitSchedule
 from panther_drake.control.rf_mpc import RfMpc, table_b1
-from panther_drake.dynamics.srb import SrbParams
 from panther_drake.reference.trot import TrotReference
-from panther_drake.robots.panther import LEG_NAMES
-from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, nominal_feet, run_srb
-from panther_drake.studies.common import pyplot, rest_state, save_figure
+from panther_drake.robots.loading import panther_model
+from panther_drake.robots.quadruped import LEG_NAMES, QuadrupedModel
+from panther_drake.studies.common import nominal_com, pyplot, rest_state, save_figure
+from panther_drake.studies.srb_runner import (
+    SrbLog,
+    SrbRunConfig,
+    nominal_feet,
+    run_srb,
+    srb_params,
+)
 
 __all__ = ["plot", "run", "simulate"]
 
-P0 = np.array([0.0, 0.0, 0.2])  # nominal CoM height (DESIGN.md, RF-MPC code)
 
-
-def simulate(t_final: float = 3.0, solver: str = "daqp", horizon: int | None = None) -> SrbLog:
-    prm = SrbParams.panther()
-    ref = TrotReference(v_target=(0.5, 0.0, 0.0), accel=0.5, p0=tuple(P0), mass=prm.mass,
+def simulate(t_final: float = 3.0, solver: str = "daqp", horizon: int | None = None,
+             model: QuadrupedModel | None = None) -> SrbLog:
+    """The trot of ``model`` (default Panther) for ``t_final`` (s) with the QP back end
+    ``solver`` and, if given, another MPC ``horizon``."""
+    model = model or panther_model()
+    prm = srb_params(model)
+    p0 = nominal_com(model)
+    ref = TrotReference(v_target=(0.5, 0.0, 0.0), accel=0.5, p0=tuple(p0), mass=prm.mass,
                         gravity=prm.gravity)  # Section 3.3.1
     over = {"solver": solver}
     if horizon is not None:
         over["horizon"] = horizon
     mpc = RfMpc(table_b1("trot", **over), prm)  # Table B.1, Sim. TrotWalk
     gait = GaitSchedule.trot(t_stance=0.3, t_swing=0.15)  # Table B.1, Sim. TrotWalk
-    feet = nominal_feet(P0)
-    return run_srb(mpc, ref, gait, rest_state(P0), feet, prm, SrbRunConfig(t_final=t_final))
+    return run_srb(mpc, ref, gait, rest_state(p0), nominal_feet(model, p0), model,
+                   SrbRunConfig(t_final=t_final))
 
 
-def run(fast: bool = False) -> tuple[dict, SrbLog]:
+def run(fast: bool = False, model: QuadrupedModel | None = None) -> tuple[dict, SrbLog]:
+    """The study's metrics and log (``fast``: 1.6 s instead of 3 s)."""
     t_final = 1.6 if fast else 3.0
-    log = simulate(t_final)
+    log = simulate(t_final, model=model)
     ramp_end = 1.0  # 0.5 m/s at 0.5 m/s^2
     ev = log.velocity_error()
     eR = log.orientation_error()

@@ -22,17 +22,25 @@ import numpy as np
 
 from panther_drake.control.ea_mpc import EaMpc
 from panther_drake.control.rf_mpc import MpcReference, MpcSolution, RfMpc, table_b1
-from panther_drake.dynamics.srb import SrbParams
 from panther_drake.math.so3 import euler_zyx_from_rotation, kappa_inv
 from panther_drake.reference.twist_jump import (
     TwistJumpPlan,
     TwistJumpSetup,
     optimize_twist_jump,
 )
-from panther_drake.sim.srb_runner import SrbLog, SrbRunConfig, run_srb
+from panther_drake.robots.loading import panther_model
+from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.studies.common import pyplot, save_figure
+from panther_drake.studies.srb_runner import (
+    SrbLog,
+    SrbRunConfig,
+    hips_body,
+    nominal_com_height,
+    run_srb,
+    srb_params,
+)
 
-__all__ = ["DIVERGED_E_P", "DIVERGED_E_R", "OpenLoop", "plan", "plot", "run"]
+__all__ = ["DIVERGED_E_P", "DIVERGED_E_R", "OpenLoop", "jump_setup", "plan", "plot", "run"]
 
 #: A run "diverged" (chosen thresholds) if its peak |e_R| or |e_p| of (3.44)
 #: exceeds these (rad, m): far beyond what a tracking controller leaves.
@@ -54,21 +62,32 @@ class OpenLoop:
                            status="open loop", solver="none")
 
 
+def jump_setup(model: QuadrupedModel, slope_deg: float = 45.0) -> TwistJumpSetup:
+    """The jump of Section 3.3.3 for ``model`` on a ``slope_deg`` slope: its hips
+    (:func:`~panther_drake.studies.srb_runner.hips_body`), its shortest thigh + shank as
+    the leg reach and its nominal CoM height."""
+    return TwistJumpSetup(
+        hips_B=tuple(tuple(float(c) for c in h) for h in hips_body(model)),
+        leg_reach=float(np.min(model.thigh_lengths + model.shank_lengths)),
+        height=nominal_com_height(model), slope_deg=slope_deg)
+
+
 @lru_cache(maxsize=4)
-def plan(slope_deg: float = 45.0, solver: str = "snopt") -> TwistJumpPlan:
-    """The TO result for a slope (cached in-process and on disk, see
+def plan(model: QuadrupedModel, slope_deg: float = 45.0, solver: str = "snopt") -> TwistJumpPlan:
+    """The TO result for ``model`` on a slope (cached in-process and on disk, see
     :func:`~panther_drake.reference.twist_jump.optimize_twist_jump`)."""
-    return optimize_twist_jump(TwistJumpSetup(slope_deg=slope_deg), solver=solver)
+    return optimize_twist_jump(jump_setup(model, slope_deg), srb_params(model), solver=solver)
 
 
-def _track(controller_name: str, jump: TwistJumpPlan, setup: TwistJumpSetup) -> SrbLog:
-    prm = SrbParams.panther()
+def _track(controller_name: str, jump: TwistJumpPlan, setup: TwistJumpSetup,
+           model: QuadrupedModel) -> SrbLog:
+    prm = srb_params(model)
     cfg = table_b1("acro", mu=setup.mu, fz_max=setup.fz_max)  # Table B.1, Acro. Mnvr.
     ctrl = {"rf_mpc": lambda: RfMpc(cfg, prm), "ea_mpc": lambda: EaMpc(cfg, prm),
             "ea_mpc_frozen_T": lambda: EaMpc(cfg, prm, rate_jacobian=False),
             "open_loop": lambda: OpenLoop(cfg)}[controller_name]()
     x0, feet, _ = setup.initial_state()
-    return run_srb(ctrl, jump.reference, setup.schedule(), x0, feet, prm,
+    return run_srb(ctrl, jump.reference, setup.schedule(), x0, feet, model,
                    SrbRunConfig(t_final=setup.t_final, fall_distance=10.0, fall_angle=10.0,
                                 contact_frame=tuple(map(tuple, setup.frame))))
 
@@ -78,19 +97,22 @@ def _deviations(log: SrbLog) -> tuple[np.ndarray, np.ndarray]:
             np.linalg.norm(log.orientation_error(), axis=1))
 
 
-def run(fast: bool = False, solver: str = "snopt") -> tuple[dict, dict]:
-    """Run the six cases (``fast`` is accepted for the CLI; the study is the same).
+def run(fast: bool = False, solver: str = "snopt",
+        model: QuadrupedModel | None = None) -> tuple[dict, dict]:
+    """Run the six cases for ``model`` (default Panther; ``fast`` is accepted for the
+    CLI; the study is the same).
 
     Returns ``(metrics, data)``; the TO is solved once and then read from the
     on-disk cache."""
-    jump = plan(45.0, solver)
-    base = TwistJumpSetup(slope_deg=45.0)  # Section 3.3.3
-    perturbed = TwistJumpSetup(slope_deg=53.6)  # Section 3.3.3
+    model = model or panther_model()
+    jump = plan(model, 45.0, solver)
+    base = jump_setup(model, 45.0)  # Section 3.3.3
+    perturbed = jump_setup(model, 53.6)  # Section 3.3.3
     cases = {"rf_mpc_45": ("rf_mpc", base), "ea_mpc_45": ("ea_mpc", base),
              "ea_mpc_frozen_T_45": ("ea_mpc_frozen_T", base),
              "open_loop_45": ("open_loop", base), "rf_mpc_53.6": ("rf_mpc", perturbed),
              "open_loop_53.6": ("open_loop", perturbed)}
-    logs = {k: _track(c, jump, s) for k, (c, s) in cases.items()}
+    logs = {k: _track(c, jump, s, model) for k, (c, s) in cases.items()}
     ref = jump.reference
     kinv = np.array([kappa_inv(euler_zyx_from_rotation(x[6:15].reshape(3, 3, order="F")))
                      for x in ref.X])

@@ -16,9 +16,11 @@ from panther_drake.robots.actuator import (
     FrictionParams,
     GearboxParams,
     GearTeethBounds,
+    actuator_output,
     design_gear_teeth,
     enumerate_gear_teeth,
     friction_compensation,
+    friction_torque,
     gear_ratio_from_radii,
     gear_ratio_from_teeth,
     gearbox_report,
@@ -247,3 +249,42 @@ def test_friction_params_validation() -> None:
         FrictionParams(omega_thr=-1.0)
     with pytest.raises(ValueError):
         FrictionParams(c1=math.nan)
+
+
+def test_friction_torque_is_the_scalar_law() -> None:
+    # (c1 + c2 load) sat(omega): each branch of (2.21).
+    assert friction_torque(0.25, 2.0, 0.05, 0.05, 0.5) == pytest.approx(0.075, rel=1e-15)
+    assert friction_torque(-3.0, 2.0, 0.05, 0.05, 0.5) == pytest.approx(-0.15, rel=1e-15)
+    assert friction_torque(3.0, -2.0, 0.05, 0.05, 0.5) == pytest.approx(-0.05, rel=1e-15)
+    assert friction_torque(0.0, 5.0, 0.1, 0.02, 0.5) == 0.0
+    rng = np.random.default_rng(3)
+    for omega, load in rng.uniform(-2.0, 2.0, size=(20, 2)):
+        assert friction_torque(omega, load, 0.08, 0.03, 0.4) == friction_compensation(
+            omega, load, 0.08, 0.03, 0.4)
+
+
+def test_actuator_output_is_dissipative_and_odd() -> None:
+    """The plant-side friction ``tau - (c1 + c2 |tau|) sat(omega)`` never adds energy
+    (``(tau_out - tau) omega <= 0``), is odd in ``(tau, omega)``, equals ``tau`` minus the
+    printed (2.20) where ``tau >= 0`` (the printed ``c2 tau sat`` is not odd: for
+    ``tau < 0`` its load term has the other sign), and at rest delivers the command."""
+    rng = np.random.default_rng(4)
+    tau = rng.uniform(-3.0, 3.0, 200)
+    omega = rng.uniform(-2.0, 2.0, 200)
+    out = actuator_output(tau, omega, 0.08, 0.03, 0.4)
+    assert np.all((out - tau) * omega <= 0.0)
+    assert np.any((out - tau) * omega < -1e-3)
+    np.testing.assert_array_equal(actuator_output(-tau, -omega, 0.08, 0.03, 0.4), -out)
+    np.testing.assert_allclose(out, tau - friction_compensation(omega, np.abs(tau), 0.08, 0.03,
+                                                                0.4), rtol=1e-14, atol=1e-15)
+    positive = tau >= 0
+    np.testing.assert_allclose(out[positive], tau[positive] - friction_compensation(
+        omega[positive], tau[positive], 0.08, 0.03, 0.4), rtol=1e-14)
+    negative_driving = (tau < 0) & (omega < -0.4)
+    assert np.count_nonzero(negative_driving) > 10
+    printed = tau - friction_compensation(omega, tau, 0.08, 0.03, 0.4)
+    np.testing.assert_allclose(out[negative_driving] - printed[negative_driving],
+                               2 * 0.03 * np.abs(tau[negative_driving]), rtol=1e-12)
+    np.testing.assert_array_equal(actuator_output(tau, np.zeros(200), 0.08, 0.03, 0.4), tau)
+    with pytest.raises(ValueError, match="actuator: joint torques or joint speeds contain"):
+        actuator_output(np.array([np.nan]), np.zeros(1), 0.08, 0.03, 0.4)

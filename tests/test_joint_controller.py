@@ -113,8 +113,8 @@ def test_bad_inputs_and_configs_raise():
 
 def test_plant_side_friction_against_the_compensation():
     """The plant's friction, ``tau - (c1 + c2 |tau|) sat(omega)``, against the
-    controller's compensation of the same constants: while driving, the delivered torque
-    is off only by ``c2 (c1 + c2 tau)`` (the model is linear in the commanded torque), far
+    controller's compensation of the same constants: while driving forward, the delivered
+    torque is off only by ``c2 (c1 + c2 tau)`` (the model is linear in the commanded torque), far
     less than the uncompensated loss; while braking the friction still opposes the
     motion; at rest nothing is lost."""
     fr = FrictionParams(c1=0.2, c2=0.1, omega_thr=0.5)
@@ -136,6 +136,19 @@ def test_plant_side_friction_against_the_compensation():
                                -tau - (fr.c1 + fr.c2 * tau), rtol=1e-14)
     np.testing.assert_array_equal(actuator_output(tau, np.zeros(12), fr.c1, fr.c2,
                                                   fr.omega_thr), tau)
+    # Driving backward (tau, omega < 0): with |tau| in the load term the compensation
+    # cancels the friction as well as forward; the printed ``c2 tau sat`` of (2.20) has the
+    # load term's sign flipped there, so the error is c2 (c1 + (2 - c2) |tau|), worse than
+    # no compensation once |tau| > c1 / c2.
+    tau = np.linspace(0.1, 4.0, 12)
+    loss = fr.c1 + fr.c2 * tau
+    for load_abs, error in ((True, fr.c2 * loss), (False, fr.c2 * (fr.c1 + (2 - fr.c2) * tau))):
+        cfg = JointControllerConfig(friction_c1=fr.c1, friction_c2=fr.c2,
+                                    friction_omega_thr=fr.omega_thr, friction_load_abs=load_abs)
+        back = actuator_output(run(x18_of(R), k84, -v, F, -tau, np.zeros(4), cfg), -v, fr.c1,
+                               fr.c2, fr.omega_thr)
+        np.testing.assert_allclose(back - (-tau), error, rtol=1e-12)
+    np.testing.assert_array_equal(error > loss, tau > fr.c1 / fr.c2)  # c1 / c2 = 2 N m
     with pytest.raises(ValueError, match="actuator: joint torques or joint speeds contain"):
         actuator_output(tau, np.full(12, np.nan), fr.c1, fr.c2, fr.omega_thr)
 

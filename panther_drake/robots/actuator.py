@@ -629,8 +629,10 @@ def actuator_output(tau_cmd: np.ndarray, omega: np.ndarray, c1: float, c2: float
     """What joints with friction deliver for the commands ``tau_cmd`` (N m) at the speeds
     ``omega`` (rad/s): ``tau_cmd - (c1 + c2 |tau_cmd|) sat(omega)``, the friction of (2.20)
     in its dissipative form (the load term uses ``|tau|``, so that friction always opposes
-    the motion; it equals (2.20) while the motor drives).  The plant side of the friction
-    that the joint controller compensates.
+    the motion and is odd in ``(tau, omega)``; it equals the printed (2.20) where
+    ``tau >= 0``: for ``tau < 0`` the printed ``c2 tau sat`` has the other sign, even while
+    the motor drives).  The plant side of the friction that the joint controller
+    compensates.
 
     Raises:
         ValueError: NaN or inf in the commands or speeds.

@@ -22,7 +22,7 @@ from panther_drake.control.swing import (
     swing_trajectory,
 )
 from panther_drake.dynamics.swing_leg import swing_leg_dynamics
-from panther_drake.math.so3 import exp_so3, hat
+from panther_drake.math.so3 import exp_so3
 from panther_drake.robots import kinematics
 from panther_drake.robots.actuator import FrictionParams
 from panther_drake.robots.loading import load_panther, panther_model
@@ -44,8 +44,8 @@ def vec(R):
     return np.asarray(R).flatten(order="F")
 
 
-def body_state(p=(0.0, 0.0, 0.2), v=(0.0, 0.0, 0.0), R=np.eye(3), w_B=(0.0, 0.0, 0.0)):
-    return np.r_[p, v, vec(R), w_B].astype(float)
+def body_state(p=(0.0, 0.0, 0.2), v=(0.0, 0.0, 0.0), R=None, w_B=(0.0, 0.0, 0.0)):
+    return np.r_[p, v, vec(np.eye(3) if R is None else R), w_B].astype(float)
 
 
 # --- the trajectory ----------------------------------------------------------------------
@@ -75,7 +75,7 @@ def test_apex_is_above_the_higher_end():
     """Landing 4 cm higher (a step up): the foot clears the higher end by the apex
     height at s = 1/2 (the rising blend puts the top of the arc a little later and
     higher), and the trajectory never dips below the lower end."""
-    high = P1 + [0.0, 0.0, 0.04]
+    high = P1 + np.array([0.0, 0.0, 0.04])
     p, _, _ = swing_trajectory(P0, high, 0.1, 0.15, 0.5)
     assert p[2] == pytest.approx(high[2] + 0.1, abs=1e-15)
     s = np.linspace(0, 1, 1001)
@@ -245,7 +245,8 @@ def test_swing_torques_track_the_trajectory_in_the_moving_body():
     the time derivative of ``R^T (p_W - p)`` (central differences over the rigid
     motion)."""
     R = RotationMatrix(RollPitchYaw(0.05, -0.1, 0.3)).matrix()
-    p, v_WB, w_B = np.array([0.1, 0.0, 0.21]), np.array([0.3, -0.1, 0.02]), np.array([0.2, 0.1, -0.4])
+    p, v_WB = np.array([0.1, 0.0, 0.21]), np.array([0.3, -0.1, 0.02])
+    w_B = np.array([0.2, 0.1, -0.4])
     x18 = body_state(p, v_WB, R, w_B)
     rng = np.random.default_rng(5)
     q = MODEL.nominal_joint_angles + rng.uniform(-0.2, 0.2, 12)
@@ -254,7 +255,7 @@ def test_swing_torques_track_the_trajectory_in_the_moving_body():
     kinematics.leg_kinematics(MODEL.legs, q, qd, k84)
     k = kinematics.unpack_kinematics(k84)
     feet_W = p + k["p_BF"] @ R.T
-    liftoff = feet_W + [0.02, 0.0, -0.19]  # where FR lifted off
+    liftoff = feet_W + np.array([0.02, 0.0, -0.19])  # where FR lifted off
     # FR in swing at phase 0.3 of a 0.2 s swing; the others in stance.
     g = np.r_[[1.0, 0.0, 1.0, 1.0], [0.4, 0.3, 0.1, 0.9], [0.3, 0.2, 0.3, 0.3],
               liftoff.ravel()]
@@ -345,8 +346,8 @@ def test_controller_ports_and_feedthrough():
 def test_controller_stance_legs_get_zero_and_a_swing_leg_its_trajectory():
     x18 = body_state()
     feet_W = x18[:3] + kinematics.foot_positions(MODEL.legs, MODEL.nominal_joint_angles)
-    ctrl, ctx, k84 = fixed_controller(np.r_[np.ones(4), np.zeros(4), np.ones(4),
-                                            feet_W.ravel()])
+    ctrl, ctx, _ = fixed_controller(np.r_[np.ones(4), np.zeros(4), np.ones(4),
+                                          feet_W.ravel()])
     np.testing.assert_array_equal(ctrl.GetOutputPort("swing_torques").Eval(ctx), 0.0)
     np.testing.assert_allclose(ctrl.GetOutputPort("foot_targets").Eval(ctx), feet_W.ravel(),
                                atol=1e-15)
@@ -445,7 +446,8 @@ def swing_errors(sim, logs, base_height):
     t_log, q_log, c_log = (log.FindLog(ctx).data().T for log in logs[:3])
     errors = []
     for k in range(len(q_log)):
-        feet = kinematics.foot_positions(MODEL.legs, q_log[k, :12]) + [0.0, 0.0, base_height]
+        feet = kinematics.foot_positions(MODEL.legs, q_log[k, :12])
+        feet[:, 2] += base_height
         for i in np.flatnonzero(c_log[k] < 0.5):
             errors.append(np.linalg.norm(feet[i] - t_log[k, 3 * i: 3 * i + 3]))
     return np.array(errors)

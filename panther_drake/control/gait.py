@@ -315,22 +315,33 @@ def timeline(timing: GaitTiming, state: np.ndarray, dt_pred: float,
     following ones take the nominal times; a late (extended) swing is predicted to touch
     down at once.  The prediction may span several phases (Section 3.4.1).  Cycle
     positions (s) are those of :func:`cycle_position` advanced by ``k dt_pred`` (mod
-    ``T``); in stance, ``position / T_st`` is the stance phase.  The stand: all contact,
-    positions 0.
+    ``T``; within a swing stretched beyond ``T_sw`` they stop short of its end); in
+    stance, ``position / T_st`` is the stance phase.  The stand: all contact, positions 0.
     """
     contact = np.ones((horizon, 4))
     cycle = np.zeros((horizon, 4))
     if timing.is_stand:
         return contact, cycle
     c0 = cycle_position(timing, state)
+    left = mode_duration(timing, state) - state[4:8]  # of the current mode, stretch included
     for k in range(horizon):
+        t = k * dt_pred
         for i in range(4):
-            period = timing.t_stance[i] + timing.t_swing[i]
-            c = (c0[i] + k * dt_pred + _EPS) % period
+            t_st = timing.t_stance[i]
+            period = t_st + timing.t_swing[i]
+            stance = state[i] > 0.5
+            if t + _EPS < left[i]:  # still in the current mode
+                contact[k, i] = 1.0 if stance else 0.0
+                cycle[k, i] = min(c0[i] + t, (t_st if stance else period) - _EPS)
+                continue
+            # The following modes take the nominal times from the current mode's end
+            # (now, for a late swing).
+            start = t_st if stance else 0.0  # where the next mode starts in the cycle
+            c = (start + t - max(left[i], _EPS) + _EPS) % period
             if k == 0:  # now: the current mode, whatever the timing says
-                contact[k, i] = 1.0 if state[i] > 0.5 else 0.0
+                contact[k, i] = 1.0 if stance else 0.0
             else:
-                contact[k, i] = 1.0 if c < timing.t_stance[i] else 0.0
+                contact[k, i] = 1.0 if c < t_st else 0.0
             cycle[k, i] = max(c - _EPS, 0.0)
     return contact, cycle
 

@@ -267,8 +267,10 @@ class GaitScheduler(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareVectorOutputPort("contact_schedule", 4 * self._n, self._calc_schedule,
                                      {self.discrete_state_ticket(self._state)})
-        self.DeclareVectorOutputPort("reference", gait_reference.reference_size(self._n),
-                                     self._calc_reference)
+        self.DeclareVectorOutputPort(
+            "reference", gait_reference.reference_size(self._n), self._calc_reference,
+            {self.discrete_state_ticket(self._state), self._body.ticket(),
+             self._kinematics.ticket(), self._command.ticket()})
         self.DeclareStateOutputPort("contact_state", self._contact_group)
         self.DeclareStateOutputPort("gait_state", self._gait_group)
 

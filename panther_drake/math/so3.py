@@ -255,12 +255,13 @@ def unvec(v: np.ndarray, rows: int = 3, cols: int | None = None) -> np.ndarray:
 
 
 def _make_n_matrix() -> np.ndarray:
-    N = np.zeros((9, 3))
-    for k in range(3):
-        e = np.zeros(3)
-        e[k] = 1.0
-        N[:, k] = vec(hat(e))
-    return N
+    """The columns ``vec(hat(e_k))`` written out (not computed with :func:`hat`, whose
+    kernel would compile at import)."""
+    return np.array([
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0],  # vec(hat(e_1))
+        [0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],  # vec(hat(e_2))
+        [0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # vec(hat(e_3))
+    ]).T
 
 
 #: The constant 9x3 matrix of Section 3.2.3 with ``vec(hat(v)) = N_MATRIX @ v`` (3.18).

@@ -17,18 +17,19 @@ For the default back end a second pass times the stages of the step separately
 alone, both measured in that pass (the figure of merit of the step's overhead).
 
 ``compile`` times the first MPC step and the first SRB integrator step of a fresh
-process, once with the package's numba cache (``__pycache__/*.nbi``, ``*.nbc``)
-deleted (everything compiles) and once right after (the cache is loaded).
+process, once with an empty numba cache (everything compiles, as after deleting the
+package's ``__pycache__/*.nbi``, ``*.nbc``) and once right after (the cache is loaded).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -180,21 +181,18 @@ def first_step_times() -> dict:
 
 
 def _compile_times() -> dict:
-    """:func:`first_step_times` in a process with the numba cache deleted, then in one
-    that loads it."""
-    import panther_drake
-
-    root = Path(panther_drake.__file__).parent
-    for pattern in ("*.nbi", "*.nbc"):
-        for path in root.rglob(f"__pycache__/{pattern}"):
-            path.unlink()
+    """:func:`first_step_times` in a process with an empty numba cache (everything
+    compiles), then in one that loads what it wrote.  The cache is a temporary
+    ``NUMBA_CACHE_DIR``: the package's own ``__pycache__`` is left alone."""
     code = ("import json, time; t = time.perf_counter(); "
             "from panther_drake.benchmarks.mpc import first_step_times; "
             "d = first_step_times(); d['import_s'] = time.perf_counter() - t - d['steps_s']; "
             "print(json.dumps(d))")
     out = {}
-    for name in ("cold_cache", "warm_cache"):
-        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True)
-        out[name] = json.loads(run.stdout.strip().splitlines()[-1])
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for name in ("cold_cache", "warm_cache"):
+            run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                 check=True, env=env)
+            out[name] = json.loads(run.stdout.strip().splitlines()[-1])
     return out

@@ -25,8 +25,8 @@ from panther_drake.sim.balance import (
     platform_trajectory,
     rotation_from_angles,
 )
-from panther_drake.sim.scenario import PlantConfig, ScenarioError, load_scenario
-from panther_drake.sim.scenarios import SCENARIOS, run_scenario
+from panther_drake.sim.run import run_scenario
+from panther_drake.sim.scenario import SCENARIOS, PlantConfig, ScenarioError, load_scenario
 from panther_drake.sim.terrain import terrain_properties
 
 
@@ -174,7 +174,7 @@ def test_balance_metrics_closed_form():
 
 
 def test_scenario_data_and_yaml(tmp_path):
-    sc = SCENARIOS["balance"].defaults().validate()
+    sc = SCENARIOS["balance"]().validate()
     assert sc.gait == "stand" and sc.platform.enabled and not sc.plant.ground
     assert sc.mpc.table == "b2-pose" and sc.mpc.rate == 250.0  # Table B.2, Exp. Balance
     with pytest.raises(ScenarioError, match="floor"):
@@ -194,7 +194,7 @@ def _check_balance(m: dict, min_platform_tilt: float) -> None:
     assert m["mpc_fallbacks"] == 0
     assert m["platform_max_abs_roll_rad"] > min_platform_tilt
     assert m["platform_max_abs_pitch_rad"] > min_platform_tilt
-    # Issue 4: body roll/pitch at most a third of the platform's.
+    # Body roll/pitch at most a third of the platform's (chosen bound).
     assert m["body_max_abs_roll_rad"] <= m["platform_max_abs_roll_rad"] / 3
     assert m["body_max_abs_pitch_rad"] <= m["platform_max_abs_pitch_rad"] / 3
     assert m["balance_ratio_ok"]

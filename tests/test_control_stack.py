@@ -8,18 +8,18 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
 
-from panther_drake.control import gait_fsm, gait_reference
+from panther_drake.control import gait
+from panther_drake.estimation.sensors import SensorConfig
 from panther_drake.math.so3 import hat, log_so3
-from panther_drake.robots.panther import PantherParams
+from panther_drake.reference import gait_reference
+from panther_drake.robots.loading import panther_model, state_layout
 from panther_drake.sim import plant as plant_util
-from panther_drake.sim.control_stack import ControlStackConfig, add_control_stack
+from panther_drake.sim.locomotion import add_control_stack
 from panther_drake.sim.metrics import base_tilt
-from panther_drake.sim.panther_sim import JOINT_NAMES
-from panther_drake.sim.scenario import PlantConfig
-from panther_drake.systems.estimator import GroundTruthState
-from panther_drake.systems.gait import GaitSchedulerConfig
-from panther_drake.systems.sensors import SensorConfig
+from panther_drake.sim.scenario import ControlStackConfig, PlantConfig
+from panther_drake.systems.state_estimator import GroundTruthState
 
 HORIZON = 6
 
@@ -31,7 +31,7 @@ class EqualShareStance(LeafSystem):
     GaitScheduler's reference, the wrench distributed over the stance feet at the
     reference's foot positions (least squares).  Test scaffolding only."""
 
-    def __init__(self, mass: float = 5.5, horizon: int = HORIZON):
+    def __init__(self, mass: float, horizon: int = HORIZON):
         super().__init__()
         self._mass = mass
         self._n = horizon
@@ -60,13 +60,27 @@ class EqualShareStance(LeafSystem):
         discrete_state.set_value(self._forces, np.linalg.pinv(A) @ np.r_[force, torque])
 
 
-def build(config=None, mpc=None):
-    params = PantherParams()
+ROBOT = panther_model()
+
+
+def build(config=None, mpc=None, gait_params=None, ground_truth=False):
+    """Panther and the stack with ``mpc`` (default the stand-in) and a constant command:
+    stand still at the nominal height."""
     builder = DiagramBuilder()
-    plant, _, model = plant_util.add_panther(builder, PlantConfig(), params)
-    stack = add_control_stack(builder, plant, model, config or ControlStackConfig(), mpc,
-                              params)
-    return builder, plant, model, stack, params
+    plant, _, model = plant_util.add_quadruped(builder, PlantConfig(), ROBOT)
+    command = builder.AddSystem(ConstantVectorSource(
+        gait_reference.default_command(ROBOT.nominal_height)))
+    stack = add_control_stack(builder, plant, model, ROBOT, config or ControlStackConfig(),
+                              gait_params or gait.stand(), 0.3,
+                              mpc or EqualShareStance(ROBOT.mass), HORIZON, 0.08,
+                              command.get_output_port(), ground_truth)
+    return builder, plant, model, stack, ROBOT
+
+
+def _truth(builder, plant, model):
+    truth = builder.AddSystem(GroundTruthState(state_layout(plant, model, ROBOT.joint_names)))
+    builder.Connect(plant.get_state_output_port(model), truth.GetInputPort("plant_state"))
+    return truth
 
 
 
@@ -77,21 +91,22 @@ def _standing_simulator(builder, plant, model, params):
     pctx = plant.GetMyMutableContextFromRoot(ctx)
     plant.SetFreeBodyPose(pctx, plant.GetBodyByName("base", model),
                           RigidTransform([0.0, 0.0, params.nominal_height + 0.002]))
-    for name, q in zip(JOINT_NAMES, params.nominal_joint_angles(), strict=True):
+    for name, q in zip(params.joint_names, params.nominal_joint_angles, strict=True):
         plant.GetJointByName(name, model).set_angle(pctx, q)
     return sim, ctx
 
 def test_structure_and_port_checks():
-    builder, _, _, stack, _ = build(mpc=EqualShareStance())
+    builder, _, _, stack, _ = build()
     names = {s.get_name() for s in builder.GetSystems()}
-    assert {"sensors", "state_estimator", "gait_scheduler", "swing_controller",
-            "contact_observer", "joint_controller", "actuator_friction", "command"} <= names
+    assert {"sensors", "leg_kinematics", "state_estimator", "gait_scheduler",
+            "swing_controller", "contact_observer", "joint_controller",
+            "actuator_friction"} <= names
     assert stack.body_state.get_system() is stack.estimator  # the estimate, not the truth
     diagram = builder.Build()
     assert diagram.GetSubsystemByName("gait_scheduler").GetOutputPort(
         "contact_schedule").size() == 4 * HORIZON
     # Ground-truth switch, and an MPC missing a port.
-    _, _, _, truth_stack, _ = build(ControlStackConfig(ground_truth=True), EqualShareStance())
+    _, _, _, truth_stack, _ = build(ground_truth=True)
     assert isinstance(truth_stack.ground_truth, GroundTruthState)
     assert truth_stack.body_state.get_system() is truth_stack.ground_truth
 
@@ -103,14 +118,11 @@ def test_structure_and_port_checks():
 
     with pytest.raises(ValueError, match="contact_schedule"):
         build(mpc=NoReference())
-    with pytest.raises(ValueError, match="command"):
-        ControlStackConfig(command=[0.0] * 6).validate()
 
 
 def test_stands_on_the_full_stack_with_the_estimator_in_the_loop():
-    builder, plant, model, stack, params = build(mpc=EqualShareStance())
-    truth = builder.AddSystem(GroundTruthState())
-    builder.Connect(plant.get_state_output_port(model), truth.GetInputPort("plant_state"))
+    builder, plant, model, stack, params = build()
+    truth = _truth(builder, plant, model)
     true_log = plant_util.add_logger(builder, truth.GetOutputPort("body_state"), 1e-2, "t")
     est_log = plant_util.add_logger(builder, stack.body_state, 1e-2, "e")
     q_log = plant_util.add_logger(builder, plant.get_state_output_port(model), 1e-2, "q")
@@ -134,35 +146,35 @@ def test_config_loads_from_yaml():
     text = """
 sensors: {seed: 5, accel_noise: 0.1}
 estimator: {filter: {k_velocity: [5.0, 5.0, 10.0], ground_height: null}}
-gait:
-  gait: {name: trot-walk, t_stance: [0.3, 0.3, 0.3, 0.3], t_swing: [0.15, 0.15, 0.15, 0.15],
-         offset: [0.0, 0.225, 0.225, 0.0]}
-  start_time: 0.5
-command: [0.5, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0]
+scheduler: {max_yaw_error: 0.3, impulse_scaling: true}
 """
     cfg = yaml_load_typed(schema=ControlStackConfig, data=text,
                           defaults=ControlStackConfig()).validate()
     assert cfg.sensors.seed == 5 and cfg.sensors.gyro_noise == SensorConfig().gyro_noise
     assert cfg.estimator.filter.ground_height is None
-    assert cfg.gait.gait.t_swing == [0.15] * 4 and cfg.gait.start_time == 0.5
-    bad = yaml_load_typed(schema=ControlStackConfig, data="sensors: {imu_rate: -1.0}",
+    assert cfg.scheduler.max_yaw_error == 0.3 and cfg.scheduler.impulse_scaling
+    bad = yaml_load_typed(schema=ControlStackConfig, data="sensors: {rate: -1.0}",
                           defaults=ControlStackConfig())
-    with pytest.raises(ValueError, match="imu_rate"):
+    with pytest.raises(ValueError, match="rate"):
         bad.validate()
+    # Fields that belong to the scenario (the gait, its start, the command) are not the
+    # stack's: YAML naming them is an error, not silently ignored.
+    for text in ("gait: {start_time: 0.5}", "command: [0.5, 0, 0, 0.2, 0, 0, 0]",
+                 "ground_truth: true"):
+        with pytest.raises(RuntimeError):
+            yaml_load_typed(schema=ControlStackConfig, data=text,
+                            defaults=ControlStackConfig())
 
 
 @pytest.mark.slow
 def test_trots_in_place_on_the_full_stack():
     """Walking trot (Table B.2 timing) in place for 1.5 s with the stand-in MPC: swing legs,
     the FSM and the estimator in the loop keep the body level."""
-    cfg = ControlStackConfig(gait=GaitSchedulerConfig(gait=gait_fsm.trot_walk(),
-                                                      start_time=0.3))
-    builder, plant, model, stack, params = build(cfg, mpc=EqualShareStance())
-    truth = builder.AddSystem(GroundTruthState())
-    builder.Connect(plant.get_state_output_port(model), truth.GetInputPort("plant_state"))
+    builder, plant, model, stack, params = build(gait_params=gait.trot_walk())
+    truth = _truth(builder, plant, model)
     true_log = plant_util.add_logger(builder, truth.GetOutputPort("body_state"), 1e-2, "t")
     est_log = plant_util.add_logger(builder, stack.body_state, 1e-2, "e")
-    c_log = plant_util.add_logger(builder, stack.gait.GetOutputPort("contact_state"), 1e-2,
+    c_log = plant_util.add_logger(builder, stack.scheduler.GetOutputPort("contact_state"), 1e-2,
                                   "c")
     sim, ctx = _standing_simulator(builder, plant, model, params)
     sim.AdvanceTo(1.5)

@@ -1,4 +1,4 @@
-"""The locomotion scenarios of issue 4 beyond the walking trot: the figure of a run's signals
+"""The locomotion scenarios beyond the walking trot: the figure of a run's signals
 (``--plot``), the flight-phase, touchdown and pose metrics, the running trot (Fig. 3.12), the
 bound (Fig. 3.13) and the pose control (Fig. 3.9).  Each closed loop here
 is short; the 10 s acceptance runs are marked slow."""
@@ -7,10 +7,15 @@ import numpy as np
 import pytest
 
 from panther_drake.sim import metrics as metrics_mod
-from panther_drake.sim.panther_control import VelocityCommand, VelocityCommandConfig
-from panther_drake.sim.scenario import ScenarioError
-from panther_drake.sim.scenarios import SCENARIOS, pose_waypoints, run_scenario
-from panther_drake.systems.rf_mpc_controller import TABLE_B2, RfMpcControllerConfig
+from panther_drake.sim.locomotion import command_trajectory
+from panther_drake.sim.run import run_scenario
+from panther_drake.sim.scenario import (
+    SCENARIOS,
+    ScenarioError,
+    VelocityCommandConfig,
+    pose_waypoints,
+)
+from panther_drake.systems.rf_mpc import TABLE_B2, RfMpcControllerConfig
 from panther_drake.viz.locomotion_plots import plot_locomotion
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -93,10 +98,11 @@ def test_table_b2_columns():
 
 
 def test_trot_run_scenario_data():
-    sc = SCENARIOS["trot-run"].defaults().validate()
-    gait = sc.stack_config().gait.gait
+    sc = SCENARIOS["trot-run"]().validate()
+    gait = sc.gait_params()
     assert gait.t_stance == [0.12] * 4 and gait.t_swing == [0.2] * 4  # Table B.2, TrotRun
-    assert sc.mpc.rate == 250.0 and sc.stack.gait.dt_pred == 0.05
+    assert sc.mpc.rate == 250.0 and sc.mpc.mpc_config().dt == 0.05
+    assert sc.stack.scheduler.impulse_scaling
 
 
 def test_trot_run_short_has_flight_phases(tmp_path):
@@ -112,7 +118,7 @@ def test_trot_run_short_has_flight_phases(tmp_path):
 
 @pytest.mark.slow
 def test_trot_run_10s_acceptance():
-    """Issue 4: aerial phases (all feet off >= 30 ms) in every cycle, no fall in 10 s."""
+    """Aerial phases (all feet off >= 30 ms) in every cycle, no fall in 10 s."""
     m = run_scenario("trot-run")
     assert m["fell"] is False
     assert len(m["aerial_phase_ms"]) >= 25
@@ -124,15 +130,31 @@ def test_pose_waypoints_and_command():
     rows = pose_waypoints(start=1.0, steps=((0, 0.02), (2, 0.1)), ramp=0.5, hold=1.0)
     assert rows == [[1.0, 0, 0, 0, 0], [1.5, 0.02, 0, 0, 0], [2.5, 0.02, 0, 0, 0],
                     [3.0, 0.02, 0, 0.1, 0], [4.0, 0.02, 0, 0.1, 0]]
-    cmd = VelocityCommand(VelocityCommandConfig(velocity=[0, 0, 0], pose_waypoints=rows), 0.2)
-    assert cmd.value(0.0) == pytest.approx([0, 0, 0, 0.2, 0, 0, 0])
-    assert cmd.value(1.25) == pytest.approx([0, 0, 0, 0.21, 0, 0, 0])
-    assert cmd.value(2.75) == pytest.approx([0, 0, 0, 0.22, 0, 0.05, 0])
-    assert cmd.value(9.0) == pytest.approx([0, 0, 0, 0.22, 0, 0.1, 0])
+    cmd = command_trajectory(VelocityCommandConfig(velocity=[0, 0, 0], pose_waypoints=rows),
+                             0.2, duration=9.0)
+    assert cmd.value(0.0).ravel() == pytest.approx([0, 0, 0, 0.2, 0, 0, 0])
+    assert cmd.value(1.25).ravel() == pytest.approx([0, 0, 0, 0.21, 0, 0, 0])
+    assert cmd.value(2.75).ravel() == pytest.approx([0, 0, 0, 0.22, 0, 0.05, 0])
+    assert cmd.value(9.0).ravel() == pytest.approx([0, 0, 0, 0.22, 0, 0.1, 0])
+
+
+def test_velocity_command_ramp():
+    """The ramp: zero until start_time, linear to the target at |v| / acceleration, held."""
+    config = VelocityCommandConfig(velocity=[0.4, -0.3, 0.2], start_time=1.0,
+                                   acceleration=0.5)
+    cmd = command_trajectory(config, 0.21, duration=5.0)
+    assert config.ramp_end() == pytest.approx(2.0)  # |v| = 0.5 m/s at 0.5 m/s^2
+    assert cmd.value(0.5).ravel() == pytest.approx([0, 0, 0, 0.21, 0, 0, 0])
+    assert cmd.value(1.5).ravel() == pytest.approx([0.2, -0.15, 0.1, 0.21, 0, 0, 0])
+    assert cmd.value(4.0).ravel() == pytest.approx([0.4, -0.3, 0.2, 0.21, 0, 0, 0])
+    # A pure turn has no planar ramp: the yaw rate steps at start_time.
+    turn = command_trajectory(VelocityCommandConfig(velocity=[0, 0, 0.5]), 0.2, 3.0)
+    assert turn.value(0.99).ravel()[2] == 0.0
+    assert turn.value(1.01).ravel()[2] == pytest.approx(0.5)
 
 
 def test_pose_waypoints_are_validated():
-    sc = SCENARIOS["pose"].defaults()
+    sc = SCENARIOS["pose"]()
     sc.command.pose_waypoints = [[1.0, 0, 0, 0, 0], [0.5, 0, 0, 0, 0]]
     with pytest.raises(ScenarioError, match="increase"):
         sc.validate()
@@ -165,14 +187,14 @@ def test_pose_short_tracks_height_step():
     m = run_scenario("pose", duration=2.1)
     assert m["fell"] is False
     assert m["pose_steady_samples"] > 0
-    assert m["pose_height_steady_max_error"] < 0.01  # issue 4: within 1 cm
+    assert m["pose_height_steady_max_error"] < 0.01  # within 1 cm
     assert m["pose_pitch_steady_max_error"] < 0.05
     assert m["pose_yaw_steady_max_error"] < 0.05
 
 
 @pytest.mark.slow
 def test_pose_full_sequence_acceptance():
-    """Issue 4: height within 1 cm, pitch and yaw within 0.05 rad at steady state."""
+    """Height within 1 cm, pitch and yaw within 0.05 rad at steady state."""
     m = run_scenario("pose")
     assert m["fell"] is False
     assert m["pose_height_steady_max_error"] < 0.01
@@ -194,15 +216,15 @@ def test_touchdown_metrics_closed_form():
 
 
 def test_bound_scenario_data():
-    sc = SCENARIOS["bound"].defaults().validate()
-    gait = sc.stack_config().gait.gait
+    sc = SCENARIOS["bound"]().validate()
+    gait = sc.gait_params()
     assert gait.event_based and gait.phase_lock == 1.0
     assert gait.t_stance == [0.1] * 4 and gait.t_swing == [0.16] * 4  # Tables B.2 / B.1
     assert gait.offset == [0.0, 0.0, 0.13, 0.13]
     assert sc.mpc.rate == 160.0 and sc.mpc.mpc_config().horizon == 7  # Table B.2, Exp. Bound
-    assert sc.command.velocity == [1.0, 0.0, 0.0]  # issue 4: >= 1 m/s
+    assert sc.command.velocity == [1.0, 0.0, 0.0]  # chosen: 1 m/s
     assert sc.command.acceleration == 1.0  # Section 3.3.2
-    assert sc.stack.gait.bounding_reference  # Section 3.3.5
+    assert sc.stack.scheduler.bounding_reference  # Section 3.3.5
 
 
 def bound_run(duration: float):
@@ -216,7 +238,7 @@ def bound_run(duration: float):
     from panther_drake.math.so3 import log_so3
     from panther_drake.sim.run import simulate_locomotion
 
-    sc = dataclasses.replace(SCENARIOS["bound"].defaults(), duration=duration)
+    sc = dataclasses.replace(SCENARIOS["bound"](), duration=duration)
     m, handles = simulate_locomotion(sc)
     logs = handles.logs
     t, sched, contact = logs["t"], logs["schedule"] > 0.5, logs["in_contact"]
@@ -256,7 +278,7 @@ def test_bound_short_at_1mps_from_observer_touchdowns():
 
 @pytest.mark.slow
 def test_bound_10s_at_1mps_acceptance():
-    """Issue 4: bound 10 s at 1 m/s without falling, touchdowns from the observer."""
+    """Bound 10 s at 1 m/s without falling, touchdowns from the observer."""
     m, pitch_range, real, lags, _ = bound_run(10.0)
     assert m["fell"] is False
     assert m["mean_velocity_after_ramp_mps"][0] >= 0.95

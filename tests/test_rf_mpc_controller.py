@@ -1,6 +1,6 @@
 """RfMpcController: structure, one MPC update against the standing closed form (forces sum
 to M g), NaN handling; and the walking trot on the full 12-DoF plant with the control
-stack (a short closed loop here, the 10 s acceptance run of issue 4 marked slow)."""
+stack (a short closed loop here, the 10 s acceptance runs marked slow)."""
 
 import dataclasses
 
@@ -8,35 +8,30 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
 
-from panther_drake.control import gait_fsm, gait_reference
 from panther_drake.control.qp import QpSolver
 from panther_drake.math.so3 import vec
-from panther_drake.robots.panther import LEG_NAMES, PantherParams
-from panther_drake.sim.panther_control import (
+from panther_drake.reference import gait_reference
+from panther_drake.robots.loading import panther_model
+from panther_drake.sim.run import simulate_locomotion
+from panther_drake.sim.scenario import (
+    SCENARIOS,
     LocomotionScenario,
-    VelocityCommand,
+    ScenarioError,
     VelocityCommandConfig,
 )
-from panther_drake.sim.run import simulate_locomotion
-from panther_drake.sim.scenario import ScenarioError
-from panther_drake.sim.scenarios import SCENARIOS
-from panther_drake.systems.rf_mpc_controller import (
-    STATUS_FIELDS,
-    RfMpcController,
-    RfMpcControllerConfig,
-)
+from panther_drake.systems.rf_mpc import STATUS_FIELDS, RfMpcController, RfMpcControllerConfig
 
 N = 6  # Table B.2, Exp. TrotWalk
-MG = 5.5 * 9.81  # Table 2.1 mass
+ROBOT = panther_model()
+MG = ROBOT.mass * 9.81
 
 
 def standing_inputs(height: float = 0.20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Body state, contact schedule (all stance) and reference of Panther standing level at
     ``height`` with feet under the hips, the reference equal to the state."""
-    params = PantherParams()
     x18 = np.r_[0.0, 0.0, height, np.zeros(3), vec(np.eye(3)), np.zeros(3)]
-    feet = np.array([params.hip_position(n) for n in LEG_NAMES])
-    feet[:, 2] = params.foot_radius
+    feet = ROBOT.hip_positions_B.copy()
+    feet[:, 2] = ROBOT.foot_radius
     X = np.tile(x18, (N + 1, 1))
     U = np.tile([0.0, 0.0, MG / 4.0], (N, 4))
     reference = gait_reference.pack_reference(X, U, np.tile(feet.ravel(), (N, 1)))
@@ -60,7 +55,7 @@ def step(system: RfMpcController, context) -> None:
 
 
 def test_structure_ports_and_no_feedthrough():
-    system = RfMpcController()
+    system = RfMpcController(ROBOT)
     assert system.config.rate == 250.0  # Table B.2, Exp. TrotWalk f_MPC
     sizes = {system.get_input_port(i).get_name(): system.get_input_port(i).size()
              for i in range(system.num_input_ports())}
@@ -78,13 +73,13 @@ def test_structure_ports_and_no_feedthrough():
     periodic = system.GetUniquePeriodicDiscreteUpdateAttribute()
     assert periodic.period_sec() == pytest.approx(1 / 250.0)
     with pytest.raises(ValueError, match="rate"):
-        RfMpcController(RfMpcControllerConfig(rate=0.0))
+        RfMpcController(ROBOT, RfMpcControllerConfig(rate=0.0))
     with pytest.raises(ValueError, match=r"Table B\.1"):
-        RfMpcController(RfMpcControllerConfig(table="walk"))
+        RfMpcController(ROBOT, RfMpcControllerConfig(table="walk"))
 
 
 def test_one_update_standing_forces_carry_the_weight():
-    system = RfMpcController()
+    system = RfMpcController(ROBOT)
     x18, schedule, reference = standing_inputs()
     # Start from a lopsided u_op so that the update has to do the work.
     u_op = np.tile([0.0, 0.0, MG / 4.0], 4) * np.repeat([1.5, 0.5, 0.5, 1.5], 3)
@@ -107,7 +102,7 @@ def test_one_update_standing_forces_carry_the_weight():
 
 
 def test_swing_legs_get_no_force_and_nan_keeps_previous():
-    system = RfMpcController()
+    system = RfMpcController(ROBOT)
     x18, _, reference = standing_inputs()
     trot = np.tile([1.0, 0.0, 0.0, 1.0], N)  # FL, HR in stance
     context = updated(system, x18, trot, reference)
@@ -136,10 +131,10 @@ class FailingSolver(QpSolver):
 
 def test_qp_failure_falls_back_without_raising():
     x18, schedule, reference = standing_inputs()
-    good = RfMpcController()
+    good = RfMpcController(ROBOT)
     context = updated(good, x18, schedule, reference)
     plan = context.get_discrete_state(1).get_value().copy()
-    system = RfMpcController(solver=FailingSolver())
+    system = RfMpcController(ROBOT, solver=FailingSolver())
     # First failure: no previous plan, the reference forces (M g / 4 each) are applied.
     ctx = updated(system, x18, schedule, reference)
     np.testing.assert_allclose(system.GetOutputPort("stance_forces").Eval(ctx),
@@ -153,30 +148,24 @@ def test_qp_failure_falls_back_without_raising():
     assert system.status_dict(ctx)["fallbacks"] == 2.0
 
 
-def test_velocity_command_ramp_and_scenario_yaml():
-    cfg = VelocityCommandConfig(velocity=[0.5, 0.0, 0.2], start_time=1.0, acceleration=0.5)
-    cmd = VelocityCommand(cfg, 0.2)
-    assert cfg.ramp_end() == pytest.approx(2.0)
-    np.testing.assert_allclose(cmd.value(0.5), [0, 0, 0, 0.2, 0, 0, 0])
-    np.testing.assert_allclose(cmd.value(1.5), [0.25, 0, 0.1, 0.2, 0, 0, 0])
-    np.testing.assert_allclose(cmd.value(5.0), [0.5, 0, 0.2, 0.2, 0, 0, 0])
+def test_scenario_yaml():
     scenario = yaml_load_typed(
-        schema=LocomotionScenario, defaults=SCENARIOS["trot-walk"].defaults(),
+        schema=LocomotionScenario, defaults=SCENARIOS["trot-walk"](),
         data="duration: 3.0\nground_truth: true\ncommand: {velocity: [0.0, 0.3, 0.0]}\n"
              "mpc: {rate: 160.0}\n").validate()
     assert scenario.duration == 3.0 and scenario.ground_truth
     assert scenario.command.velocity == [0.0, 0.3, 0.0] and scenario.mpc.rate == 160.0
-    stack = scenario.stack_config()
-    assert stack.ground_truth and stack.gait.gait == gait_fsm.trot_walk()
     with pytest.raises(ScenarioError, match="gait"):
         dataclasses.replace(scenario, gait="gallop").validate()
-    with pytest.raises(ScenarioError, match="horizon"):  # Table B.1 pose: N 7, 0.05 s
-        dataclasses.replace(scenario, mpc=RfMpcControllerConfig(table="pose")).validate()
+    # A field that does not exist (e.g. the old stack.gait) is an error, never ignored.
+    with pytest.raises(RuntimeError, match="gait"):
+        yaml_load_typed(schema=LocomotionScenario, defaults=SCENARIOS["trot-walk"](),
+                        data="stack: {gait: {start_time: 2.0}}\n")
 
 
 def _trot(duration: float, vx: float) -> tuple[dict, object]:
     scenario = dataclasses.replace(
-        SCENARIOS["trot-walk"].defaults(), duration=duration,
+        SCENARIOS["trot-walk"](), duration=duration,
         command=VelocityCommandConfig(velocity=[vx, 0.0, 0.0], start_time=0.8,
                                       acceleration=1.0))
     return simulate_locomotion(scenario)
@@ -205,10 +194,10 @@ def test_short_closed_loop_trot_on_the_full_plant():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["trot-walk", "trot-walk-sideways"])
 def test_trot_walk_acceptance_10s(name):
-    """Issue 4 acceptance: the walking trot at 0.5 m/s forward (and 0.3 m/s sideways) for
+    """Acceptance: the walking trot at 0.5 m/s forward (and 0.3 m/s sideways) for
     10 s does not fall, velocity RMS error after the ramp <= 0.1 m/s, roll and pitch within
     +-0.06 rad (Section 3.5.2), estimator horizontal velocity RMS error <= 0.05 m/s."""
-    metrics, _ = simulate_locomotion(SCENARIOS[name].defaults())
+    metrics, _ = simulate_locomotion(SCENARIOS[name]())
     print(metrics)
     assert not metrics["fell"]
     assert metrics["velocity_rms_error_mps"] <= 0.1

@@ -5,20 +5,16 @@ import dataclasses
 import numpy as np
 import pytest
 
+from panther_drake.planning.terrain import TerrainBox
+from panther_drake.robots.loading import panther_model
 from panther_drake.sim.metrics import base_tilt, floating_base_metrics
-from panther_drake.sim.panther_sim import JOINT_NAMES, make_panther_diagram
-from panther_drake.sim.run import simulate_panther
-from panther_drake.sim.scenario import (
-    PantherScenario,
-    ScenarioError,
-    StandConfig,
-    TerrainBox,
-    load_scenario,
-)
+from panther_drake.sim.run import simulate_stand
+from panther_drake.sim.scenario import ScenarioError, StandConfig, StandScenario, load_scenario
+from panther_drake.sim.stand import make_stand_diagram
 
 
 def test_diagram_structure():
-    handles = make_panther_diagram(PantherScenario(duration=0.1))
+    handles = make_stand_diagram(StandScenario(duration=0.1))
     controller = handles.diagram.GetSubsystemByName("stand_controller")
     assert controller.GetInputPort("joint_state").size() == 24
     assert controller.GetInputPort("desired_state").size() == 24
@@ -26,11 +22,12 @@ def test_diagram_structure():
     assert handles.plant.num_actuated_dofs(handles.model) == 12
     assert handles.plant.time_step() == pytest.approx(1e-3)
     assert [handles.plant.get_joint_actuator(i).joint().name()
-            for i in handles.plant.GetJointActuatorIndices(handles.model)] == list(JOINT_NAMES)
+            for i in handles.plant.GetJointActuatorIndices(handles.model)] == list(
+                panther_model().joint_names)
 
 
 def test_stand_holds_nominal_height():
-    metrics, handles = simulate_panther(PantherScenario(duration=2.5))
+    metrics, handles = simulate_stand(StandScenario(duration=2.5))
     assert not metrics["fell"]
     assert abs(metrics["final_base_height_m"] - handles.nominal_height) < 0.02
     assert metrics["max_tilt_rad"] < 0.05
@@ -40,18 +37,18 @@ def test_stand_holds_nominal_height():
 
 
 def test_stand_on_custom_height_and_terrain():
-    scenario = PantherScenario(duration=2.0, stand_height=0.17,
+    scenario = StandScenario(duration=2.0, stand_height=0.17,
                                terrain=[TerrainBox(name="step", size=[0.3, 0.3, 0.05],
                                                    position=[0.8, 0.0, 0.025])])
-    metrics, _ = simulate_panther(scenario)
+    metrics, _ = simulate_stand(scenario)
     assert not metrics["fell"]
     assert metrics["final_base_height_m"] == pytest.approx(0.17, abs=0.01)
 
 
 def test_weak_controller_does_not_reach_height():
     """The metrics can fail: with tiny gains and no time to rise, the height is off."""
-    scenario = PantherScenario(duration=1.0, stand=StandConfig(kp=2.0, kd=0.05, rise_time=0.3))
-    metrics, handles = simulate_panther(scenario)
+    scenario = StandScenario(duration=1.0, stand=StandConfig(kp=2.0, kd=0.05, rise_time=0.3))
+    metrics, handles = simulate_stand(scenario)
     assert abs(metrics["final_base_height_m"] - handles.nominal_height) > 0.02
 
 
@@ -74,19 +71,19 @@ def test_fall_detection_on_synthetic_logs():
     ({"duration": float("nan")}, "duration"),
     ({"drop_height": -0.1}, "drop_height"),
     ({"initial_rpy": [0.0, 0.0]}, "initial_rpy"),
-    ({"plant": dataclasses.replace(PantherScenario().plant, contact_approximation="x")},
+    ({"plant": dataclasses.replace(StandScenario().plant, contact_approximation="x")},
      "contact_approximation"),
     ({"terrain": [TerrainBox(size=[1.0, -1.0, 0.1])]}, "positive sizes"),
 ])
 def test_bad_values_raise(change, message):
     with pytest.raises(ScenarioError, match=message):
-        dataclasses.replace(PantherScenario(), **change).validate()
+        dataclasses.replace(StandScenario(), **change).validate()
 
 
 def test_yaml_loading(tmp_path):
     good = tmp_path / "good.yaml"
     good.write_text("duration: 1.5\nstand: {kp: 50.0}\nterrain:\n  - {name: a, size: [1, 1, 1]}\n")
-    s = load_scenario(PantherScenario, good)
+    s = load_scenario(StandScenario, good)
     assert s.duration == 1.5 and s.stand.kp == 50.0 and s.stand.kd == StandConfig().kd
     assert s.terrain[0].size == [1, 1, 1]
     for text, message in (("duration: [1", "parsing"), ("durationx: 1", "unknown"),
@@ -94,6 +91,6 @@ def test_yaml_loading(tmp_path):
         bad = tmp_path / "bad.yaml"
         bad.write_text(text)
         with pytest.raises(ScenarioError, match=message):
-            load_scenario(PantherScenario, bad)
+            load_scenario(StandScenario, bad)
     with pytest.raises(ScenarioError, match="not found"):
-        load_scenario(PantherScenario, tmp_path / "missing.yaml")
+        load_scenario(StandScenario, tmp_path / "missing.yaml")

@@ -1,4 +1,4 @@
-"""Live use of the locomotion diagram (issue 4): the teleoperated command from Meshcat
+"""Live use of the locomotion diagram: the teleoperated command from Meshcat
 (gamepad, keys, sliders) and the reference ghost drawn beside the robot."""
 
 import numpy as np
@@ -7,10 +7,11 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
-from panther_drake.control import gait_reference
-from panther_drake.sim.panther_control import LocomotionScenario, make_panther_control_diagram
-from panther_drake.sim.scenario import ScenarioError
-from panther_drake.sim.scenarios import run_scenario
+from panther_drake.reference import gait_reference
+from panther_drake.sim.locomotion import make_locomotion_diagram
+from panther_drake.sim.run import run_scenario
+from panther_drake.sim.scenario import LocomotionScenario, ScenarioError
+from panther_drake.systems.ghost import GHOST_PATH, reference_pose
 from panther_drake.systems.teleop import (
     CONTROLS,
     STOP_BUTTON,
@@ -20,7 +21,6 @@ from panther_drake.systems.teleop import (
     key_label,
     rate_limit,
 )
-from panther_drake.viz.ghost import GHOST_PATH, reference_pose
 
 msgpack = pytest.importorskip("msgpack")
 
@@ -102,7 +102,7 @@ def test_key_label():
 
 def test_teleop_needs_meshcat_and_a_locomotion_scenario(meshcat):
     with pytest.raises(ScenarioError, match="Meshcat"):
-        make_panther_control_diagram(LocomotionScenario(duration=1.0), teleop=True)
+        make_locomotion_diagram(LocomotionScenario(duration=1.0), teleop=True)
     with pytest.raises(ScenarioError, match="locomotion"):
         run_scenario("stand", meshcat=meshcat, teleop=True)
     with pytest.raises(ScenarioError, match="live Meshcat"):
@@ -110,7 +110,7 @@ def test_teleop_needs_meshcat_and_a_locomotion_scenario(meshcat):
 
 
 def test_teleop_diagram_uses_the_teleop_command(meshcat):
-    handles = make_panther_control_diagram(LocomotionScenario(duration=1.0), meshcat=meshcat,
+    handles = make_locomotion_diagram(LocomotionScenario(duration=1.0), meshcat=meshcat,
                                            teleop=True)
     assert isinstance(handles.command, TeleopCommand)
     context = handles.diagram.CreateDefaultContext()
@@ -134,13 +134,13 @@ def test_reference_pose_closed_form():
 def test_ghost_follows_the_reference_in_a_run(meshcat):
     """A short trot with Meshcat: the ghost is drawn at the scheduler's reference pose,
     near the robot's base."""
-    handles = make_panther_control_diagram(LocomotionScenario(duration=0.3), meshcat=meshcat)
+    handles = make_locomotion_diagram(LocomotionScenario(duration=0.3), meshcat=meshcat)
     simulator = Simulator(handles.diagram)
     context = simulator.get_mutable_context()
     handles.set_initial_state(context)
     simulator.AdvanceTo(0.3)
-    reference = handles.stack.gait.GetOutputPort("reference").Eval(
-        handles.stack.gait.GetMyContextFromRoot(context))
+    reference = handles.stack.scheduler.GetOutputPort("reference").Eval(
+        handles.stack.scheduler.GetMyContextFromRoot(context))
     packed = msgpack.unpackb(meshcat._GetPackedTransform(GHOST_PATH))
     drawn = np.asarray(packed["matrix"]).reshape(4, 4, order="F")
     # The last publish was at most one period (1/64 s) ago.

@@ -1,4 +1,4 @@
-"""The walking trot under commands and disturbances (issue 4): turning, pushes on the base,
+"""The walking trot under commands and disturbances: turning, pushes on the base,
 a plant mass that differs from the controllers' model, and the seeded robustness trials."""
 
 import dataclasses
@@ -12,14 +12,15 @@ from pydrake.systems.analysis import Simulator
 from panther_drake.robots.panther import PantherParams
 from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim import robustness
-from panther_drake.sim.panther_control import (
+from panther_drake.sim.locomotion import make_locomotion_diagram
+from panther_drake.sim.run import run_scenario
+from panther_drake.sim.scenario import (
+    SCENARIOS,
+    TURN_COMMAND,
     LocomotionScenario,
-    PushConfig,
-    PushForce,
-    make_panther_control_diagram,
+    ScenarioError,
 )
-from panther_drake.sim.scenario import ScenarioError
-from panther_drake.sim.scenarios import SCENARIOS, TURN_COMMAND, run_scenario
+from panther_drake.systems.push import PushConfig, PushForce
 
 
 def test_push_force_is_on_only_during_the_push():
@@ -53,7 +54,7 @@ def test_push_changes_the_momentum_by_its_impulse():
                                                                      duration=t_end)])
     momentum = []
     for sc in (scenario, dataclasses.replace(scenario, pushes=[])):
-        handles = make_panther_control_diagram(sc)
+        handles = make_locomotion_diagram(sc)
         simulator = Simulator(handles.diagram)
         handles.set_initial_state(simulator.get_mutable_context())
         plant_context = handles.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
@@ -72,12 +73,18 @@ def test_push_changes_the_momentum_by_its_impulse():
 
 
 def test_mass_error_makes_the_plant_heavier_only():
-    handles = make_panther_control_diagram(LocomotionScenario(duration=1.0, mass_error=0.1))
-    context = handles.plant.CreateDefaultContext()
-    total = handles.plant.CalcTotalMass(context, [handles.model])
+    handles = make_locomotion_diagram(LocomotionScenario(duration=1.0, mass_error=0.1))
+    simulator = Simulator(handles.diagram)
+    handles.set_initial_state(simulator.get_mutable_context())
+    plant_context = handles.plant.GetMyContextFromRoot(simulator.get_context())
     nominal = PantherParams().total_mass  # Table 2.1
-    assert total == pytest.approx(1.1 * nominal, rel=1e-9)
-    assert handles.params.total_mass == nominal  # the controllers' model
+    assert handles.plant.CalcTotalMass(plant_context, [handles.model]) == pytest.approx(
+        1.1 * nominal, rel=1e-9)
+    # The extra mass is distributed like the base's own: the base's CoM stays put.
+    base = handles.plant.GetBodyByName("base", handles.model)
+    np.testing.assert_allclose(base.CalcCenterOfMassInBodyFrame(plant_context),
+                               base.default_com(), atol=1e-15)
+    assert handles.robot.mass == pytest.approx(nominal)  # the controllers' model
 
 
 def test_yaw_rate_metrics_closed_form():

@@ -36,6 +36,8 @@ def foot_placement(p_hip: np.ndarray, v_hip: np.ndarray, v_des: np.ndarray, t_st
         max_offset: clip of the offset from the hip projection per axis (m).
         ground_z: height of the (flat) ground (m).
     """
+    if p_hip.shape[0] != 3 or v_hip.shape[0] != 3 or v_des.shape[0] != 3:
+        raise ValueError("foot_placement: p_hip, v_hip and v_des must be 3-vectors")
     if not (z0 > 0.0 and t_stance > 0.0):
         raise ValueError("foot_placement: need z0 > 0 and t_stance > 0")
     root = math.sqrt(z0 / gravity)

@@ -30,8 +30,6 @@ functions on it are compiled (:func:`fsm_step`, :func:`timeline`, :func:`phase`)
 clock of the SRB-only simulations.
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -98,7 +96,7 @@ class GaitParams:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> GaitParams:
+    def validate(self) -> "GaitParams":
         for name in ("t_stance", "t_swing", "offset"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (4,) or not np.isfinite(v).all():
@@ -127,7 +125,7 @@ class GaitParams:
         """Per-leg period ``T = T_st + T_sw`` (s)."""
         return np.asarray(self.t_stance, dtype=float) + np.asarray(self.t_swing, dtype=float)
 
-    def timing(self) -> GaitTiming:
+    def timing(self) -> "GaitTiming":
         """The gait's numbers for the compiled functions (validated)."""
         self.validate()
         return GaitTiming(np.asarray(self.t_stance, dtype=float),
@@ -138,12 +136,12 @@ class GaitParams:
                           float(self.max_swing_stretch))
 
 
-def stand() -> GaitParams:
+def stand() -> "GaitParams":
     """All four legs in stance (pose and balance experiments, Section 3.5.1)."""
     return GaitParams(name="stand")
 
 
-def trot_walk(t_stance: float = 0.3, t_swing: float = 0.15) -> GaitParams:
+def trot_walk(t_stance: float = 0.3, t_swing: float = 0.15) -> "GaitParams":
     """Walking trot, T_st = 0.3 s, T_sw = 0.15 s (Table B.2, Exp. TrotWalk).
 
     Diagonal pairs FL-HR and FR-HL half a period apart: a four-leg support of
@@ -154,7 +152,7 @@ def trot_walk(t_stance: float = 0.3, t_swing: float = 0.15) -> GaitParams:
                       offset=[0.0, half, half, 0.0])
 
 
-def trot_run(t_stance: float = 0.12, t_swing: float = 0.2) -> GaitParams:
+def trot_run(t_stance: float = 0.12, t_swing: float = 0.2) -> "GaitParams":
     """Running trot, T_st = 0.12 s, T_sw = 0.2 s (Table B.2, Exp. TrotRun, first pair).
 
     Pairs half a period (0.16 s) apart: every 0.16 s a pair's 0.12 s stance is followed by
@@ -165,7 +163,7 @@ def trot_run(t_stance: float = 0.12, t_swing: float = 0.2) -> GaitParams:
                       offset=[0.0, half, half, 0.0])
 
 
-def bound(t_stance: float = 0.1, t_swing: float = 0.2, event_based: bool = True) -> GaitParams:
+def bound(t_stance: float = 0.1, t_swing: float = 0.2, event_based: bool = True) -> "GaitParams":
     """Bound, T_st = 0.1 s, T_sw = 0.2 s (Table B.2, Exp. Bound): front and hind pairs half
     a period apart; touchdowns from the contact observer by default (Section 3.5.3)."""
     half = 0.5 * (t_stance + t_swing)
@@ -173,7 +171,7 @@ def bound(t_stance: float = 0.1, t_swing: float = 0.2, event_based: bool = True)
                       offset=[0.0, 0.0, half, half], event_based=event_based)
 
 
-def bound_short_swing() -> GaitParams:
+def bound_short_swing() -> "GaitParams":
     """The bound with T_sw = 0.16 s of Table B.1, Sim. Bound (stance 0.1 s, Tables B.1 and
     B.2), event-based and phase-locked to the gait clock (``phase_lock`` 1, chosen: see the
     module docstring); the ``bound`` scenario's gait."""
@@ -255,7 +253,8 @@ def fsm_step(timing: GaitTiming, state: np.ndarray, dt: float, touchdown: np.nda
     ``touchdown`` (4, 1/0) with ``s >= early_touchdown_phase`` ends the swing, and
     without one the swing continues past ``s = 1`` until ``s >= late_touchdown_phase``.
     A leg lifting off gets the phase-lock stretch of its swing from ``clock`` (the gait
-    clock after this step, s; NaN: no phase lock); entering stance, none.
+    clock after this step, s; NaN: no phase lock); entering stance, none.  A leg with
+    ``T_sw = 0`` stays in stance (its dwell resets every ``T_st``).
     """
     out = state.copy()
     if timing.is_stand:
@@ -273,7 +272,10 @@ def fsm_step(timing: GaitTiming, state: np.ndarray, dt: float, touchdown: np.nda
             s = dwell / (T if T > 0.0 else 1.0)
             done = ((touchdown[i] > 0.5 and s >= timing.early_touchdown_phase)
                     or s >= timing.late_touchdown_phase - _EPS)
-        if done:
+        if done and stance and timing.t_swing[i] <= 0.0:
+            out[4 + i] = 0.0  # a leg without a swing: the next stance starts at once
+            out[8 + i] = 0.0
+        elif done:
             stretch = 0.0
             if lock and stance:  # lift-off: aim the swing at the clock's touchdown
                 bound_ = timing.max_swing_stretch * timing.t_swing[i]
@@ -414,19 +416,19 @@ class GaitSchedule:
             raise ValueError("gait: four phase offsets (FL, FR, HL, HR) are required")
 
     @classmethod
-    def stand(cls) -> GaitSchedule:
+    def stand(cls) -> "GaitSchedule":
         return cls(t_stance=math.inf, t_swing=0.0, offsets=(0, 0, 0, 0), name="stand")
 
     @classmethod
     def trot(cls, t_stance: float = 0.3, t_swing: float = 0.15, t_start: float = 0.0
-             ) -> GaitSchedule:
+             ) -> "GaitSchedule":
         """Trot: diagonal pairs FL+HR and FR+HL half a period apart.  Defaults: Table B.1,
         Sim. TrotWalk (T_st 0.3 s, T_sw 0.15 s)."""
         return cls(t_stance, t_swing, (0.0, 0.5, 0.5, 0.0), t_start, "trot")
 
     @classmethod
     def bound(cls, t_stance: float = 0.1, t_swing: float = 0.16, t_start: float = 0.0
-              ) -> GaitSchedule:
+              ) -> "GaitSchedule":
         """Bound: front pair, then hind pair half a period later.  Defaults: Table B.1,
         Sim. Bound (T_st 0.1 s, T_sw 0.16 s): two 0.03 s aerial phases."""
         return cls(t_stance, t_swing, (0.0, 0.0, 0.5, 0.5), t_start, "bound")

@@ -9,8 +9,6 @@ friction, ``tau_out = tau_motor + tau_f`` (2.20), and saturated at the actuators
 Units SI.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -45,11 +43,11 @@ class JointControllerConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> JointControllerConfig:
+    def validate(self) -> "JointControllerConfig":
         FrictionParams(self.friction_c1, self.friction_c2, self.friction_omega_thr)
         return self
 
-    def compensation(self) -> FrictionCompensation:
+    def compensation(self) -> "FrictionCompensation":
         """The numbers of the compensation, for the compiled law."""
         self.validate()
         return FrictionCompensation(bool(self.compensate_friction), float(self.friction_c1),

@@ -16,8 +16,6 @@ model).  The feedback term is applied as a workspace force ``J^T (K e)``, so its
 N/m and N s/m.  Frames: W world (z up), B body.  Units SI.
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -69,7 +67,7 @@ class SwingConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> SwingConfig:
+    def validate(self) -> "SwingConfig":
         scalars = {"apex_height": self.apex_height, "kp_ff": self.kp_ff, "kd_ff": self.kd_ff,
                    "step_clip": self.step_clip, "touchdown_speed": self.touchdown_speed,
                    "damping": self.damping}
@@ -82,7 +80,7 @@ class SwingConfig:
                 raise ValueError(f"SwingConfig.{name} must be 3 gains >= 0, got {k}")
         return self
 
-    def gains(self) -> SwingGains:
+    def gains(self) -> "SwingGains":
         """The gains for the compiled law."""
         self.validate()
         return SwingGains(float(self.kp_ff), float(self.kd_ff),

@@ -35,8 +35,6 @@ Frames: W world (z up), B body; ``R = R_WB``; ``w_B`` in B.  Units SI.  The upda
 compiled function, :func:`estimator_update`, of the estimator's state and inputs.
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 
@@ -78,7 +76,7 @@ class ComplementaryFilterConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> ComplementaryFilterConfig:
+    def validate(self) -> "ComplementaryFilterConfig":
         for name in ("k_velocity", "k_position"):
             k = np.asarray(getattr(self, name), dtype=float)
             if k.shape != (3,) or not np.isfinite(k).all() or np.any(k < 0.0):
@@ -208,3 +206,12 @@ def body_state_from_plant_state(q_base: np.ndarray, v_base: np.ndarray) -> np.nd
                          f"{q.shape}, {v.shape}")
     R = rotation_from_quaternion(q[:4])
     return np.concatenate([q[4:7], v[3:6], R.T.reshape(9), R.T @ v[0:3]])
+
+
+def roll_pitch(body_states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch (rad, ``Rz Ry Rx`` convention) of SRB states (T, 18) whose
+    ``vec(R_WB)`` (column-major) is in columns 6:15."""
+    R = np.asarray(body_states, dtype=float)[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
+    return roll, pitch

@@ -16,8 +16,6 @@ generator, splitmix64 hashing and the Box-Muller transform), so a run is reprodu
 no generator state is kept anywhere.
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -67,7 +65,7 @@ class SensorConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> SensorConfig:
+    def validate(self) -> "SensorConfig":
         if not (np.isfinite(self.rate) and self.rate > 0.0):
             raise ValueError(f"SensorConfig.rate must be positive (Hz), got {self.rate}")
         for name in ("accel_noise", "gyro_noise", "orientation_noise", "encoder_noise",
@@ -85,13 +83,13 @@ class SensorConfig:
         return self
 
     @staticmethod
-    def ideal() -> SensorConfig:
+    def ideal() -> "SensorConfig":
         """No noise, no bias."""
         return SensorConfig(accel_noise=0.0, gyro_noise=0.0, orientation_noise=0.0,
                             accel_bias=[0.0] * 3, gyro_bias=[0.0] * 3, encoder_noise=0.0,
                             encoder_velocity_noise=0.0)
 
-    def noise(self) -> SensorNoise:
+    def noise(self) -> "SensorNoise":
         """The numbers of this configuration for the compiled measurement functions."""
         return SensorNoise(float(self.accel_noise), float(self.gyro_noise),
                            float(self.orientation_noise),

@@ -64,6 +64,17 @@ def check_command(command: np.ndarray) -> np.ndarray:
     return c
 
 
+@njit
+def pack_reference(X: np.ndarray, U: np.ndarray, p_feet: np.ndarray) -> np.ndarray:
+    """Flattens ``X`` (N+1, 18), ``U`` (N, 12) and ``p_feet`` (N, 12) into the reference
+    vector (module docstring)."""
+    out = np.empty(X.size + U.size + p_feet.size)
+    out[:X.size] = X.ravel()
+    out[X.size: X.size + U.size] = U.ravel()
+    out[X.size + U.size:] = p_feet.ravel()
+    return out
+
+
 def unpack_reference(reference: np.ndarray, horizon: int) -> dict[str, np.ndarray]:
     """The fields of a flattened reference: ``p, v`` (N+1, 3), ``R`` (N+1, 3, 3) (from the
     column-major ``vec``), ``w`` (N+1, 3), ``u`` (N, 12), ``p_feet`` (N, 4, 3)."""
@@ -196,12 +207,7 @@ def assemble_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray,
         holds = footholds(x18, command, yaw_d, touchdown_times(fsm_state, timing),
                           timing.t_stance, hips_B, clip, ground_z)
     feet = foot_positions_over_horizon(fsm_state, timing, feet_W, holds, dt_pred, horizon)
-    out = np.empty(reference_size(horizon))
-    nx, nu = X.size, U.size
-    out[:nx] = X.ravel()
-    out[nx: nx + nu] = U.ravel()
-    out[nx + nu:] = feet.ravel()
-    return schedule, out
+    return schedule, pack_reference(X, U, feet)
 
 
 def impulse_force(timing: gait.GaitTiming, mass: float) -> float:

@@ -7,7 +7,7 @@ sphere's centre, driven along a prescribed roll/pitch motion::
     world ──pitch (about W y)──► platform_gimbal ──roll (about gimbal x)──► platform
 
 so that ``R_WP = Ry(pitch) Rx(roll)``: the joint angles *are* the plate's roll and pitch
-in the ``Rz Ry Rx`` convention of :func:`panther_drake.sim.metrics.roll_pitch` (yaw 0).
+in the ``Rz Ry Rx`` convention of :func:`panther_drake.estimation.complementary.roll_pitch` (yaw 0).
 
 Frames: the plate's body frame P has its origin at the centre of the plate's top surface
 (the origin of {P} in Fig. 3.10 (a), under the centre of the four feet), x forward, z up;
@@ -395,19 +395,21 @@ def foot_positions(handles, states: np.ndarray) -> np.ndarray:
 
 
 def balance_logs_and_metrics(handles, logs: dict, times: np.ndarray) -> dict:
-    """For a run with a platform: adds ``logs["platform"]`` (T, 4) (its joint state),
+    """For a run with a platform: adds ``logs["platform"]`` (T, 4) (its joint state) and
+    ``logs["platform_angular_velocity"]`` (T, 3) (:func:`platform_angular_velocity`),
     replaces ``logs["foot_height"]`` / ``logs["in_contact"]`` by the heights of the foot
     spheres' bottoms above the plate's top plane (m) (negative: in contact), and returns
     :func:`balance_metrics` of the body's true roll/pitch vs the platform's (plus
     ``platform_max_foot_slip_m``, the largest horizontal drift of a foot relative to the
     plate, in P)."""
-    from panther_drake.sim.metrics import roll_pitch
+    from panther_drake.estimation.complementary import roll_pitch
 
     platform: Platform = handles.platform
     cfg = platform.config
     state = handles.loggers["platform"].FindLog(handles.last_context).data().T
     n = min(len(times), len(state), len(logs["state"]), len(logs["true_body"]))
     logs["platform"] = state
+    logs["platform_angular_velocity"] = platform_angular_velocity(state)
     feet = foot_positions(handles, logs["state"][:n])
     heights = plate_heights(state[:n], feet, cfg) - handles.robot.foot_radius
     logs["foot_height"] = heights

@@ -25,7 +25,14 @@ from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.framework import (
+    Context,
+    Diagram,
+    DiagramBuilder,
+    LeafSystem,
+    OutputPort,
+    System,
+)
 from pydrake.systems.primitives import MatrixGain, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -52,6 +59,11 @@ from panther_drake.systems.sensors import SensorModel
 from panther_drake.systems.state_estimator import GroundTruthState, StateEstimator
 from panther_drake.systems.swing import SwingLegController
 
+#: The ports an MPC system must have to be wired by :func:`add_control_stack` (those of
+#: :class:`~panther_drake.systems.rf_mpc.RfMpcController`).
+MPC_INPUTS = ("body_state", "contact_schedule", "reference")
+MPC_OUTPUT = "stance_forces"
+
 
 @dataclass
 class ControlStack:
@@ -64,7 +76,7 @@ class ControlStack:
     swing: SwingLegController
     observer: ContactObserver
     joint_controller: JointController
-    mpc: RfMpcController
+    mpc: System
     friction: ActuatorFriction | None
     ground_truth: GroundTruthState | None
     #: The body state the controllers use (the estimator's, or the ground truth's).
@@ -74,12 +86,11 @@ class ControlStack:
 def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                       instance: ModelInstanceIndex, robot: QuadrupedModel,
                       config: ControlStackConfig, gait: GaitParams, gait_start: float,
-                      mpc: RfMpcController, command: OutputPort,
+                      mpc: System, horizon: int, dt_pred: float, command: OutputPort,
                       ground_truth: bool = False) -> ControlStack:
     """Adds the sensors, leg kinematics, estimator, gait scheduler, swing controller,
-    contact observer, joint controller, the MPC ``mpc`` (its horizon and step are the
-    scheduler's) and the plant's joint friction around ``plant`` (finalized), and wires
-    them.
+    contact observer, joint controller, the MPC ``mpc`` and the plant's joint friction
+    around ``plant`` (finalized), and wires them.
 
     Args:
         builder, plant, instance: the builder, its plant and the robot's model instance
@@ -87,20 +98,31 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
         robot: the robot model every controller uses.
         config: the systems' settings.
         gait, gait_start: the gait and when it starts (s).
-        mpc: the RF-MPC system (added to ``builder`` here).
+        mpc: the MPC (added to ``builder`` here): an
+            :class:`~panther_drake.systems.rf_mpc.RfMpcController` or any system with its
+            port names (:data:`MPC_INPUTS`, :data:`MPC_OUTPUT`).
+        horizon, dt_pred: the MPC's horizon ``N`` and prediction step (s), the
+            scheduler's reference's.
         command: an output port (7) with the user command.
         ground_truth: feed the controllers the plant's true body state.
+
+    Raises:
+        ValueError: a bad configuration or an MPC without the port names.
     """
     config.validate()
+    for name in MPC_INPUTS:
+        if not mpc.HasInputPort(name):
+            raise ValueError(f"the MPC system has no input port {name!r} (needs {MPC_INPUTS})")
+    if not mpc.HasOutputPort(MPC_OUTPUT) or mpc.GetOutputPort(MPC_OUTPUT).size() != 12:
+        raise ValueError(f"the MPC system needs an output port {MPC_OUTPUT!r} of size 12")
     plant_util.check_actuator_order(plant, instance, robot.joint_names)
     layout = state_layout(plant, instance, robot.joint_names, robot.description.base_link)
-    mpc_cfg = mpc.mpc.config
     sensors = builder.AddNamedSystem("sensors", SensorModel(layout, config.sensors))
     kinematics = builder.AddNamedSystem("leg_kinematics", LegKinematics(robot))
     estimator = builder.AddNamedSystem("state_estimator",
                                        StateEstimator(robot, config.estimator))
     scheduler = builder.AddNamedSystem("gait_scheduler", GaitScheduler(
-        robot, gait, gait_start, mpc_cfg.horizon, mpc_cfg.dt, config.swing.step_clip,
+        robot, gait, gait_start, horizon, dt_pred, config.swing.step_clip,
         config.scheduler))
     swing = builder.AddNamedSystem("swing_controller", SwingLegController(
         robot, gait, config.swing))
@@ -270,8 +292,8 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
         command_port = command.get_output_port()
     mpc = RfMpcController(robot, scenario.mpc)
     stack = add_control_stack(builder, plant, instance, robot, scenario.stack,
-                              scenario.gait_params(), scenario.gait_start, mpc, command_port,
-                              scenario.ground_truth)
+                              scenario.gait_params(), scenario.gait_start, mpc, mpc.horizon,
+                              mpc.mpc.config.dt, command_port, scenario.ground_truth)
     if scenario.pushes:
         push = builder.AddNamedSystem("push", PushForce(
             scenario.pushes, plant.GetBodyByName(robot.description.base_link,

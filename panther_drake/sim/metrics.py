@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from panther_drake.estimation.complementary import roll_pitch
+
 
 def base_tilt(quaternions_wxyz: np.ndarray) -> np.ndarray:
     """Angle (rad) between the body z axis and the world z axis, per sample.
@@ -99,15 +101,6 @@ def torque_metrics(torques: np.ndarray, limits: np.ndarray) -> dict:
         "max_joint_torque_nm": float(np.max(peak)) if peak.size else 0.0,
         "torque_saturation_fraction": float(np.mean(at_limit)) if torques.size else 0.0,
     }
-
-
-def roll_pitch(body_states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Roll and pitch (rad, ``Rz Ry Rx`` convention) of SRB states (T, 18) whose
-    ``vec(R_WB)`` (column-major) is in columns 6:15."""
-    R = np.asarray(body_states, dtype=float)[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
-    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
-    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
-    return roll, pitch
 
 
 def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.ndarray,

@@ -1,8 +1,6 @@
 """ContactObserver: the knee momentum residual (2.18) and its threshold ``r_th``, a thin
 system around :mod:`panther_drake.estimation.contact`."""
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +32,7 @@ class MomentumObserverConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> MomentumObserverConfig:
+    def validate(self) -> "MomentumObserverConfig":
         for name in ("k_i", "threshold"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
@@ -86,7 +84,7 @@ class ContactObserver(LeafSystem):
         self.DeclareStateOutputPort("residual", self._residual)
 
     @property
-    def config(self) -> MomentumObserverConfig:
+    def config(self) -> "MomentumObserverConfig":
         return self._config
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:

@@ -4,8 +4,6 @@ Wraps :mod:`panther_drake.control.gait` (phases, guards, resets, the contact sch
 :mod:`panther_drake.reference.gait_reference` (``X_d``, ``U_d``, footholds).
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 
@@ -65,7 +63,7 @@ class GaitSchedulerConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> GaitSchedulerConfig:
+    def validate(self) -> "GaitSchedulerConfig":
         for name in ("rate", "max_position_error", "max_yaw_error"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
@@ -246,6 +244,7 @@ class GaitScheduler(LeafSystem):
             self._bounding = BoundingReference(
                 t_stance=float(gait_params.t_stance[0]), t_swing=float(gait_params.t_swing[0]),
                 height=self._height, shape=tuple(cfg.bounding_shape), mass=self._mass,
+                inertia_yy=float(model.srb_inertia_B[1, 1]),
                 half_length=float(self._hips[0, 0]))
         self._dt = 1.0 / cfg.rate
         self._body = self.DeclareVectorInputPort("body_state", 18)
@@ -275,7 +274,7 @@ class GaitScheduler(LeafSystem):
         self.DeclareStateOutputPort("gait_state", self._gait_group)
 
     @property
-    def config(self) -> GaitSchedulerConfig:
+    def config(self) -> "GaitSchedulerConfig":
         return self._config
 
     @property

@@ -1,7 +1,5 @@
 """PushForce: pushes on the robot's base, as ``ExternallyAppliedSpatialForce``."""
 
-from __future__ import annotations
-
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +25,7 @@ class PushConfig:
     force: list[float] = field(default_factory=lambda: [0.0, 27.0, 0.0])
     point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
-    def validate(self) -> PushConfig:
+    def validate(self) -> "PushConfig":
         if not (np.isfinite(self.start_time) and self.start_time >= 0):
             raise ValueError(f"push start_time must be >= 0, got {self.start_time}")
         if not (np.isfinite(self.duration) and self.duration > 0):

@@ -2,8 +2,6 @@
 (a thin system around :mod:`panther_drake.estimation.complementary`); GroundTruthState, the
 same port from the plant's true state."""
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 
@@ -41,7 +39,7 @@ class StateEstimatorConfig:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> StateEstimatorConfig:
+    def validate(self) -> "StateEstimatorConfig":
         self.filter.validate()
         if not (np.isfinite(self.rate) and self.rate > 0.0):
             raise ValueError(f"StateEstimatorConfig.rate must be positive, got {self.rate}")
@@ -99,7 +97,7 @@ class StateEstimator(LeafSystem):
         self.DeclareStateOutputPort("body_state", self._body_state)
 
     @property
-    def config(self) -> StateEstimatorConfig:
+    def config(self) -> "StateEstimatorConfig":
         return self._config
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from panther_drake.estimation.complementary import roll_pitch
 from panther_drake.outputs import save_figure
-from panther_drake.sim.metrics import roll_pitch
 
 LEGS = ("FL", "FR", "HL", "HR")
 
@@ -144,7 +144,8 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
 def plot_balance(logs: dict, path: str | Path, title: str = "",
                  window: tuple[float, float] | None = None) -> Path:
     """The signals of Fig. 3.10 for a ``balance`` run's ``logs`` (with ``"platform"``,
-    see :func:`panther_drake.sim.balance.balance_logs_and_metrics`), as a PNG at ``path``.
+    and ``"platform_angular_velocity"``, see
+    :func:`panther_drake.sim.balance.balance_logs_and_metrics`), as a PNG at ``path``.
 
     Panels: (b) roll and pitch (rad) of the platform {P} (blue) and the body {B} (red,
     true; dotted: estimated); (c) angular velocity x and y of each in its own frame
@@ -154,8 +155,6 @@ def plot_balance(logs: dict, path: str | Path, title: str = "",
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from panther_drake.sim.balance import platform_angular_velocity
 
     t = np.asarray(logs["t"], dtype=float)
     n = min(len(t), *(len(logs[k]) for k in ("true_body", "estimate", "platform", "forces")))
@@ -167,7 +166,7 @@ def plot_balance(logs: dict, path: str | Path, title: str = "",
     plat, forces = logs["platform"][sel], logs["forces"][sel]
     roll, pitch = roll_pitch(true)
     roll_est, pitch_est = roll_pitch(est)
-    w_P = platform_angular_velocity(plat)
+    w_P = logs["platform_angular_velocity"][sel]
 
     fig, axes = plt.subplots(6, 1, figsize=(10, 12), sharex=True,
                              gridspec_kw={"height_ratios": [2, 2, 2, 2, 1.2, 1.5]})

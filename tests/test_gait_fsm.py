@@ -89,6 +89,22 @@ def test_initial_state_from_the_offsets():
     np.testing.assert_array_equal(s[8:], 0.0)
 
 
+def test_a_leg_without_swing_time_never_swings():
+    """A gait where HR has T_sw = 0: the FSM keeps it in stance (its dwell resets every
+    T_st), as the prediction does; the other legs keep their periods."""
+    g = GaitParams(name="three-legged", t_stance=[0.2, 0.2, 0.2, 0.1],
+                   t_swing=[0.1, 0.1, 0.1, 0.0], offset=[0.0, 0.0, 0.0, 0.05])
+    states = run(g, 0.6)
+    assert np.all(mode(states)[:, 3] == 1.0)
+    np.testing.assert_allclose(dwell(states)[:, 3], ((50 + np.arange(601)) % 100) * DT,
+                               atol=1e-9)
+    t = np.arange(601) * DT
+    np.testing.assert_array_equal(mode(states)[:, 0] > 0.5, (t % 0.3) < 0.2 - 1e-9)
+    for k in (0, 95, 333):
+        contact, _ = gait.predict(g, states[k], 0.01, 20)
+        assert np.all(contact[:, 3] == 1.0)
+
+
 def test_period_returns_to_initial_state():
     for g in (gait.trot_walk(), gait.trot_run(), gait.bound(event_based=False)):
         states = run(g, float(g.period[0]))

@@ -29,9 +29,13 @@ class JointControllerConfig:
             (N m, -, rad/s); the thesis gives none, so the defaults equal
             :class:`~panther_drake.robots.actuator.FrictionParams`'s (not thesis values).
         friction_load_abs: use ``|tau_motor|`` in the load term, ``(c1 + c2 |tau|) sat``,
-            instead of the printed ``c2 tau sat`` of (2.20).  The two agree while the motor
-            drives (``tau`` and ``omega`` of one sign); while it brakes the printed form
-            lowers the friction estimate.  Default False: the thesis' form.
+            instead of the printed ``c2 tau sat`` of (2.20).  The two agree where
+            ``tau >= 0``; for ``tau < 0`` the printed load term has the other sign, also
+            while the motor drives backward (``tau, omega < 0``): against the plant's
+            friction (:func:`~panther_drake.robots.actuator.actuator_output`, the
+            ``|tau|`` form) it then leaves ``c2 (c1 + (2 - c2) |tau|)`` uncompensated at
+            ``|sat| = 1``, more than no compensation once ``|tau| > c1 / c2``.  Default
+            False: the thesis' form.
     """
 
     compensate_friction: bool = True

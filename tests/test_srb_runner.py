@@ -103,8 +103,10 @@ def test_foot_placement_2_17():
     assert p == pytest.approx([expect, 0.1, 0.0])
     far = foot_placement(np.zeros(3), np.array([5.0, 0, 0]), np.zeros(3), 0.3, 0.2)
     assert far[0] == pytest.approx(0.15)  # clipped
-    with pytest.raises(ValueError):
-        foot_placement(np.zeros(2), np.zeros(3), np.zeros(3), 0.3, 0.2)
+    with pytest.raises(ValueError, match="z0 > 0"):
+        foot_placement(np.zeros(3), np.zeros(3), np.zeros(3), 0.3, 0.0)  # no hip height
+    with pytest.raises(ValueError, match="t_stance > 0"):
+        foot_placement(np.zeros(3), np.zeros(3), np.zeros(3), 0.0, 0.2)
 
 
 def test_weight_split_3_46():

@@ -62,6 +62,11 @@ def test_trajectory_boundary_values_and_apex():
     assert p[2] == pytest.approx(0.01 + 0.1, abs=1e-15)  # apex height 0.10 m
     np.testing.assert_allclose(p[:2], 0.5 * (P0 + P1)[:2], atol=1e-15)
     assert v[2] == pytest.approx(0.0, abs=1e-12)  # the top of the arc
+    # The ends' accelerations: the blend's +-6 (p1 - p0) and the bump's 32 h, over T^2.
+    for s, sign in ((0.0, 1.0), (1.0, -1.0)):
+        a = swing_trajectory(P0, P1, 0.1, 0.15, s)[2]
+        np.testing.assert_allclose(a, (sign * 6.0 * (P1 - P0) + [0.0, 0.0, 32.0 * 0.1])
+                                   / 0.15**2, rtol=1e-13)
     # s < 0 is clipped to the lift-off point.
     np.testing.assert_array_equal(swing_trajectory(P0, P1, 0.1, 0.15, -0.3)[0], P0)
     # Late touchdown (s > 1): keep x, y, descend at touchdown_speed.

@@ -114,10 +114,11 @@ def swing_trajectory(p0: np.ndarray, p1: np.ndarray, apex_height: float, t_swing
         bump = 16 s^2 (1 - s)^2,   h = apex + max(z0, z1) - (z0 + z1) / 2,
         v = p'(s) / T_sw,   a = p''(s) / T_sw^2
 
-    ``b`` is the cubic Bezier blend with control points 0, 0, 1, 1 (zero velocity and
-    acceleration at both ends); the bump puts the foot ``apex`` above the higher end at
-    ``s = 1/2``.  For ``s > 1`` (a swing the event-based FSM extends) the foot keeps ``p1``'s
-    x, y and moves down at ``touchdown_speed``; ``s`` is clipped below at 0.
+    ``b`` is the cubic Bezier blend with control points 0, 0, 1, 1 (zero velocity at both
+    ends; not zero acceleration: ``a = (+-6 (p1 - p0) + 32 h e_z) / T_sw^2`` at lift-off
+    and touchdown); the bump puts the foot ``apex`` above the higher end at ``s = 1/2``.
+    For ``s > 1`` (a swing the event-based FSM extends) the foot keeps ``p1``'s x, y and
+    moves down at ``touchdown_speed``; ``s`` is clipped below at 0.
     """
     if not (t_swing > 0.0) or math.isnan(s):
         raise ValueError("swing_trajectory: need t_swing > 0 and a finite phase")

@@ -302,6 +302,32 @@ def test_swing_torques_track_the_trajectory_in_the_moving_body():
         swing_torques(MODEL.legs, x18, k84, q, qd, g, command, t_stance, gains)
 
 
+def test_swing_footholds_take_the_command_in_the_heading_frame():
+    """The command's velocity is in the heading frame, which excludes the commanded yaw
+    offset (the GaitScheduler's heading): a body turned by exactly the offset and
+    commanded 0.5 m/s forward steps along the heading (world x here), not along its own
+    x axis."""
+    offset = 0.5
+    R = RotationMatrix(RollPitchYaw(0.0, 0.0, offset)).matrix()
+    x18 = body_state((0.0, 0.0, 0.2), (0.5, 0.0, 0.0), R)
+    k84 = np.empty(kinematics.KINEMATICS_SIZE)
+    kinematics.leg_kinematics(MODEL.legs, MODEL.nominal_joint_angles, np.zeros(12), k84)
+    feet_W = x18[:3] + kinematics.unpack_kinematics(k84)["p_BF"] @ R.T
+    # FL at the end of its swing: the target is the foothold, refreshed for t_remaining 0.
+    g = np.r_[[0.0, 1.0, 1.0, 1.0], [1.0, 0.0, 0.0, 0.0], [0.15, 0.3, 0.3, 0.3],
+              feet_W.ravel()]
+    command = np.array([0.5, 0.0, 0.0, 0.2, 0.0, 0.0, offset])
+    gains = SwingConfig().gains()
+    _, targets = swing_torques(MODEL.legs, x18, k84, MODEL.nominal_joint_angles, np.zeros(12),
+                               g, command, np.full(4, 0.3), gains)
+    hold = footholds(x18, command, 0.0, np.zeros(4), np.full(4, 0.3), MODEL.hip_positions_B,
+                     gains.step_clip, 0.0)[0]
+    np.testing.assert_allclose(targets[0], np.r_[hold[:2], feet_W[0, 2]], atol=1e-12)
+    hip = R @ MODEL.hip_positions_B[0]
+    step = targets[0, :2] - hip[:2]
+    np.testing.assert_allclose(step, [0.3 / 2 * 0.5, 0.0], atol=1e-12)  # (2.17), v = v_d
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"apex_height": -0.1}, "apex_height"),
     ({"kp_ff": np.nan}, "kp_ff"),

@@ -178,7 +178,8 @@ def swing_torques(legs: LegGeometry, x18: np.ndarray, kinematics: np.ndarray,
         q, v: joint angles and rates (12).
         gait_state: ``[mode (4), phase (4), mode duration (4, s), lift-off foot positions
             (12, W)]`` of the FSM: each swing starts where its foot lifted off.
-        command: the velocity command (7) of the footholds (2.17).
+        command: the velocity command (7) of the footholds (2.17), in the heading frame:
+            the body's yaw less the command's yaw offset.
         t_stance: the gait's stance times (4, s).
         gains: trajectory and gains.
 
@@ -202,7 +203,8 @@ def swing_torques(legs: LegGeometry, x18: np.ndarray, kinematics: np.ndarray,
         return tau, targets
     t_swing = np.where(duration > 0.0, duration, 1.0)
     t_remaining = np.maximum((1.0 - phase) * t_swing, 0.0)
-    heading = math.atan2(R[1, 0], R[0, 0])
+    # The command's heading frame: the body's yaw less the commanded yaw offset.
+    heading = math.atan2(R[1, 0], R[0, 0]) - command[6]
     holds = footholds(x18, command, heading, t_remaining, t_stance,
                       legs.abad_origin + legs.hip_origin, gains.step_clip, 0.0)
     for i in range(4):

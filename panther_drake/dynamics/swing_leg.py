@@ -26,7 +26,7 @@ from panther_drake.math.so3 import cross3, mm, mv
 from panther_drake.robots.kinematics import leg_frames
 from panther_drake.robots.quadruped import LegGeometry
 
-GRAVITY_B = np.array([0.0, 0.0, -9.81])  # m/s^2, the stationary base's gravity
+GRAVITY = 9.81  # m/s^2, along -z of the stationary base
 
 
 @njit
@@ -69,9 +69,11 @@ def swing_leg_dynamics(legs: LegGeometry, i: int, q: np.ndarray,
     f_next, n_next = np.zeros(3), np.zeros(3)  # wrench of the next link on this one
     for j in range(2, -1, -1):
         m = legs.link_mass[i, j]
-        f = m * (a_com[j] - GRAVITY_B) + f_next
+        a_minus_g = a_com[j].copy()  # the CoM's acceleration less gravity
+        a_minus_g[2] += GRAVITY
+        f = m * a_minus_g + f_next
         n_com = mv(inertia[j], w_dot[j]) + cross3(w[j], mv(inertia[j], w[j]))
-        n = n_com + cross3(com[j] - p[j], m * (a_com[j] - GRAVITY_B)) + n_next
+        n = n_com + cross3(com[j] - p[j], m * a_minus_g) + n_next
         if j < 2:
             n += cross3(p[j + 1] - p[j], f_next)
         h[j] = np.sum(z[j] * n)

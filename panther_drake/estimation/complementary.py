@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from panther_drake.estimation.sensors import GRAVITY_W, rotation_from_quaternion
+from panther_drake.estimation.sensors import GRAVITY, rotation_from_quaternion
 from panther_drake.jit import all_finite, njit
 from panther_drake.math.so3 import cross3, mv
 
@@ -176,7 +176,8 @@ def estimator_update(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
     if n > 0:
         p_enc /= n
         v_enc /= n
-    a_acc_W = mv(R, f_B) + GRAVITY_W
+    a_acc_W = mv(R, f_B)  # + g_W
+    a_acc_W[2] -= GRAVITY
     p_next, v_next = complementary_step(p, v, a_acc_W, p_enc, v_enc, n > 0, k_position,
                                         k_velocity, dt)
     body_next = np.empty(BODY_STATE_SIZE)

@@ -26,7 +26,10 @@ from panther_drake.jit import all_finite, njit
 from panther_drake.math.so3 import mv
 from panther_drake.robots.quadruped import StateLayout
 
-GRAVITY_W = np.array([0.0, 0.0, -9.81])  # m/s^2
+GRAVITY = 9.81  # m/s^2, along -z of W
+#: Gravity in W (m/s^2).  (Inside the compiled laws gravity enters as the scalar: a global
+#: array there would be unpickled at every call.)
+GRAVITY_W = np.array([0.0, 0.0, -GRAVITY])
 #: Noise streams: one per sensor, so that changing one's noise leaves the others'.
 IMU_STREAM, ENCODER_STREAM = 0, 1
 
@@ -185,7 +188,9 @@ def imu_measurement(quat_WB: np.ndarray, w_W: np.ndarray, a_W: np.ndarray,
         n[i] = standard_normal(noise.seed, IMU_STREAM, k, i)
     R_T = R.T.copy()
     out[4:7] = mv(R_T, w_W) + noise.gyro_bias + noise.gyro_noise * n[0:3]
-    out[7:10] = mv(R_T, a_W - GRAVITY_W) + noise.accel_bias + noise.accel_noise * n[3:6]
+    specific_force = a_W.copy()  # a_W - g_W
+    specific_force[2] += GRAVITY
+    out[7:10] = mv(R_T, specific_force) + noise.accel_bias + noise.accel_noise * n[3:6]
     q = quat_WB / math.sqrt(np.sum(quat_WB * quat_WB))
     if noise.orientation_noise > 0.0:
         q = _quat_multiply(q, _quat_exp(noise.orientation_noise * n[6:9]))

@@ -233,6 +233,10 @@ class GaitScheduler(LeafSystem):
                             if cfg.impulse_scaling and not self._timing.is_stand else 0.0)
         self._flat_orbit = np.zeros((self._n + 1, 4))
         self._no_forces = np.zeros((0, 12))
+        readonly_fsm = np.zeros(STATE_SIZE)[0:FSM_STATE_SIZE]
+        readonly_fsm.setflags(write=False)
+        self._timeline_law = specialize(gait.timeline, self._timing, readonly_fsm,
+                                        self._dt_pred, self._n)
         self._reference_law = specialize(
             gait_reference.assemble_reference, np.zeros(18), np.zeros(7), np.zeros(2), 0.0,
             np.zeros(FSM_STATE_SIZE), self._timing, np.zeros((4, 3)), self._dt_pred, self._n,
@@ -301,8 +305,8 @@ class GaitScheduler(LeafSystem):
 
     def _calc_schedule(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        schedule, _ = gait.timeline(self._timing_of(x), x[0:FSM_STATE_SIZE], self._dt_pred,
-                                    self._n)
+        schedule, _ = self._timeline_law(self._timing_of(x), x[0:FSM_STATE_SIZE],
+                                         self._dt_pred, self._n)
         output.SetFromVector(schedule.ravel())
 
     def _calc_reference(self, context: Context, output: BasicVector) -> None:

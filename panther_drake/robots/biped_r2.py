@@ -43,6 +43,7 @@ from panther_drake.robots.hopper_r1 import (
     write_materials,
     write_planar_leg,
 )
+from panther_drake.robots.panther import PantherParams
 from panther_drake.robots.urdf import ContactMaterial, UrdfWriter
 
 #: Leg names, in the order of ``foot_positions`` rows and of ``q_full``.
@@ -55,10 +56,9 @@ JOINT_NAMES: tuple[str, ...] = (
 ACTUATED_JOINTS: tuple[str, ...] = ("front_hip", "front_knee", "back_hip", "back_knee")
 URDF_FILENAME = "biped_r2.urdf"
 
-# Panther's Table 2.1 numbers from which R2's torso inertia is scaled.
-_PANTHER_MASS = 5.5  # Table 2.1, total mass
-_PANTHER_IXX = 0.026  # Table 2.1
-_PANTHER_IYY = 0.112  # Table 2.1
+#: Panther's Table 2.1: "the rest of the physical parameters can be found in Table 2.1"
+#: (Section 4.4.5); R2's torso inertia is scaled from Panther's.
+_TABLE_2_1 = PantherParams()
 _R2_MASS = 2.56  # Section 4.4.5
 
 
@@ -70,29 +70,30 @@ class BipedR2Params(PlanarLegParams):
     #: "The total mass of the robot is 2.56 kg, and the rest of the physical
     #: parameters can be found in Table 2.1" (Section 4.4.5).
     total_mass: float = _R2_MASS
-    body_length: float = 0.301  # Table 2.1, body length (motor2motor): hips at +-L/2
-    thigh_length: float = 0.14  # Table 2.1, linkage length (thigh)
-    shank_length: float = 0.14  # Table 2.1, linkage length (shin)
-    torque_limit: float = 9.811  # Table 2.1, max. HIP/KNEE torque
-    speed_limit: float = 33.4  # Table 2.1, max. HIP/KNEE speed
+    body_length: float = _TABLE_2_1.body_length  # Table 2.1: hips at +-L/2
+    thigh_length: float = _TABLE_2_1.thigh_length  # Table 2.1
+    shank_length: float = _TABLE_2_1.shank_length  # Table 2.1
+    torque_limit: float = _TABLE_2_1.leg_torque_limit  # Table 2.1, max. HIP/KNEE torque
+    speed_limit: float = _TABLE_2_1.leg_speed_limit  # Table 2.1, max. HIP/KNEE speed
     gear_ratio: float = GEAR_RATIO  # Section 2.2, Table 2.2
     hip_rotor_inertia: float = J_OUT["hip"] / GEAR_RATIO**2  # Table 2.2 J_out / GR^2
     knee_rotor_inertia: float = J_OUT["knee"] / GEAR_RATIO**2  # Table 2.2 J_out / GR^2
 
     # --- chosen: the thesis is silent ---------------------------------------
     #: Pitch inertia of the whole robot about its CoM with the legs straight
-    #: down (q = 0): the ``I_theta`` of Table 4.1.  Chosen: Table 2.1's Iyy
-    #: (0.112 kg m^2, for the 5.5 kg Panther of the same body length) scaled by
-    #: the mass ratio 2.56 / 5.5, i.e. the same mass distribution.  It is below
+    #: down (q = 0): the ``I_theta`` of Table 4.1.  Chosen: Table 2.1's Iyy (of the
+    #: heavier Panther of the same body length) scaled by the mass ratio, i.e. the same
+    #: mass distribution.  It is below
     #: the bound M (L/2)^2 = 0.058 kg m^2 of all the mass at the hips, as it
     #: must be for a robot whose heavy motors sit at the ends of the torso.  The
     #: torso link's own inertia is what remains after the legs (see
     #: :attr:`torso_pitch_inertia`).
-    pitch_inertia: float = _PANTHER_IYY * _R2_MASS / _PANTHER_MASS
+    pitch_inertia: float = _TABLE_2_1.inertia_table[1] * _R2_MASS / _TABLE_2_1.total_mass
     #: Out-of-plane moments of the torso link (irrelevant for planar motion,
     #: only need to be physically valid): roll scaled like the pitch; yaw equal
     #: to the pitch, as for a slender body along x.
-    torso_roll_inertia: float = _PANTHER_IXX * _R2_MASS / _PANTHER_MASS
+    torso_roll_inertia: float = (_TABLE_2_1.inertia_table[0] * _R2_MASS
+                                 / _TABLE_2_1.total_mass)
     torso_tube_size: float = 0.03  # chosen: side of the torso's visual box (carbon tube)
     thigh_mass: float = 0.04  # chosen (as R1 and Panther, Section 2.1.3: light legs)
     shank_mass: float = 0.02  # chosen (includes the foot)

@@ -5,7 +5,7 @@
 thesis is silent the value is marked ``chosen`` with its reason, in this file
 only.
 
-Frames and ordering (``DESIGN.md``): body frame B at the CoM of the robot in
+Frames and ordering: body frame B at the CoM of the robot in
 its nominal stance, x forward, z up; legs FL, FR, HL, HR; each leg ABAD (about
 body x), HIP and KNEE (about the y axis of the ABAD link), knees bending
 backward (``q_knee < 0``, see :mod:`panther_drake.robots.leg`).
@@ -65,7 +65,7 @@ class PantherParams:
 
     # --- chosen: the thesis is silent ------------------------------------
     # Body width between the ABAD axes and the ABAD-to-hip offset, from the
-    # author's public RF-MPC code (DESIGN.md): hips at (+-L/2, +-(W/2 + d), 0).
+    # author's public RF-MPC code: hips at (+-L/2, +-(W/2 + d), 0).
     body_width: float = 0.088  # chosen (RF-MPC code)
     abad_offset: float = 0.05  # chosen (RF-MPC code)
     body_height: float = 0.05  # chosen (RF-MPC code), visual and collision box
@@ -78,7 +78,7 @@ class PantherParams:
     thigh_mass: float = 0.04  # chosen
     shank_mass: float = 0.02  # chosen (includes the foot)
     foot_radius: float = 0.01  # chosen: Nylon foot with Sorbothane cushion (Section 2.1.3)
-    #: Nominal CoM height above flat ground (RF-MPC code, DESIGN.md).
+    #: Nominal CoM height above flat ground (the author's RF-MPC code).
     nominal_height: float = 0.20  # chosen (RF-MPC code)
     # Joint ranges.  The hip rotates 360 deg (Section 2.1.3): a continuous
     # joint.  ABAD and knee ranges are not given.
@@ -92,7 +92,7 @@ class PantherParams:
             dissipation=5.0,  # chosen, s/m (Hunt-Crossley, TAMSI/lagged)
             relaxation_time=0.01,  # chosen, s (SAP)
             mu_static=0.8,  # chosen
-            mu_dynamic=0.6,  # chosen: DESIGN.md suggests mu = 0.6 as the safe default
+            mu_dynamic=0.6,  # chosen: a safe value for rubber on common floors
         )
     )
     body_contact: ContactMaterial = field(

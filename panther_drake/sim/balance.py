@@ -21,10 +21,10 @@ joints; the robust way it offers is a *PD-controlled joint actuator*
 ``[q_d, v_d]`` on the plant's ``desired_state`` input port: with the SAP discrete solver the
 PD term is integrated implicitly, so stiff gains (here ``kp`` = 2e4 N m/rad) stay stable at
 the 1 ms step and the plate follows the trajectory to within the one-step sample lag
-``|v| dt`` (< 1e-3 rad measured, with a 5.5 kg load on the plate).  The plant must use
-the SAP solver (``contact_approximation`` sap, similar or lagged), checked.  The desired
-state comes from a ``TrajectorySource`` of a cubic-Hermite ``PiecewisePolynomial``
-sampled from the closed form :func:`platform_motion`.
+``|v| dt`` (``tests/test_balance.py`` checks it with the robot's mass on the plate).  The
+plant must use the SAP solver (``contact_approximation`` sap, similar or lagged), checked.
+The desired state comes from a ``TrajectorySource`` of a cubic-Hermite
+``PiecewisePolynomial`` sampled from the closed form :func:`platform_motion`.
 
 The thesis gives no amplitude or frequency (the operator perturbs the platform by hand);
 the defaults (0.2 rad roll at 0.5 Hz, 0.2 rad pitch at 0.35 Hz, reached by a 1 s smooth
@@ -350,7 +350,7 @@ def balance_metrics(times: np.ndarray, body_roll: np.ndarray, body_pitch: np.nda
 
     Returns the max and RMS of |roll| and |pitch| of both, the ratios body / platform of
     the max and RMS of the tilt ``sqrt(roll^2 + pitch^2)`` and per axis, and
-    ``balance_ratio_ok`` (max-ratio of both axes at most 1/3, the acceptance of issue 4).
+    ``balance_ratio_ok`` (max-ratio of both axes at most 1/3, a chosen acceptance bound).
     """
     n = min(len(times), len(body_roll), len(body_pitch), len(platform_states))
     t = np.asarray(times[:n], dtype=float)

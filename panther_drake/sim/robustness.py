@@ -2,11 +2,11 @@
 random lateral push and a mass error of the plant against the controllers' model.
 
 Each trial is ``trot-walk`` (0.5 m/s, Table B.2 timing and weights) in which the plant's
-total mass is off by ``U(-mass_error, +mass_error)`` of the nominal 5.5 kg (Table 2.1) and a
+total mass is off by ``U(-mass_error, +mass_error)`` of the robot's nominal mass and a
 ``push_duration`` push of ``U(0, max_push)`` N acts on the base at its origin, along
 ``+y`` or ``-y`` (world; the robot walks along ``x``), starting at a uniform time between
 0.5 s after the ramp and 2 s before the end.  27 N is the push of the thesis' Section 3.3.4
-study; the issue asks that at least 19 of 20 such trials do not fall.
+study; the acceptance is that at least 19 of 20 such trials do not fall.
 
 The trials are independent: :func:`run_trials` fans them out with
 :func:`panther_drake.parallel.run_tasks` (local processes or Dask).

@@ -41,12 +41,15 @@ def test_ports_and_no_direct_feedthrough():
             assert not obs.HasDirectFeedthrough(i, j)
 
 
-def test_system_update_on_fixed_inputs():
+@pytest.mark.parametrize("rate", [1000.0, 500.0])
+def test_system_update_on_fixed_inputs(rate):
     """Knees moving at constant rates against constant commanded torques: the first update
     latches p_0 = I q_dot (r = -K tau dt), then the ground "holds" the knee and
     r -> -tau at the rate K (r_k = -tau (1 - (1 - K dt)^(k+1))), detected above the
-    threshold; the hips and ABADs are not watched."""
-    obs = ContactObserver(MODEL, MomentumObserverConfig(k_i=50.0, threshold=0.1))
+    threshold, at the observer's rate (dt = 1 / rate); the hips and ABADs are not
+    watched."""
+    dt = 1.0 / rate
+    obs = ContactObserver(MODEL, MomentumObserverConfig(k_i=50.0, threshold=0.1), rate=rate)
     sim = Simulator(obs)
     ctx = sim.get_mutable_context()
     joints = np.zeros(24)
@@ -57,12 +60,13 @@ def test_system_update_on_fixed_inputs():
     tau[KNEES] = [0.0, 0.0, 0.5, -0.05]
     tau[0] = 2.0
     obs.GetInputPort("joint_torques").FixValue(ctx, tau)
-    sim.AdvanceTo(0.5 * DT)  # the update at t = 0
+    sim.AdvanceTo(0.5 * dt)  # the update at t = 0
     r = obs.GetOutputPort("residual").Eval(ctx)
-    np.testing.assert_allclose(r, -50.0 * tau[KNEES] * DT, rtol=1e-12)
-    sim.AdvanceTo(0.1 + 0.5 * DT)  # 101 updates
+    np.testing.assert_allclose(r, -50.0 * tau[KNEES] * dt, rtol=1e-12)
+    n = round(0.1 * rate) + 1
+    sim.AdvanceTo(0.1 + 0.5 * dt)
     r = obs.GetOutputPort("residual").Eval(ctx)
-    np.testing.assert_allclose(r, -tau[KNEES] * (1 - (1 - 50.0 * DT) ** 101), rtol=1e-9,
+    np.testing.assert_allclose(r, -tau[KNEES] * (1 - (1 - 50.0 * dt) ** n), rtol=1e-9,
                                atol=1e-15)
     np.testing.assert_array_equal(obs.GetOutputPort("contact_detected").Eval(ctx),
                                   [0, 0, 1, 0])

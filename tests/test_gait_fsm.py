@@ -514,9 +514,9 @@ def test_bounding_reference_in_the_schedulers_reference():
     orbit = bref.orbit(0.04 + 0.025 * np.arange(8))
     pitch = np.array([RollPitchYaw(R).pitch_angle() for R in ref["R"]])
     np.testing.assert_allclose(pitch, orbit[:, 2], atol=1e-9)
-    np.testing.assert_allclose(ref["p"][:, 2], orbit[:, 0], atol=1e-9)  # command height 0.2
-    np.testing.assert_allclose(ref["v"][:, 2], orbit[:, 1], atol=1e-9)
-    np.testing.assert_allclose(ref["w"][:, 1], orbit[:, 3], atol=1e-9)
+    np.testing.assert_allclose(ref["p"][:, 2], orbit[:, 0], atol=1e-12)  # command height 0.2
+    np.testing.assert_allclose(ref["v"][:, 2], orbit[:, 1], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ref["w"][:, 1], orbit[:, 3], rtol=1e-9, atol=1e-12)
     half = 0.5 * bref.stance_force(np.array([0.4]))[0]
     np.testing.assert_allclose(ref["u"][0, [2, 5]], [half, half], rtol=1e-9)
     assert np.all(ref["u"][0, [8, 11]] == 0.0) and half > 0.5 * MODEL.weight

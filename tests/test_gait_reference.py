@@ -169,8 +169,8 @@ def test_bounding_reference_in_the_fsm_reference():
     pitch = np.array([log_so3(R)[1] for R in ref["R"]])
     np.testing.assert_allclose(pitch, orbit[:, 2], atol=1e-9)
     np.testing.assert_allclose(ref["p"][:, 2], 0.2 + orbit[:, 0] - bref.height, atol=1e-12)
-    np.testing.assert_allclose(ref["v"][:, 2], orbit[:, 1], atol=1e-9)
-    np.testing.assert_allclose(ref["w"][:, 1], orbit[:, 3], atol=1e-9)
+    np.testing.assert_allclose(ref["v"][:, 2], orbit[:, 1], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ref["w"][:, 1], orbit[:, 3], rtol=1e-9, atol=1e-12)
     # theta_dot is the derivative of theta (central differences on a fine grid).
     tc = np.linspace(0.0, 0.26, 521)
     o = bref.orbit(tc)

@@ -105,7 +105,7 @@ def test_composite_inertia_is_valid_and_close_to_table(panther):
     base = plant.GetBodyByName("base", model)
     bodies = [plant.get_body(i).index() for i in plant.GetBodyIndices(model)]
     M_Bo = plant.CalcSpatialInertia(context, base.body_frame(), bodies)
-    # The robot's CoM is the body frame's origin in the nominal stance (DESIGN.md).
+    # The robot's CoM is the body frame's origin in the nominal stance (the URDF is built so).
     np.testing.assert_allclose(M_Bo.get_com(), np.zeros(3), atol=1e-12)
     I = M_Bo.CalcRotationalInertia().CopyToFullMatrix3()
     np.testing.assert_allclose(I, PARAMS.composite_inertia(), atol=1e-9)

@@ -31,12 +31,19 @@ SCENARIOS: dict[str, str] = {
     "balance": "Panther stands on a platform pivoted on a sphere that tilts in roll and "
                "pitch (0.2 rad) and keeps its body level (Table B.2, Exp. Balance) "
                "(Fig. 3.10)",
+    "squat-jump": "Panther squat-jumps from a crouch (Section 2.6: the point-mass TO's "
+                  "feed-forward, the QP wrench controller, the landing from the contact "
+                  "observer) (Figs. 2.10-2.12)",
 }
 
 #: The scenarios that run the full control stack (``--plot`` and ``--teleop`` apply).
 LOCOMOTION_SCENARIOS: tuple[str, ...] = (
     "trot-walk", "trot-walk-sideways", "trot-walk-turn", "trot-run", "bound", "pose",
     "balance")
+
+#: The maneuver scenarios (``--plot`` applies; their figures are Figs. 2.11-2.12, 3.5 and
+#: 3.16).
+MANEUVER_SCENARIOS: tuple[str, ...] = ("squat-jump",)
 
 #: ``panther study NAME``: name -> one-line description.
 STUDIES: dict[str, str] = {

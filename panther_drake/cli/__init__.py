@@ -11,8 +11,9 @@ Each subcommand lives in a module of this package that builds its parser from
 :mod:`panther_drake.catalog` alone and imports the simulation, planning or study code
 only when it runs, so that ``panther --help`` and a rejected argument answer before
 pydrake is loaded.  Expected errors (unknown names, bad YAML, out-of-range values)
-print one line ``panther: error: ...`` and exit with status 2; ``--debug`` shows the
-traceback instead.
+print one line ``panther: error: ...`` and exit with status 2; a trajectory optimization
+that does not converge prints its solver's status in one line and exits with status 1;
+``--debug`` shows the traceback instead.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from collections.abc import Sequence
 
 from panther_drake.cli import bench, design, plan, sim, study
 from panther_drake.cli.common import CliError, Parser
+from panther_drake.errors import TrajectoryOptimizationError
 
 __all__ = ["CliError", "main"]
 
@@ -47,6 +49,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return args.handler(args)
+    except TrajectoryOptimizationError as e:  # a failed solve, not bad input
+        if debug:
+            raise
+        print(f"panther: {str(e).strip().splitlines()[0]}", file=sys.stderr)
+        return 1
     except (CliError, ValueError, OSError) as e:
         if debug:
             raise

@@ -32,9 +32,9 @@ def run(args: argparse.Namespace) -> int:
     from panther_drake.cli.common import CliError
 
     locomotion = args.scenario in catalog.LOCOMOTION_SCENARIOS
-    if args.plot and not locomotion:
-        raise CliError(f"--plot is only available for the locomotion scenarios, not "
-                       f"{args.scenario!r}")
+    if args.plot and not (locomotion or args.scenario in catalog.MANEUVER_SCENARIOS):
+        raise CliError(f"--plot is only available for the locomotion and maneuver "
+                       f"scenarios, not {args.scenario!r}")
     if args.teleop and not locomotion:
         raise CliError(f"--teleop needs a locomotion scenario, not {args.scenario!r}")
     if args.config and not Path(args.config).is_file():
@@ -59,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
     if args.metrics:
         write_metrics(metrics, args.metrics)
     keys = ("fell", "final_base_height_m", "max_tilt_rad", "velocity_rms_error_mps",
-            "max_abs_roll_rad", "max_abs_pitch_rad", "realtime_factor")
+            "max_abs_roll_rad", "max_abs_pitch_rad", "jumping_height_m",
+            "peak_foot_clearance_m", "landing_max_abs_roll_rad", "landing_max_abs_pitch_rad",
+            "landing_xy_settle_time_s", "realtime_factor")
     print(", ".join(f"{k}={metrics[k]:.4g}" if isinstance(metrics[k], float) else
                     f"{k}={metrics[k]}" for k in keys if k in metrics))
     for label, path in (("recording", args.record), ("metrics", args.metrics),

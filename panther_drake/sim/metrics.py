@@ -284,3 +284,114 @@ def touchdown_metrics(times: np.ndarray, schedule: np.ndarray, detected: np.ndar
                                   <= tolerance + 1e-12))
     return {"touchdowns": int(total),
             "touchdowns_on_detection": float(matched / total) if total else 0.0}
+
+
+def flight_events(times: np.ndarray, in_contact: np.ndarray, after: float
+                  ) -> tuple[float | None, float | None]:
+    """``(lift-off, touchdown)`` (s) of the first flight after ``after``: the first sample
+    with no foot in contact, and the first one after it with a foot in contact again
+    (``None`` for what does not happen)."""
+    t = np.asarray(times, dtype=float)
+    air = ~np.any(np.asarray(in_contact, dtype=bool), axis=1) & (t >= after)
+    if not air.any():
+        return None, None
+    i = int(np.argmax(air))
+    back = ~air & (np.arange(t.size) > i)
+    return float(t[i]), (float(t[int(np.argmax(back))]) if back.any() else None)
+
+
+def settle_time(times: np.ndarray, signal: np.ndarray, bound: float, start: float
+                ) -> float | None:
+    """The time (s after ``start``) from which ``|signal|`` (T,) stays below ``bound`` to
+    the end of the run (``None`` if it never does)."""
+    t = np.asarray(times, dtype=float)
+    bad = (np.abs(np.asarray(signal, dtype=float)) >= bound) & (t >= start)
+    if not np.any(t >= start):
+        return None
+    if bad[-1]:
+        return None
+    last_bad = np.flatnonzero(bad)
+    t0 = float(t[last_bad[-1] + 1]) if last_bad.size else float(t[np.argmax(t >= start)])
+    return max(t0 - start, 0.0)
+
+
+def jump_metrics(times: np.ndarray, true_body: np.ndarray, com_height: np.ndarray,
+                 foot_height: np.ndarray, t_start: float, t_detected: float | None,
+                 settle_speed: float, nominal_height: float) -> dict:
+    """Outcome of a jump from the logs at ``times`` (T,) (s).
+
+    Args:
+        true_body: the plant's true body state (T, 18) ``[p_W, v_W, vec(R_WB), w_B]``.
+        com_height: the whole robot's CoM height above the ground (T,) (m).
+        foot_height: the bottom of each foot above the ground (T, 4) (m); below 0: contact.
+        t_start: the jump starts here (s).
+        t_detected: when the landing phase started on the observer's touchdown (s).
+        settle_speed: the x-y speed bound of the landing's settle time (m/s).
+        nominal_height: the standing height (m), for the fall test.
+
+    ``jumping_height_m`` is the peak CoM height above the ground (the height the point-mass
+    TO of Section 2.6.1 plans); ``peak_foot_clearance_m`` the largest height of the lowest
+    foot.  Landing roll and pitch are the largest after the true touchdown; the settle
+    time is from it until the x-y speed stays below ``settle_speed``.  A fall: the base
+    below half the standing height or tilted more than 0.8 rad at the end.
+    """
+    t = np.asarray(times, dtype=float)
+    x = np.asarray(true_body, dtype=float)
+    contact = np.asarray(foot_height) < 0.0
+    lift, touch = flight_events(t, contact, t_start)
+    out: dict = {"jumped": lift is not None, "t_liftoff_s": lift, "t_touchdown_s": touch,
+                 "t_touchdown_detected_s": t_detected}
+    air = (t >= lift) & (t < touch) if lift is not None and touch is not None else \
+        np.zeros(t.size, bool)
+    out["flight_time_s"] = (touch - lift) if lift is not None and touch is not None else 0.0
+    out["touchdown_detection_delay_s"] = (
+        t_detected - touch if touch is not None and t_detected is not None else None)
+    out["jumping_height_m"] = float(np.max(com_height))
+    out["peak_com_height_m"] = float(np.max(com_height))
+    out["peak_base_height_m"] = float(np.max(x[:, 2]))
+    out["peak_foot_clearance_m"] = float(np.max(np.min(foot_height, axis=1)[air])) \
+        if air.any() else 0.0
+    if lift is not None:
+        i = int(np.searchsorted(t, lift))
+        out["takeoff_angular_velocity_rad_s"] = float(np.linalg.norm(x[i, 15:18]))
+        out["takeoff_vertical_velocity_mps"] = float(x[i, 5])
+        out["flight_angular_velocity_max_rad_s"] = float(
+            np.max(np.linalg.norm(x[air, 15:18], axis=1))) if air.any() else 0.0
+    roll, pitch = roll_pitch(x)
+    if touch is not None:
+        after = t >= touch
+        out["landing_max_abs_roll_rad"] = float(np.max(np.abs(roll[after])))
+        out["landing_max_abs_pitch_rad"] = float(np.max(np.abs(pitch[after])))
+        v_xy = np.linalg.norm(x[:, 3:5], axis=1)
+        out["landing_xy_settle_time_s"] = settle_time(t, v_xy, settle_speed, touch)
+        w_xy = np.linalg.norm(x[:, 15:17], axis=1)
+        out["landing_xy_angular_settle_time_s"] = settle_time(t, w_xy, 0.1, touch)
+    tilt = np.arccos(np.clip(x[:, 14], -1.0, 1.0))  # R[2, 2]: body z against world z
+    out["fell"] = bool(x[-1, 2] < 0.5 * nominal_height or tilt[-1] > 0.8
+                       or not np.all(np.isfinite(x)))
+    out["final_base_height_m"] = float(x[-1, 2])
+    return out
+
+
+def joint_limit_metrics(torques: np.ndarray, speeds: np.ndarray, effort_limit: np.ndarray,
+                        velocity_limit: np.ndarray) -> dict:
+    """Peak joint torques and speeds against the robot's limits (Table 2.1 for Panther):
+    ``torques_within_limits`` (to 1e-9 N m) and the largest ratios."""
+    tau = np.abs(np.asarray(torques, dtype=float))
+    w = np.abs(np.asarray(speeds, dtype=float))
+    lim_t, lim_w = np.asarray(effort_limit, float), np.asarray(velocity_limit, float)
+    return {
+        "torques_within_limits": bool(np.all(tau <= lim_t + 1e-9)),
+        "max_torque_ratio": float(np.max(tau / lim_t)),
+        "max_joint_speed_rad_s": float(np.max(w)),
+        "max_joint_speed_ratio": float(np.max(w / lim_w)),
+        "max_knee_speed_rad_s": float(np.max(w[:, 2::3])),
+        "max_hip_speed_rad_s": float(np.max(w[:, 1::3])),
+    }
+
+
+def qp_metrics(status: np.ndarray) -> dict:
+    """Solve times of the wrench QP from its logged ``status`` (T, 5) (one sample per log
+    period; repeated solve counts dropped, like :func:`mpc_metrics`)."""
+    m = mpc_metrics(status)
+    return {k.replace("mpc_", "qp_"): v for k, v in m.items()}

@@ -19,6 +19,7 @@ from panther_drake.sim.scenario import (
     LocomotionScenario,
     PlanarScenario,
     ScenarioError,
+    SquatJumpScenario,
     StandScenario,
     named_scenario,
 )
@@ -216,6 +217,86 @@ def simulate_planar(scenario: PlanarScenario | None = None, meshcat: Meshcat | N
     return out, handles
 
 
+def com_heights(handles, states: np.ndarray) -> np.ndarray:
+    """Height (m) of the whole robot's CoM above z = 0 per logged plant state."""
+    plant, model = handles.plant, handles.model
+    context = plant.CreateDefaultContext()
+    out = np.empty(len(states))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, model, x)
+        out[k] = plant.CalcCenterOfMassPositionInWorld(context, [model])[2]
+    return out
+
+
+def maneuver_logs(handles) -> dict:
+    """The logs of a finished maneuver run (one row per sample): ``t``, and every logger
+    of :class:`~panther_drake.sim.maneuvers.ManeuverDiagram` by name, with
+    ``true_body`` (the plant's body state), ``com_height`` (m), ``foot_height`` (m) and
+    ``in_contact`` (from the foot heights) added."""
+    context = handles.last_context
+    logs: dict = {}
+    for key, logger in handles.loggers.items():
+        t, data = _log(logger, context)
+        logs[key] = data
+        if key == "state":
+            logs["t"] = t
+    logs["true_body"] = true_body_states(handles, logs["state"])
+    logs["com_height"] = com_heights(handles, logs["state"])
+    logs["foot_height"] = foot_heights(handles, logs["state"])
+    logs["in_contact"] = logs["foot_height"] < 0.0
+    return logs
+
+
+def _joint_speeds(handles, states: np.ndarray) -> np.ndarray:
+    layout = state_layout(handles.plant, handles.model, handles.robot.joint_names,
+                          handles.robot.description.base_link)
+    return states[:, layout.nq + layout.joint_v]
+
+
+def simulate_squat_jump(scenario=None, meshcat: Meshcat | None = None,
+                        record: str | Path | None = None,
+                        realtime_rate: float = 0.0) -> tuple[dict, object]:
+    """Builds and runs the squat jump (:func:`panther_drake.sim.maneuvers.
+    make_squat_jump_diagram`); returns ``(metrics, handles)``.
+
+    Raises:
+        JumpOptimizationError: the TO did not converge.
+    """
+    from panther_drake.sim.maneuvers import make_squat_jump_diagram, squat_jump_feasibility
+
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_squat_jump_diagram(scenario, meshcat=meshcat)
+    wall = simulate(handles, meshcat, record, realtime_rate)
+    logs = handles.logs = maneuver_logs(handles)
+    sc, robot, plan = handles.scenario, handles.robot, handles.extras["plan"]
+    t = logs["t"]
+    landing = np.flatnonzero(logs["phase"][:, 0] >= 2.5)
+    t_detected = float(t[landing[0]]) if landing.size else None
+    out = {"scenario": sc.name, "robot": robot.name,
+           "jumping_height_definition": "peak CoM height above the ground"}
+    out.update(metrics_mod.timing_metrics(sc.duration, wall))
+    out.update(metrics_mod.jump_metrics(t, logs["true_body"], logs["com_height"],
+                                        logs["foot_height"], sc.t_start, t_detected,
+                                        sc.settle_speed, robot.nominal_height))
+    out["landing_xy_settled_within_window"] = bool(
+        out.get("landing_xy_settle_time_s") is not None
+        and out["landing_xy_settle_time_s"] <= sc.settle_window)
+    out.update(metrics_mod.torque_metrics(logs["torque"], _limits(handles)))
+    out.update(metrics_mod.joint_limit_metrics(logs["torque"], _joint_speeds(
+        handles, logs["state"]), robot.effort_limit, robot.velocity_limit))
+    out.update(metrics_mod.qp_metrics(logs["status"]))
+    out.update({"to_status": plan.status, "to_solver": plan.solver,
+                "to_solve_time_s": plan.solve_time, "to_from_cache": plan.from_cache,
+                "to_push_off_time_s": plan.duration, "to_apex_m": plan.apex_height,
+                "to_takeoff_speed_mps": plan.takeoff_speed,
+                "to_peak_force_n": float(np.max(plan.force)),
+                "to_peak_knee_torque_nm": float(np.max(plan.knee_loads()[0])),
+                "to_peak_knee_speed_rad_s": float(np.max(plan.knee_loads()[1]))})
+    out.update(squat_jump_feasibility(robot, sc))
+    return out, handles
+
+
 #: Simulated time of a teleoperated run without ``duration`` (s).
 TELEOP_DURATION = 300.0
 
@@ -242,9 +323,19 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
     scenario = named_scenario(name, config,
                               TELEOP_DURATION if teleop and duration is None else duration)
     locomotion = isinstance(scenario, LocomotionScenario)
+    if isinstance(scenario, SquatJumpScenario):
+        if teleop:
+            raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")
+        metrics, handles = simulate_squat_jump(scenario, meshcat, record, realtime_rate)
+        if plot is not None:
+            from panther_drake.viz.maneuver_plots import plot_squat_jump
+
+            plot_squat_jump(handles.logs, handles.extras["plan"], scenario.t_start, plot,
+                            title=f"panther sim {name}")
+        return metrics
     if plot is not None and not locomotion:
-        raise ScenarioError(f"--plot is only available for the locomotion scenarios, not "
-                            f"{name!r}")
+        raise ScenarioError(f"--plot is only available for the locomotion and maneuver "
+                            f"scenarios, not {name!r}")
     if teleop and (not locomotion or meshcat is None):
         raise ScenarioError(f"--teleop needs a locomotion scenario and a live Meshcat, not "
                             f"{name!r}" + ("" if meshcat is not None else " without one"))

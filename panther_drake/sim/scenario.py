@@ -29,9 +29,12 @@ from panther_drake.robots.actuator import FrictionParams
 from panther_drake.sim.balance import PlatformConfig
 from panther_drake.systems.contact_observer import MomentumObserverConfig
 from panther_drake.systems.gait import GaitSchedulerConfig, check_bound
+from panther_drake.systems.maneuver import ManeuverSchedulerConfig
+from panther_drake.systems.posture import PostureControllerConfig
 from panther_drake.systems.push import PushConfig
 from panther_drake.systems.rf_mpc import F_MPC_TABLE_B2, RfMpcControllerConfig
 from panther_drake.systems.state_estimator import StateEstimatorConfig
+from panther_drake.systems.wrench_qp import WrenchQpControllerConfig
 
 #: The discrete contact approximations a scenario may ask for.
 CONTACT_APPROXIMATIONS = ("sap", "tamsi", "similar", "lagged")
@@ -362,6 +365,120 @@ class LocomotionScenario:
         return self
 
 
+def _maneuver_stack() -> ControlStackConfig:
+    """The stack of the maneuvers: that of the locomotion scenarios
+    (:func:`_locomotion_stack`, the friction compensation's ``|tau|`` load term)."""
+    return ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True))
+
+
+def _validate_common(s, systems) -> None:
+    """The checks every maneuver scenario shares."""
+    _positive(s, "duration", s.duration)
+    _nonnegative(s, "t_start", s.t_start)
+    _positive(s, "log_period", s.log_period)
+    s.plant.validate(s)
+    try:
+        s.stack.validate()
+        for system in systems:
+            system.validate()
+    except ValueError as e:
+        _fail(s.name, str(e))
+
+
+#: The TO back ends of the maneuvers.
+TO_SOLVERS = ("snopt", "ipopt")
+
+
+@dataclass
+class SquatJumpConfig:
+    """The squat jump of Section 2.6.
+
+    Attributes:
+        apex_height: the wanted apex of the CoM above the ground (m): Section 2.6.2's
+            0.7 m "jumping height", read as the CoM's (see :mod:`panther_drake.sim.
+            maneuvers` and the metrics).
+        crouch_height: CoM height of the crouched start (m): chosen 0.06 ("a crouched
+            position to maximize its jumping stroke", Section 2.6.2; the knees at
+            -2.67 rad against their -2.8 rad limit, the body 35 mm above the ground).
+        torque_fraction, speed_fraction: the fractions of Table 2.1's knee torque and
+            speed the TO may use: chosen 0.85 and 1 (:mod:`panther_drake.reference.
+            squat_jump`).
+        landing_leg_length: hip-to-foot distance of the aerial and landing posture, feet
+            below the hips (m): chosen 0.21, 2 cm longer than the nominal stance's, for
+            stroke to stop in.
+        solver: the TO's NLP solver (:data:`TO_SOLVERS`).
+    """
+
+    apex_height: float = 0.7  # Section 2.6.2
+    crouch_height: float = 0.06  # chosen
+    torque_fraction: float = 0.85  # chosen
+    speed_fraction: float = 1.0  # chosen
+    landing_leg_length: float = 0.21  # chosen
+    solver: str = "snopt"
+
+    def validate(self, s) -> None:
+        for name in ("apex_height", "crouch_height", "landing_leg_length"):
+            _positive(s, f"jump.{name}", getattr(self, name))
+        for name in ("torque_fraction", "speed_fraction"):
+            value = getattr(self, name)
+            if not (_finite(value) and 0.0 < value <= 1.0):
+                _fail(s.name, f"jump.{name} must be in (0, 1], got {value!r}")
+        if not self.apex_height > self.crouch_height:
+            _fail(s.name, "jump.apex_height must be above jump.crouch_height")
+        if self.solver not in TO_SOLVERS:
+            _fail(s.name, f"jump.solver must be one of {TO_SOLVERS}, got {self.solver!r}")
+
+
+def _squat_scheduler() -> ManeuverSchedulerConfig:
+    return ManeuverSchedulerConfig()
+
+
+@dataclass
+class SquatJumpScenario:
+    """Panther's squat jump (Section 2.6, Figs. 2.10-2.12) on the full control stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        t_start: the jumping phase starts here (s); before it the QP holds the crouch.
+        jump: the jump and its TO.
+        plant: how the MultibodyPlant is built.
+        stack: sensors, estimator, contact observer, joint controller, joint friction
+            (the locomotion stack's systems; its gait settings are unused).
+        scheduler: the phases' event guard and the landing reference.
+        qp: the wrench QP controller (2.22)-(2.24) and its phases' gains.
+        posture: the aerial phase's swing-leg law.
+        ground_truth: the controllers read the plant's true body state (debugging).
+        log_period: period of the loggers (s).
+        settle_window: the x-y velocity must stay below ``settle_speed`` from a time
+            within this long after the touchdown (s): Fig. 2.12's landing, chosen 1 s.
+        settle_speed: (m/s), chosen 0.1.
+    """
+
+    name: str = "squat-jump"
+    duration: float = 2.5
+    t_start: float = 0.5
+    jump: SquatJumpConfig = field(default_factory=SquatJumpConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=_maneuver_stack)
+    scheduler: ManeuverSchedulerConfig = field(default_factory=_squat_scheduler)
+    qp: WrenchQpControllerConfig = field(default_factory=WrenchQpControllerConfig)
+    posture: PostureControllerConfig = field(default_factory=PostureControllerConfig)
+    ground_truth: bool = False
+    log_period: float = 1e-3
+    settle_window: float = 1.0  # chosen
+    settle_speed: float = 0.1  # chosen
+
+    def validate(self) -> "SquatJumpScenario":
+        _validate_common(self, (self.scheduler, self.qp, self.posture))
+        self.jump.validate(self)
+        _positive(self, "settle_window", self.settle_window)
+        _positive(self, "settle_speed", self.settle_speed)
+        if self.posture.mode != "foot":
+            _fail(self.name, "posture.mode must be 'foot' (the swing-leg law, Section 2.6.2)")
+        return self
+
+
 T = TypeVar("T")
 
 
@@ -539,6 +656,7 @@ SCENARIOS: dict[str, Callable[[], object]] = {
     "bound": bound,
     "pose": pose,
     "balance": balance,
+    "squat-jump": SquatJumpScenario,
 }
 assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
 

@@ -1,0 +1,364 @@
+"""The aperiodic maneuvers on the full MultibodyPlant: the squat jump (Section 2.6), and
+the stack they share with the twist jump and the controlled tumble (Chapter 3).
+
+::
+
+    plant ──state, v_dot──► SensorModel ──imu──► StateEstimator ──body_state──────────┐
+      ▲                         └─joint_state─► LegKinematics ──leg_kinematics──┐      │
+      │ actuation        ContactObserver ──contact_detected──► ManeuverScheduler ◄───┤
+    ActuatorFriction ◄─joint_torques── JointController ◄─stance_forces── force system ◄┤
+                                        ▲    ▲ stance_legs       (WrenchQpController or
+                     PostureController ─┘    └─ ManeuverScheduler   RfMpcController)
+
+The controllers read only the simulated sensors (through the estimator and the encoders);
+``ground_truth`` feeds them the plant's true body state instead (debugging only).  The
+scheduler's ``contact_state`` tells the estimator which feet are on the ground, its
+``stance_legs`` tells the joint controller which legs take stance forces (the others take
+the PostureController's torques).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import Meshcat, SceneGraph
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import MatrixGain, VectorLogSink
+
+from panther_drake.estimation.complementary import body_state_from_plant_state
+from panther_drake.reference.maneuver import ManeuverReference
+from panther_drake.robots.kinematics import inverse_kinematics
+from panther_drake.robots.loading import load_quadruped, panther_model, state_layout
+from panther_drake.robots.quadruped import QuadrupedModel
+from panther_drake.sim import plant as plant_util
+from panther_drake.sim.scenario import ControlStackConfig
+from panther_drake.systems.actuator import ActuatorFriction
+from panther_drake.systems.contact_observer import ContactObserver
+from panther_drake.systems.joint import JointController
+from panther_drake.systems.leg_kinematics import LegKinematics
+from panther_drake.systems.maneuver import ManeuverScheduler
+from panther_drake.systems.posture import PostureController
+from panther_drake.systems.sensors import SensorModel
+from panther_drake.systems.state_estimator import GroundTruthState, StateEstimator
+
+__all__ = ["ManeuverDiagram", "ManeuverStack", "add_maneuver_stack", "joint_angles_for",
+           "make_squat_jump_diagram", "squat_jump_maneuver"]
+
+
+@dataclass
+class ManeuverStack:
+    """Handles to the systems :func:`add_maneuver_stack` added."""
+
+    sensors: SensorModel
+    kinematics: LegKinematics
+    estimator: StateEstimator
+    scheduler: ManeuverScheduler
+    force: System
+    posture: PostureController
+    observer: ContactObserver
+    joint_controller: JointController
+    friction: ActuatorFriction | None
+    ground_truth: GroundTruthState | None
+
+
+def add_maneuver_stack(builder: DiagramBuilder, plant: MultibodyPlant,
+                       instance: ModelInstanceIndex, robot: QuadrupedModel,
+                       config: ControlStackConfig, scheduler: ManeuverScheduler,
+                       force: System, posture: PostureController,
+                       ground_truth: bool = False) -> ManeuverStack:
+    """Adds the sensors, leg kinematics, estimator, contact observer, joint controller and
+    the plant's joint friction around ``plant`` (finalized), adds ``scheduler``, the stance
+    force system ``force`` (a :class:`~panther_drake.systems.wrench_qp.
+    WrenchQpController`, fed the scheduler's ``wrench_reference``, or an
+    :class:`~panther_drake.systems.rf_mpc.RfMpcController`, fed its ``reference`` and
+    ``contact_schedule``) and ``posture``, and wires them (module docstring).
+
+    Raises:
+        ValueError: a bad configuration, or a force system with neither input.
+    """
+    config.validate()
+    plant_util.check_actuator_order(plant, instance, robot.joint_names)
+    layout = state_layout(plant, instance, robot.joint_names, robot.description.base_link)
+    sensors = builder.AddNamedSystem("sensors", SensorModel(layout, config.sensors))
+    kinematics = builder.AddNamedSystem("leg_kinematics", LegKinematics(robot))
+    estimator = builder.AddNamedSystem("state_estimator",
+                                       StateEstimator(robot, config.estimator))
+    observer = builder.AddNamedSystem("contact_observer", ContactObserver(
+        robot, config.observer, config.low_level_rate))
+    joint = builder.AddNamedSystem("joint_controller", JointController(robot, config.joint))
+    builder.AddNamedSystem("maneuver_scheduler", scheduler)
+    builder.AddNamedSystem("stance_force_controller", force)
+    builder.AddNamedSystem("posture_controller", posture)
+
+    plant_state = plant.get_state_output_port(instance)
+    builder.Connect(plant_state, sensors.GetInputPort("plant_state"))
+    builder.Connect(plant.get_generalized_acceleration_output_port(instance),
+                    sensors.GetInputPort("generalized_acceleration"))
+    builder.Connect(sensors.GetOutputPort("imu"), estimator.GetInputPort("imu"))
+    joint_state = sensors.GetOutputPort("joint_state")
+    for system in (kinematics, scheduler, posture, observer, joint):
+        builder.Connect(joint_state, system.GetInputPort("joint_state"))
+    leg_kin = kinematics.GetOutputPort("leg_kinematics")
+    for system in (estimator, scheduler, posture, joint):
+        builder.Connect(leg_kin, system.GetInputPort("leg_kinematics"))
+    truth = None
+    body_state = estimator.GetOutputPort("body_state")
+    if ground_truth:
+        truth = builder.AddNamedSystem("ground_truth", GroundTruthState(layout))
+        builder.Connect(plant_state, truth.GetInputPort("plant_state"))
+        body_state = truth.GetOutputPort("body_state")
+    for system in (scheduler, joint, force):
+        builder.Connect(body_state, system.GetInputPort("body_state"))
+    builder.Connect(scheduler.GetOutputPort("contact_state"),
+                    estimator.GetInputPort("contact_state"))
+    stance = scheduler.GetOutputPort("stance_legs")
+    builder.Connect(stance, joint.GetInputPort("contact_state"))
+    builder.Connect(observer.GetOutputPort("contact_detected"),
+                    scheduler.GetInputPort("contact_detected"))
+    builder.Connect(scheduler.GetOutputPort("posture_start"),
+                    posture.GetInputPort("posture_start"))
+    if force.HasInputPort("wrench_reference"):
+        builder.Connect(scheduler.GetOutputPort("wrench_reference"),
+                        force.GetInputPort("wrench_reference"))
+        builder.Connect(leg_kin, force.GetInputPort("leg_kinematics"))
+        builder.Connect(joint_state, force.GetInputPort("joint_state"))
+        builder.Connect(stance, force.GetInputPort("contact_state"))
+    elif force.HasInputPort("reference") and force.HasInputPort("contact_schedule"):
+        builder.Connect(scheduler.GetOutputPort("reference"), force.GetInputPort("reference"))
+        builder.Connect(scheduler.GetOutputPort("contact_schedule"),
+                        force.GetInputPort("contact_schedule"))
+    else:
+        raise ValueError("the stance force system needs a 'wrench_reference' input (QP) or "
+                         "'reference' and 'contact_schedule' inputs (MPC)")
+    builder.Connect(force.GetOutputPort("stance_forces"), joint.GetInputPort("stance_forces"))
+    builder.Connect(posture.GetOutputPort("swing_torques"),
+                    joint.GetInputPort("swing_torques"))
+    torques = joint.GetOutputPort("joint_torques")
+    builder.Connect(torques, observer.GetInputPort("joint_torques"))
+    friction = None
+    if config.plant_friction:
+        friction = builder.AddNamedSystem("actuator_friction",
+                                          ActuatorFriction(config.friction()))
+        true_joints = builder.AddNamedSystem("true_joint_state", MatrixGain(
+            plant.MakeStateSelectorMatrix(plant_util.joint_indices(plant, instance,
+                                                                   robot.joint_names))))
+        builder.Connect(plant.get_state_output_port(), true_joints.get_input_port())
+        builder.Connect(torques, friction.GetInputPort("joint_torques"))
+        builder.Connect(true_joints.get_output_port(), friction.GetInputPort("joint_state"))
+        builder.Connect(friction.GetOutputPort("actuation"),
+                        plant.get_actuation_input_port(instance))
+    else:
+        builder.Connect(torques, plant.get_actuation_input_port(instance))
+    return ManeuverStack(sensors, kinematics, estimator, scheduler, force, posture, observer,
+                         joint, friction, truth)
+
+
+def joint_angles_for(robot: QuadrupedModel, p_BF: np.ndarray, q_guess: np.ndarray | None = None
+                     ) -> np.ndarray:
+    """The joint angles (12) putting the feet at ``p_BF`` ((4, 3), B, m), knees bent
+    backward (from the nominal stance's angles unless ``q_guess``).
+
+    Raises:
+        ValueError: a foot out of reach.
+    """
+    q0 = robot.nominal_joint_angles if q_guess is None else np.asarray(q_guess, float)
+    return np.concatenate([inverse_kinematics(robot.legs, i, np.asarray(p_BF[i], float),
+                                              q0[3 * i: 3 * i + 3]) for i in range(4)])
+
+
+@dataclass
+class ManeuverDiagram:
+    """A built maneuver diagram and what a run needs.
+
+    Attributes:
+        X_WB0, q0: the robot's start: base pose and joint angles.
+        loggers: by name: ``state`` (the robot's plant state), ``torque`` (12),
+            ``estimate`` (18), ``forces`` (12, the stance force system's), ``stance`` and
+            ``contact`` (the scheduler's, 4 each), ``detected`` (4), ``phase`` (the
+            maneuver state, 4), ``wrench_reference`` (25), ``status`` (5) and, with the
+            QP, ``desired_wrench`` (6).
+    """
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    model: ModelInstanceIndex
+    robot: QuadrupedModel
+    scenario: object
+    stack: ManeuverStack
+    maneuver: ManeuverReference
+    X_WB0: RigidTransform
+    q0: np.ndarray
+    loggers: dict[str, VectorLogSink]
+    meshcat: Meshcat | None
+    nominal_height: float
+    extras: dict = field(default_factory=dict)
+    logs: dict | None = None
+    last_context: Context | None = None
+
+    def set_initial_state(self, context: Context) -> None:
+        """The robot at its start pose, at rest, its feet on the ground; the estimator
+        starts from that pose (as after standing there)."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        base = self.plant.GetBodyByName(self.robot.description.base_link, self.model)
+        self.plant.SetFreeBodyPose(plant_context, base, self.X_WB0)
+        for name, q in zip(self.robot.joint_names, self.q0, strict=True):
+            self.plant.GetJointByName(name, self.model).set_angle(plant_context, q)
+        q = self.X_WB0.rotation().ToQuaternion()
+        x18 = body_state_from_plant_state(
+            np.r_[q.w(), q.x(), q.y(), q.z(), self.X_WB0.translation()], np.zeros(6))
+        est = self.stack.estimator
+        est.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(0).SetFromVector(
+            x18)
+
+
+def add_loggers(builder: DiagramBuilder, plant: MultibodyPlant, instance: ModelInstanceIndex,
+                stack: ManeuverStack, period: float) -> dict[str, VectorLogSink]:
+    """The loggers of :class:`ManeuverDiagram` at ``period`` (s)."""
+    log = plant_util.add_logger
+    s = stack
+    loggers = {
+        "state": log(builder, plant.get_state_output_port(instance), period, "state_log"),
+        "torque": log(builder, s.joint_controller.GetOutputPort("joint_torques"), period,
+                      "torque_log"),
+        "estimate": log(builder, s.estimator.GetOutputPort("body_state"), period,
+                        "estimate_log"),
+        "forces": log(builder, s.force.GetOutputPort("stance_forces"), period, "force_log"),
+        "stance": log(builder, s.scheduler.GetOutputPort("stance_legs"), period,
+                      "stance_log"),
+        "contact": log(builder, s.scheduler.GetOutputPort("contact_state"), period,
+                       "contact_log"),
+        "detected": log(builder, s.observer.GetOutputPort("contact_detected"), period,
+                        "detected_log"),
+        "phase": log(builder, s.scheduler.GetOutputPort("maneuver_state"), period,
+                     "phase_log"),
+        "wrench_reference": log(builder, s.scheduler.GetOutputPort("wrench_reference"),
+                                period, "wrench_reference_log"),
+        "status": log(builder, s.force.GetOutputPort("status"), period, "status_log"),
+    }
+    if s.force.HasOutputPort("desired_wrench"):
+        loggers["desired_wrench"] = log(builder, s.force.GetOutputPort("desired_wrench"),
+                                        period, "desired_wrench_log")
+    return loggers
+
+
+def add_visualization(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
+                      meshcat: Meshcat, robot: QuadrupedModel, stack: ManeuverStack,
+                      camera: np.ndarray, target: np.ndarray) -> None:
+    """The robot, its GRF arrows and the reference ghost (the scheduler's reference) in
+    ``meshcat``."""
+    from panther_drake.systems.ghost import ReferenceGhost
+
+    plant_util.add_meshcat(builder, plant, scene_graph, meshcat, camera=camera, target=target)
+    ghost = builder.AddNamedSystem("reference_ghost", ReferenceGhost(
+        meshcat, stack.scheduler.horizon, tuple(robot.body_size)))
+    builder.Connect(stack.scheduler.GetOutputPort("reference"), ghost.get_input_port())
+
+
+# ---------------------------------------------------------------------------------------
+# The squat jump (Section 2.6)
+# ---------------------------------------------------------------------------------------
+
+
+def squat_jump_maneuver(robot: QuadrupedModel, scenario) -> tuple[ManeuverReference, object,
+                                                                 np.ndarray, np.ndarray]:
+    """The squat jump's plan and maneuver for ``scenario`` (a
+    :class:`~panther_drake.sim.scenario.SquatJumpScenario`): ``(maneuver, plan, crouch
+    feet in B (4, 3), landing posture feet in B (4, 3))``.
+
+    Raises:
+        JumpOptimizationError: the TO did not converge.
+    """
+    from panther_drake.reference.squat_jump import (
+        maneuver_from_plan,
+        optimize_squat_jump,
+        squat_jump_setup,
+    )
+
+    jump = scenario.jump
+    setup = squat_jump_setup(robot, crouch_height=jump.crouch_height, apex=jump.apex_height,
+                             torque_fraction=jump.torque_fraction,
+                             speed_fraction=jump.speed_fraction)
+    plan = optimize_squat_jump(setup, "target", solver=jump.solver)
+    hips = robot.hip_positions_B
+    crouch = hips - np.array([0.0, 0.0, setup.leg_length(jump.crouch_height)])
+    landing = hips - np.array([0.0, 0.0, jump.landing_leg_length])
+    feet_W = crouch + np.array([0.0, 0.0, jump.crouch_height])
+    landing_height = jump.landing_leg_length + robot.foot_radius - float(np.mean(hips[:, 2]))
+    maneuver = maneuver_from_plan(plan, np.zeros(2), 0.0, feet_W, landing_height,
+                                  float(np.mean(robot.knee_rotor_inertia)))
+    return maneuver, plan, crouch, landing
+
+
+def make_squat_jump_diagram(scenario=None, meshcat: Meshcat | None = None,
+                            robot: QuadrupedModel | None = None) -> ManeuverDiagram:
+    """Panther's squat jump (Section 2.6) on the full plant: the crouch held by the QP
+    wrench controller, the jumping phase (QP + the TO's feed-forward), the aerial phase
+    (the swing-leg law to the landing posture) and the landing (the QP with the landing
+    gains), the touchdown from the contact observer.
+
+    Raises:
+        ScenarioError: bad scenario values.
+        JumpOptimizationError: the TO did not converge.
+    """
+    from panther_drake.sim.scenario import SquatJumpScenario
+    from panther_drake.systems.wrench_qp import WrenchQpController
+
+    scenario = (scenario or SquatJumpScenario()).validate()
+    robot = robot or panther_model()
+    maneuver, plan, crouch_B, landing_B = squat_jump_maneuver(robot, scenario)
+    builder = DiagramBuilder()
+    plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
+    plant_util.add_environment(plant, scenario.plant, [])
+    instance = load_quadruped(plant, robot.description)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, instance)
+    scheduler = ManeuverScheduler(robot, maneuver, scenario.t_start, horizon=1,
+                                  dt_pred=0.01, landing_stance=True,
+                                  config=scenario.scheduler)
+    force = WrenchQpController(robot, scenario.qp, scenario.stack.joint)
+    posture = PostureController(robot, target_B=landing_B, config=scenario.posture)
+    stack = add_maneuver_stack(builder, plant, instance, robot, scenario.stack, scheduler,
+                               force, posture, scenario.ground_truth)
+    loggers = add_loggers(builder, plant, instance, stack, scenario.log_period)
+    if meshcat is not None:
+        add_visualization(builder, plant, scene_graph, meshcat, robot, stack,
+                          camera=np.array([1.2, -1.6, 0.6]), target=np.array([0.0, 0.0, 0.35]))
+    diagram = builder.Build()
+    diagram.set_name(f"{robot.name}_{scenario.name}")
+    q0 = joint_angles_for(robot, crouch_B)
+    X_WB0 = RigidTransform(RotationMatrix(), [0.0, 0.0, scenario.jump.crouch_height + 0.001])
+    return ManeuverDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,
+                           model=instance, robot=robot, scenario=scenario, stack=stack,
+                           maneuver=maneuver, X_WB0=X_WB0, q0=q0, loggers=loggers,
+                           meshcat=meshcat, nominal_height=robot.nominal_height,
+                           extras={"plan": plan, "landing_B": landing_B})
+
+
+def squat_jump_feasibility(robot: QuadrupedModel, scenario) -> dict:
+    """What Table 2.1's knee limits allow (the ``max`` TO of
+    :mod:`panther_drake.reference.squat_jump`): the highest CoM apex from the scenario's
+    crouch at the scenario's fractions of the limits and at the full limits, and the foot
+    clearance those give with the legs in the landing posture (the CoM apex less the
+    landing posture's height).  The thesis' 0.7 m as a foot clearance would need the CoM
+    at ``0.7 +`` that height."""
+    from panther_drake.reference.squat_jump import optimize_squat_jump, squat_jump_setup
+
+    jump = scenario.jump
+    posture_height = jump.landing_leg_length + robot.foot_radius - float(
+        np.mean(robot.hip_positions_B[:, 2]))
+    out = {"landing_posture_com_height_m": posture_height}
+    for label, tf, sf in (("scenario_limits", jump.torque_fraction, jump.speed_fraction),
+                          ("table_2_1_limits", 1.0, 1.0)):
+        setup = squat_jump_setup(robot, crouch_height=jump.crouch_height,
+                                 apex=jump.apex_height, torque_fraction=tf, speed_fraction=sf)
+        plan = optimize_squat_jump(setup, "max", solver=jump.solver)
+        out[f"max_apex_{label}_m"] = plan.apex_height
+        out[f"max_takeoff_speed_{label}_mps"] = plan.takeoff_speed
+        out[f"max_clearance_{label}_m"] = plan.apex_height - posture_height
+    out["com_apex_for_0.7_m_clearance_m"] = 0.7 + posture_height
+    return out

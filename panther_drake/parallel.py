@@ -10,7 +10,8 @@ picklable inputs (a task that needs randomness carries its own seed, see
 - ``executor=...``: any ``concurrent.futures.Executor`` the caller owns,
 
 and returns the results in task order, so the output is identical whichever
-executor ran it.  A tqdm progress bar (stderr) shows completed tasks.
+executor ran it.  A progress bar (stderr, :mod:`panther_drake.progress`) shows completed
+tasks.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any
 
 import numpy as np
+
+from panther_drake.progress import bar
 
 __all__ = ["default_workers", "persistent_pool", "run_tasks", "shutdown_pools", "task_seeds"]
 
@@ -43,10 +46,12 @@ def task_seeds(seed: int, n: int) -> list[int]:
 
 
 def _context():
-    """``fork`` where the OS has it (no ``if __name__ == "__main__"`` guard needed in
-    user scripts, no re-import of drake per worker); ``spawn`` elsewhere."""
+    """``forkserver`` where the OS has it, else ``spawn``: never ``fork`` from this process,
+    whose Drake, BLAS and numba threads a forked child would inherit half-held (Python
+    3.12 warns about exactly that).  Each worker imports what its task needs once, so
+    scripts that fan out need the usual ``if __name__ == "__main__":`` guard."""
     methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
 _POOLS: dict[int, ProcessPoolExecutor] = {}
@@ -83,19 +88,9 @@ def shutdown_pools() -> None:
 atexit.register(shutdown_pools)
 
 
-def _progress(total: int, desc: str, enabled: bool):
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # tqdm is optional: no bar
-        return None
-    return tqdm(total=total, desc=desc, unit="task", dynamic_ncols=True)
-
-
 def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | None = 1,
               scheduler: str | None = None, executor: Executor | None = None,
-              progress: bool = False, desc: str = "tasks",
+              progress: bool | None = None, desc: str = "tasks",
               on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
     """Evaluates ``fn`` on every task; returns the results in task order.
 
@@ -105,7 +100,7 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | 
         workers: local processes; 1 runs in this process; None uses every core.
         scheduler: address of a Dask scheduler (``tcp://...``); overrides ``workers``.
         executor: an executor owned by the caller; overrides both.
-        progress: show a tqdm bar.
+        progress: show a bar (None: when :func:`panther_drake.progress.enabled` says so).
         on_result: called in this process as ``on_result(index, result)`` when each
             task completes (e.g. to checkpoint a resumable sweep).
 
@@ -117,46 +112,46 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | 
         workers = default_workers()
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    with bar(len(tasks), desc, unit="task", show=progress) as progress_bar:
+        return _run(fn, tasks, int(workers), scheduler, executor, on_result, progress_bar)
+
+
+def _run(fn, tasks: list, workers: int, scheduler: str | None, executor: Executor | None,
+         on_result, progress_bar) -> list[Any]:
+    """:func:`run_tasks` after its checks, with its bar."""
     results: list[Any] = [None] * len(tasks)
-    bar = _progress(len(tasks), desc, progress)
-    try:
-        if executor is None and scheduler is None and workers == 1:
-            for i, task in enumerate(tasks):
-                results[i] = fn(task)
-                if on_result is not None:
-                    on_result(i, results[i])
-                if bar is not None:
-                    bar.update(1)
-            return results
-        owned = None
-        client = None
-        if executor is None:
-            if scheduler is not None:
-                try:
-                    from distributed import Client
-                except ImportError as e:
-                    raise ValueError("--scheduler needs the 'distributed' package "
-                                     "(pip install distributed)") from e
-                client = Client(scheduler)
-                executor = client.get_executor()
-            else:
-                owned = ProcessPoolExecutor(max_workers=int(workers), mp_context=_context())
-                executor = owned
-        try:
-            futures = {executor.submit(fn, task): i for i, task in enumerate(tasks)}
-            for fut in as_completed(futures):
-                i = futures[fut]
-                results[i] = fut.result()
-                if on_result is not None:
-                    on_result(i, results[i])
-                if bar is not None:
-                    bar.update(1)
-        finally:
-            if owned is not None:
-                owned.shutdown(wait=True, cancel_futures=True)
-            if client is not None:
-                client.close()
+
+    def done(i: int, result: Any) -> None:
+        results[i] = result
+        if on_result is not None:
+            on_result(i, result)
+        progress_bar.update(1)
+
+    if executor is None and scheduler is None and workers == 1:
+        for i, task in enumerate(tasks):
+            done(i, fn(task))
         return results
+    owned = None
+    client = None
+    if executor is None:
+        if scheduler is not None:
+            try:
+                from distributed import Client
+            except ImportError as e:
+                raise ValueError("--scheduler needs the 'distributed' package "
+                                 "(pip install distributed)") from e
+            client = Client(scheduler)
+            executor = client.get_executor()
+        else:
+            owned = ProcessPoolExecutor(max_workers=workers, mp_context=_context())
+            executor = owned
+    try:
+        futures = {executor.submit(fn, task): i for i, task in enumerate(tasks)}
+        for fut in as_completed(futures):
+            done(futures[fut], fut.result())
     finally:
-        if bar is not None:
-            bar.close()
+        if owned is not None:
+            owned.shutdown(wait=True, cancel_futures=True)
+        if client is not None:
+            client.close()
+    return results

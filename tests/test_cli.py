@@ -41,7 +41,7 @@ def test_sim_stand_writes_metrics_and_recording(tmp_path):
     (("sim", "stand", "--duration", "nan"), "--duration"),
     (("sim", "stand", "--config", "missing.yaml"), "not found"),
     (("sim", "stand", "--plot", "x.png"), "only available for the locomotion"),
-    (("bench", "nosuch"), "unknown benchmark"),
+    (("bench", "nosuch"), "invalid choice: 'nosuch'"),
     (("design", "gearbox", "--ratio", "0"), "--ratio"),
 ])
 def test_bad_input_is_one_line_error(tmp_path, args, fragment):
@@ -73,8 +73,8 @@ def test_config_overrides_apply(tmp_path):
     assert metrics["final_base_height_m"] == pytest.approx(0.17, abs=0.01)
 
 
-def test_design_gearbox_json(tmp_path):
-    result = panther("design", "gearbox", "--json", "g.json", cwd=tmp_path)
+def test_design_gearbox_metrics(tmp_path):
+    result = panther("design", "gearbox", "--metrics", "g.json", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     report = json.loads((tmp_path / "g.json").read_text())
     ip = report["integer_program"]

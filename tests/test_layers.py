@@ -17,7 +17,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "panther_drake"
 #: Layer of every package (and top-level module) of panther_drake; imports may only point
 #: to the same or a lower layer, and never in a cycle.
 LAYERS: dict[str, int] = {
-    "jit": 0, "catalog": 0, "outputs": 0, "parallel": 0, "math": 0, "robots": 0,
+    "jit": 0, "catalog": 0, "outputs": 0, "parallel": 0, "progress": 0, "math": 0,
+    "robots": 0,
     "dynamics": 0,
     "control": 1, "estimation": 1, "reference": 1, "planning": 1,
     "systems": 2,

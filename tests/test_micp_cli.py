@@ -30,7 +30,7 @@ def test_plan_r1_small_step_up(tmp_path, capsys):
 def test_plan_r1_infeasible_is_reported(capsys):
     rc = main(["plan", "r1", "--terrain", "parkour", "--jumps", "1", "--small",
                "--time-limit", "60", "--prioritize"])
-    assert rc == 0
+    assert rc == 1  # no plan: exit status 1, with the certificate named
     assert "infeasible" in capsys.readouterr().out
 
 

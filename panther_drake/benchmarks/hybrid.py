@@ -170,7 +170,7 @@ def _sweep_points() -> dict[str, list[tuple[float, float]]]:
 def run_sweeps(points: dict[str, list[tuple[float, float]]] | None = None,
                runs: dict[str, int] | None = None, micp: bool = True,
                max_time: float = 10.0, micp_time_limit: float = 60.0, workers: int = 1,
-               seed: int = 0, progress: bool = True, map_path: str | None = None,
+               seed: int = 0, progress: bool | None = None, map_path: str | None = None,
                joint_speed_limit: bool = True) -> dict:
     """The Fig. 5.7 sweeps: per point (h, w) and planner the success count and the
     time (wall and CPU; mean/std/median over all trials, failures at their budget).
@@ -222,7 +222,7 @@ def bench_hybrid(runs: int = 20, sweep_runs: int = 10, sweeps: bool = True, micp
                  "load_average": list(os.getloadavg())}
     tasks = [("hybrid", name, seed + k, max_time) for name in HYBRID_TERRAINS
              for k in range(runs)]
-    results = run_tasks(_trial, tasks, workers=workers, progress=True, desc="terrains")
+    results = run_tasks(_trial, tasks, workers=workers, progress=None, desc="terrains")
     out["terrains"] = {name: _summary([r for t, r in zip(tasks, results, strict=True)
                                        if t[1] == name]) for name in HYBRID_TERRAINS}
     if sweeps:

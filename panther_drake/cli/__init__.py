@@ -4,8 +4,12 @@
     panther sim trot-run --metrics run.json --plot run.png
     panther study trot --plot trot.png
     panther plan r1 --terrain parkour --execute
-    panther design gearbox --ratio 23.36 --json gearbox.json
+    panther design gearbox --ratio 23.36 --metrics gearbox.json
     panther bench sim --runs 3
+
+Every command prints a short summary and where its files went; ``--metrics FILE`` writes
+the metrics as JSON and ``--json`` prints them instead of the summary; ``--quiet`` turns
+the progress bars off (:mod:`panther_drake.cli.common`).
 
 Each subcommand lives in a module of this package that builds its parser from
 :mod:`panther_drake.catalog` alone and imports the simulation, planning or study code
@@ -23,6 +27,7 @@ from collections.abc import Sequence
 
 from panther_drake.cli import bench, design, plan, sim, study
 from panther_drake.cli.common import CliError, Parser
+from panther_drake.progress import set_quiet
 
 __all__ = ["CliError", "main"]
 
@@ -31,9 +36,28 @@ __all__ = ["CliError", "main"]
 COMMANDS = (sim, study, plan, design, bench)
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version (looked up only when asked)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kwargs) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            text = version("panther-drake")
+        except PackageNotFoundError:
+            text = "unknown (not installed)"
+        print(f"panther {text}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="panther", description="The Panther quadruped, its controllers and "
-                    "the jumping planners of the dissertation, on Drake.")
+                    "the jumping planners of the dissertation, on Drake.\n\nRun "
+                    "'panther COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for module in COMMANDS:
@@ -46,6 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in argv
     try:
         args = build_parser().parse_args(argv)
+        set_quiet(getattr(args, "quiet", False))
         return args.handler(args)
     except (CliError, ValueError, OSError) as e:
         if debug:

@@ -12,11 +12,10 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from panther_drake import catalog
-from panther_drake.cli.common import positive_float
+from panther_drake.cli.common import add_output_options, positive_float, report
 from panther_drake.cli.plan import terrain_type
 
 
@@ -30,14 +29,14 @@ def add_parser(plan_subparsers) -> None:
     hy.add_argument("--seed", type=int, default=0, help="RRT seed (default 0)")
     hy.add_argument("--plot", metavar="FILE.png", help="plot terrain, tree, path and stances")
     hy.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
-    hy.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
     hy.add_argument("--execute", action="store_true",
                     help="execute the plan on R1's Drake plant (sim.r1_execute)")
     hy.add_argument("--map", metavar="FILE.npz", help="reachability map (default: shipped)")
     hy.add_argument("--max-time", type=positive_float, default=30.0,
-                    help="planning budget (s)")
+                    help="planning budget (CPU s)")
     hy.add_argument("--quasi-static", action="store_true",
                     help="run the quasi-static baseline (Section 5.4.3) instead")
+    add_output_options(hy)
     hy.set_defaults(handler=_cmd_hybrid)
 
     re = plan_subparsers.add_parser("reachability",
@@ -59,11 +58,11 @@ def add_parser(plan_subparsers) -> None:
                     help="probes: add the DC-motor torque-speed line (StanceTOConfig)")
     re.add_argument("--leg-length", metavar="LO,HI",
                     help="probes: leg length bounds of the C-space (m), default the map's")
+    add_output_options(re)
     re.set_defaults(handler=_cmd_reachability)
 
 
 def _cmd_hybrid(args) -> int:
-    from panther_drake.outputs import write_metrics
     from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
     from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
     from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map
@@ -99,23 +98,21 @@ def _cmd_hybrid(args) -> int:
         ex = execute_plan(result.plan, terrain, record=args.record)
         metrics["execution"] = {k: v for k, v in ex.items()
                                 if k not in ("times", "com", "com_plan")}  # scalars only
-    if args.metrics:
-        write_metrics(metrics, args.metrics)
-    print(f"{terrain.name}: {'solved' if result.success else 'FAILED: ' + result.message} "
-          f"in {metrics['time_total_s']:.3f} s (RRT {metrics['time_rrt_s']:.3f}, shortcut "
-          f"{metrics['time_shortcut_s']:.3f}, TO {metrics['time_to_s']:.3f}); tree "
-          f"{metrics['tree_nodes']} nodes, {metrics['jumps']} jumps "
-          f"(RRT path {metrics['path_jumps']}), TO^2 uses {metrics['to2_uses']}")
+    lines = [f"{terrain.name}: {'solved' if result.success else 'FAILED: ' + result.message} "
+             f"in {metrics['time_total_s']:.3f} s (RRT {metrics['time_rrt_s']:.3f}, shortcut "
+             f"{metrics['time_shortcut_s']:.3f}, trajectory optimization "
+             f"{metrics['time_to_s']:.3f})",
+             f"tree {metrics['tree_nodes']} nodes, {metrics['jumps']} jumps (RRT path "
+             f"{metrics['path_jumps']}); TO^2 (5.3, two stances at once) tried "
+             f"{metrics['to2_uses']} time(s) where the one-stance TO^1 (5.1) failed"]
     if args.execute:
         ex = metrics["execution"]
-        print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
-              f"{ex['com_max_deviation_m']:.3f} m, max |tau| {ex['max_abs_torque']:.2f} N m, "
-              f"stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
-              f"{[round(x, 3) for x in ex['final_com']]}, reached goal: {ex['reached_goal']}")
-    for label, path in (("plot", args.plot), ("recording", args.record),
-                        ("metrics", args.metrics)):
-        if path:
-            print(f"{label}: {Path(path).resolve()}")
+        lines.append(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
+                     f"{ex['com_max_deviation_m']:.3f} m, max |tau| {ex['max_abs_torque']:.2f} "
+                     f"N m, stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
+                     f"{[round(x, 3) for x in ex['final_com']]}, reached goal: "
+                     f"{ex['reached_goal']}")
+    report(args, metrics, lines, {"plot": args.plot, "recording": args.record})
     return 0 if result.success else 1
 
 
@@ -130,39 +127,49 @@ def _cmd_reachability(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     out = Path(args.out) if args.out else DEFAULT_MAP_PATH
+    lines, metrics, files = [], {}, {"plot": args.plot}
     if args.build:
         rmap = build_reachability_map(workers=args.workers, scheduler=args.scheduler,
-                                      checkpoint_dir=args.checkpoint, progress=True)
+                                      checkpoint_dir=args.checkpoint, progress=None)
         rmap.save(out)
-        print(f"built {rmap.success.shape[0]} x {rmap.success.shape[1]} TO^1 grid in "
-              f"{rmap.build_time:.1f} s, {int(rmap.success.sum())} successes: {out.resolve()}",
-              file=sys.stdout)
+        files["map"] = out
+        lines.append(f"built the {rmap.success.shape[0]} x {rmap.success.shape[1]} grid of "
+                     f"one-stance optimizations TO^1 (5.1) in {rmap.build_time:.1f} s, "
+                     f"{int(rmap.success.sum())} successes")
+        metrics["build_time_s"] = rmap.build_time
     else:
         rmap = ReachabilityMap.load(out) if args.out else load_default_map()
-        n_in = len(rmap.vin)
-        print(f"map {out}: {n_in} touchdown x {len(rmap.vout)} liftoff velocities, "
-              f"{int(rmap.success.sum())} successes, {int((rmap.areas() > 0).sum())} of {n_in} "
-              f"touchdown cells with a non-empty R(v_in)")
+        lines.append(f"map {out}")
+    n_in = len(rmap.vin)
+    metrics.update({"map": str(out), "touchdown_velocities": n_in,
+                    "liftoff_velocities": len(rmap.vout),
+                    "successes": int(rmap.success.sum()),
+                    "nonempty_touchdown_cells": int((rmap.areas() > 0).sum())})
+    lines.append(f"{n_in} touchdown x {len(rmap.vout)} liftoff velocities, "
+                 f"{metrics['successes']} successes, {metrics['nonempty_touchdown_cells']} of "
+                 f"{n_in} touchdown cells with a non-empty R(v_in)")
     if args.probe_edges:
         from panther_drake.planning.hybrid.reachability import probe_beyond_grid
 
         r = probe_beyond_grid(rmap.grid, params=rmap.params, config=rmap.config)
+        metrics["probe_edges"] = r
         for k, v in enumerate(r["v_in"]):
             e, o = r["edge_success"][k], r["outside_success"][k]
             beyond = ", ".join(f"({a:g}, {b:g})" for a, b in r["outside_v_out"][o]) or "none"
-            print(f"v_in {'rest' if v is None else v}: grid boundary {int(e.sum())}/{len(e)} "
-                  f"solved; one step outside {int(o.sum())}/{len(o)}: {beyond}")
+            lines.append(f"v_in {'rest' if v is None else v}: grid boundary "
+                         f"{int(e.sum())}/{len(e)} solved; one step outside "
+                         f"{int(o.sum())}/{len(o)}: {beyond}")
     if args.probe_momentum:
-        _probe_momentum(rmap, args)
+        metrics["probe_momentum"] = _probe_momentum(rmap, args, lines)
     if args.plot:
         from panther_drake.viz.planning_plots import plot_reachability_map
 
         plot_reachability_map(rmap, args.plot)
-        print(f"plot: {Path(args.plot).resolve()}")
+    report(args, metrics, lines, files)
     return 0
 
 
-def _probe_momentum(rmap, args) -> None:
+def _probe_momentum(rmap, args, lines: list[str]) -> dict:
     from dataclasses import replace
 
     import numpy as np
@@ -183,9 +190,11 @@ def _probe_momentum(rmap, args) -> None:
     config = replace(rmap.config, **overrides)
     r = probe_momentum(params=rmap.params, config=config, workers=args.workers)
     vx = ", ".join(f"{v:g}" for v in r["vx"])
-    print(f"largest liftoff v_z (m/s) at v_x = {vx} m/s; leg length {config.leg_length} m, "
-          f"joint speed limit {'on' if config.joint_speed_limit else 'off'}, torque-speed "
-          f"line {'on' if config.torque_speed_line else 'off'}")
+    lines.append(f"largest liftoff v_z (m/s) at v_x = {vx} m/s; leg length "
+                 f"{config.leg_length} m, joint speed limit "
+                 f"{'on' if config.joint_speed_limit else 'off'}, torque-speed line "
+                 f"{'on' if config.torque_speed_line else 'off'}")
     for v, row in zip(r["v_in"], r["max_vz"], strict=True):
         cells = ", ".join("none" if np.isnan(z) else f"{z:g}" for z in row)
-        print(f"  v_in {'rest' if v is None else v}: {cells}")
+        lines.append(f"  v_in {'rest' if v is None else v}: {cells}")
+    return r

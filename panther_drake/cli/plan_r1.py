@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-from pathlib import Path
 
 from panther_drake import catalog
+from panther_drake.cli.common import add_output_options, report
 from panther_drake.cli.plan import terrain_type
 
 
@@ -64,13 +64,12 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--record", metavar="FILE.html",
                    help="Meshcat HTML recording: of the simulation with --execute, else of "
                         "the planned motion (kinematic playback)")
-    p.add_argument("--metrics", metavar="FILE.json", help="solver report (+ tracking)")
     p.add_argument("--execute", action="store_true", help="run the plan on the Drake plant")
+    add_output_options(p)
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from panther_drake.outputs import write_metrics
     from panther_drake.planning.micp.cspace import CSpaceConfig
     from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
     from panther_drake.planning.terrains import micp_terrain
@@ -93,42 +92,40 @@ def run(args: argparse.Namespace) -> int:
     plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
                            prioritize=args.prioritize)
     mip = result.mip
-    print(f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
-          f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
-          f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)")
+    lines = [f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
+             f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
+             f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)"]
     metrics = {"terrain": terrain.name, "plan": result.report()}
     if plan is None:
         if mip.status == "infeasible":
-            print(f"infeasible: {mip.certificate['method']}")
+            lines.append(f"infeasible: {mip.certificate['method']}")
         else:
-            print(f"no plan: {mip.message}")
+            lines.append(f"no plan: {mip.message}")
     else:
         v = result.verification
-        print(f"plan: footholds on {v['foothold_segments']}, max |tau| at nodes "
-              f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final CoM "
-              f"{[round(x, 3) for x in v['final_com']]} in goal: {v['final_in_goal']}")
+        lines.append(f"plan: footholds on {v['foothold_segments']}, max |tau| at nodes "
+                     f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final "
+                     f"CoM {[round(x, 3) for x in v['final_com']]} in goal: "
+                     f"{v['final_in_goal']}")
         ex = None
         if args.execute:
             from panther_drake.sim.r1_execute import execute_plan
             ex = execute_plan(plan, terrain, cfg.params, record=args.record)
             metrics["execution"] = {k: v for k, v in ex.items()
                                     if k not in ("times", "com", "com_plan")}
-            print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
-                  f"{ex['com_max_deviation_m']:.3f} m, max |tau| {ex['max_abs_torque']:.2f} "
-                  f"N m, stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
-                  f"{[round(x, 3) for x in ex['final_com']]}, reached goal: "
-                  f"{ex['reached_goal']}")
+            lines.append(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
+                         f"{ex['com_max_deviation_m']:.3f} m, max |tau| "
+                         f"{ex['max_abs_torque']:.2f} N m, stances {ex['stances_reached']}/"
+                         f"{ex['n_stances']}, final CoM {[round(x, 3) for x in ex['final_com']]}"
+                         f", reached goal: {ex['reached_goal']}")
         if args.plot:
             from panther_drake.viz.planning_plots import plot_micp_plan
             plot_micp_plan(plan, terrain, cfg, args.plot, executed=ex)
-            print(f"plot: {Path(args.plot).resolve()}")
         if args.record and not args.execute:
             from panther_drake.sim.r1_execute import record_plan_motion
             rec = record_plan_motion(plan, terrain, args.record, cfg.params)
             metrics["recording"] = rec
-        if args.record:
-            print(f"recording: {Path(args.record).resolve()}")
-    if args.metrics:
-        write_metrics(metrics, args.metrics)
-        print(f"metrics: {Path(args.metrics).resolve()}")
-    return 0 if plan is not None or mip.status == "infeasible" else 1
+    written = plan is not None
+    report(args, metrics, lines, {"plot": args.plot if written else None,
+                                  "recording": args.record if written else None})
+    return 0 if plan is not None else 1  # 1: proven infeasible or no plan in the time limit

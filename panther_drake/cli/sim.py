@@ -7,16 +7,16 @@ import sys
 from pathlib import Path
 
 from panther_drake import catalog
-from panther_drake.cli.common import choice, positive_float
+from panther_drake.cli.common import add_output_options, choice, positive_float, report, table
 
 
 def add_parser(subparsers) -> None:
     sim = subparsers.add_parser("sim", help="simulate a scenario on the full MultibodyPlant")
     sim.add_argument("scenario", type=choice("scenario", tuple(catalog.SCENARIOS)),
                      help=f"one of: {', '.join(catalog.SCENARIOS)}")
-    sim.add_argument("--duration", type=positive_float, help="simulated time (s)")
+    sim.add_argument("--duration", type=positive_float,
+                     help="simulated time in seconds (default: the scenario's)")
     sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
-    sim.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
     sim.add_argument("--plot", metavar="FILE.png",
                      help="write a figure of the run's signals (locomotion scenarios)")
     sim.add_argument("--meshcat", action="store_true",
@@ -25,7 +25,34 @@ def add_parser(subparsers) -> None:
                      help="drive a locomotion scenario from Meshcat (gamepad sticks; keys "
                           "W/S, A/D, Q/E, Space; or the sliders); implies --meshcat")
     sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
+    add_output_options(sim)
     sim.set_defaults(handler=run)
+
+
+#: The summary's rows: metric key, label, unit.
+SUMMARY = (
+    ("fell", "fell", ""),
+    ("velocity_rms_error_mps", "velocity RMS error after the ramp", "m/s"),
+    ("yaw_rate_rms_error_rad_s", "yaw-rate RMS error after the ramp", "rad/s"),
+    ("max_abs_roll_rad", "max |roll|", "rad"),
+    ("max_abs_pitch_rad", "max |pitch|", "rad"),
+    ("max_tilt_rad", "max tilt", "rad"),
+    ("estimator_horizontal_velocity_rms_error_mps", "estimator velocity RMS error", "m/s"),
+    ("distance_travelled_m", "distance travelled", "m"),
+    ("final_base_height_m", "final base height", "m"),
+    ("mpc_fallbacks", "MPC fallbacks (failed QPs)", ""),
+    ("max_joint_torque_nm", "max joint torque", "N m"),
+    ("realtime_factor", "realtime factor", ""),
+)
+
+
+def summary(name: str, metrics: dict) -> list[str]:
+    """A few lines for people: the scenario, then its main numbers."""
+    rows = [(label, metrics[key], unit) for key, label, unit in SUMMARY if key in metrics]
+    head = f"panther sim {name}"
+    if "sim_time_s" in metrics:
+        head += f": {metrics['sim_time_s']:g} s simulated"
+    return [head, *table(rows)]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,7 +67,6 @@ def run(args: argparse.Namespace) -> int:
     if args.config and not Path(args.config).is_file():
         raise CliError(f"config file not found: {args.config}")
 
-    from panther_drake.outputs import write_metrics
     from panther_drake.sim.run import make_meshcat, run_scenario
 
     meshcat = None
@@ -56,16 +82,8 @@ def run(args: argparse.Namespace) -> int:
                            record=args.record, meshcat=meshcat,
                            realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot,
                            teleop=args.teleop)
-    if args.metrics:
-        write_metrics(metrics, args.metrics)
-    keys = ("fell", "final_base_height_m", "max_tilt_rad", "velocity_rms_error_mps",
-            "max_abs_roll_rad", "max_abs_pitch_rad", "realtime_factor")
-    print(", ".join(f"{k}={metrics[k]:.4g}" if isinstance(metrics[k], float) else
-                    f"{k}={metrics[k]}" for k in keys if k in metrics))
-    for label, path in (("recording", args.record), ("metrics", args.metrics),
-                        ("plot", args.plot)):
-        if path:
-            print(f"{label}: {Path(path).resolve()}")
+    report(args, metrics, summary(args.scenario, metrics),
+           {"recording": args.record, "plot": args.plot})
     if meshcat is not None and sys.stdin.isatty():
         input("The scene stays up in Meshcat; press Enter to exit. ")
     return 0

@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
-from pathlib import Path
 
 from panther_drake import catalog
-from panther_drake.cli.common import choice
+from panther_drake.cli.common import add_output_options, choice, report, table
 
 __all__ = ["add_parser"]
 
@@ -21,24 +19,29 @@ def add_parser(subparsers) -> None:
     p.add_argument("name", type=choice("study", tuple(catalog.STUDIES)),
                    help=f"one of: {', '.join(catalog.STUDIES)}")
     p.add_argument("--plot", metavar="FILE.png", help="write the figure")
-    p.add_argument("--metrics", metavar="FILE.json", help="write the metrics as JSON")
     p.add_argument("--fast", action="store_true",
                    help="shortened settings (also with PANTHER_FAST=1)")
+    add_output_options(p)
     p.set_defaults(handler=_cmd_study)
+
+
+def summary(name: str, metrics: dict, limit: int = 12) -> list[str]:
+    """The study's scalar metrics as a table (at most ``limit`` rows; the rest are in the
+    ``--metrics`` file)."""
+    from panther_drake.outputs import json_ready
+
+    rows = [(k, v) for k, v in json_ready(metrics).items()
+            if isinstance(v, bool | int | float | str) or v is None]
+    lines = [f"panther study {name}", *table(rows[:limit])]
+    if len(rows) > limit:
+        lines.append(f"  ... {len(rows) - limit} more numbers with --metrics or --json")
+    return lines
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
     from panther_drake.studies import run_study
-    from panther_drake.studies.common import json_ready, write_metrics
 
     fast = args.fast or os.environ.get("PANTHER_FAST", "") not in ("", "0")
     metrics = run_study(args.name, fast=fast, plot=args.plot)
-    if args.metrics:
-        write_metrics(metrics, args.metrics)
-    summary = {k: v for k, v in json_ready(metrics).items()
-               if not isinstance(v, list | dict) or k.startswith("max_")}
-    print(json.dumps(summary, indent=2))
-    for label, path in (("plot", args.plot), ("metrics", args.metrics)):
-        if path:
-            print(f"{label}: {Path(path).resolve()}")
+    report(args, metrics, summary(args.name, metrics), {"plot": args.plot})
     return 0

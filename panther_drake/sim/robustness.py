@@ -125,7 +125,7 @@ def run_trial(trial: Trial) -> dict:
 
 
 def run_trials(config: RobustnessConfig = RobustnessConfig(), workers: int | None = 1,
-               scheduler: str | None = None, progress: bool = False) -> dict:
+               scheduler: str | None = None, progress: bool | None = None) -> dict:
     """Runs every trial of ``config``; returns the summary and the per-trial rows."""
     trials = draw_trials(config)
     rows = run_tasks(run_trial, trials, workers=workers, scheduler=scheduler,

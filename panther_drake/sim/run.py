@@ -11,6 +11,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
 from panther_drake.estimation.complementary import body_state_from_plant_state
+from panther_drake.progress import advance
 from panther_drake.robots.loading import state_layout
 from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim.locomotion import LocomotionDiagram, make_locomotion_diagram
@@ -42,7 +43,8 @@ def simulate(handles, meshcat: Meshcat | None = None, record: str | Path | None 
              realtime_rate: float = 0.0) -> float:
     """Runs a built diagram (``handles`` with ``diagram``, ``scenario.duration`` and
     ``set_initial_state``) from a fresh context; returns the wall time (s) of
-    ``AdvanceTo``.  ``handles.last_context`` is the simulator's root context afterwards."""
+    ``AdvanceTo`` (with a progress bar in simulated time, :mod:`panther_drake.progress`).
+    ``handles.last_context`` is the simulator's root context afterwards."""
     simulator = Simulator(handles.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
@@ -52,7 +54,7 @@ def simulate(handles, meshcat: Meshcat | None = None, record: str | Path | None 
         meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(handles.scenario.duration)
+    advance(simulator, handles.scenario.duration)
     wall = time.perf_counter() - start
     if recording:
         meshcat.StopRecording()

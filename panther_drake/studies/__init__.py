@@ -67,7 +67,7 @@ def _robustness(fast: bool, plot: str | Path | None) -> dict:
     config = (robustness.RobustnessConfig(trials=3, duration=5.0) if fast
               else robustness.RobustnessConfig())
     m = robustness.run_trials(config, workers=min(default_workers(), config.trials),
-                              progress=True)
+                              progress=None)
     if plot:
         robustness.plot(m, plot)
     return m

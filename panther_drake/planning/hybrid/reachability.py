@@ -354,7 +354,7 @@ def build_reachability_map(grid: ReachabilityGrid | None = None,
                            config: StanceTOConfig | None = None, *, workers: int | None = 1,
                            scheduler: str | None = None, executor=None,
                            checkpoint_dir: str | Path | None = None,
-                           progress: bool = False) -> ReachabilityMap:
+                           progress: bool | None = None) -> ReachabilityMap:
     """Runs the 4D TO^1 sweep (Section 5.2.2) and returns the map.
 
     ``checkpoint_dir``: one ``row_NNNN.npy`` (4 digits) per finished grid ``v_in``; rows

@@ -36,7 +36,7 @@ def test_plan_r1_infeasible_is_reported(capsys):
 
 @pytest.mark.parametrize("args, fragment", [
     (["--terrain", "moon"], "unknown terrain"),
-    (["--jumps", "0"], "must be >= 1"),
+    (["--jumps", "0"], "must be positive"),
     (["--polygon", "2"], "--polygon"),
     (["--solver", "cplex"], "invalid choice"),
 ])

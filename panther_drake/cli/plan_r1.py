@@ -10,31 +10,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, report
+from panther_drake.cli.common import add_output_options, positive_float, positive_int, report
 from panther_drake.cli.plan import terrain_type
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return v
 
 
 def add_parser(plan_subparsers) -> None:
@@ -42,16 +21,16 @@ def add_parser(plan_subparsers) -> None:
     p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)")
     p.add_argument("--terrain", default="parkour", type=terrain_type(catalog.MICP_TERRAINS),
                    help=f"one of {', '.join(catalog.MICP_TERRAINS)} or a terrain YAML file")
-    p.add_argument("--jumps", type=_count, default=2, help="number of jumps (default 2)")
+    p.add_argument("--jumps", type=positive_int, default=2, help="number of jumps (default 2)")
     p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",
                    help="cell disjunction: thesis big-M or convex hull (default)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
-    p.add_argument("--time-limit", type=_positive, default=600.0,
+    p.add_argument("--time-limit", type=positive_float, default=600.0,
                    help="wall clock (s, default 600)")
-    p.add_argument("--cells", type=_count, default=None,
+    p.add_argument("--cells", type=positive_int, default=None,
                    help="angular sectors of the C-space grid (N_d = 2 x this x rings)")
-    p.add_argument("--rings", type=_count, default=None, help="radial rings of the grid")
-    p.add_argument("--nodes", type=_count, default=None, help="nodes N_t per stance")
+    p.add_argument("--rings", type=positive_int, default=None, help="radial rings of the grid")
+    p.add_argument("--nodes", type=positive_int, default=None, help="nodes N_t per stance")
     p.add_argument("--polygon", type=int, default=12,
                    help="torque ellipses as inscribed polygons with this many sides (a MILP, "
                         "which auto sends to SCIP); 0 keeps the cones (default 12)")

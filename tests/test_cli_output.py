@@ -49,22 +49,24 @@ def test_json_equals_the_metrics_file_and_the_summary_is_short(tmp_path, name):
         json.loads(plain.stdout)
 
 
-def test_version_and_help_with_defaults():
-    out = panther("--version")
+def test_version_and_help_with_defaults(tmp_path):
+    out = panther("--version", cwd=tmp_path)
     assert out.returncode == 0 and out.stdout.startswith("panther ")
-    helped = panther("plan", "hybrid", "--help").stdout
+    helped = panther("plan", "hybrid", "--help", cwd=tmp_path).stdout
     assert "(default: 30.0)" in helped and "``" not in helped
-    bench_help = panther("bench", "micp", "--help").stdout
+    bench_help = panther("bench", "micp", "--help", cwd=tmp_path).stdout
     assert "--time-limit" in bench_help and "--quick" in bench_help
-    assert "--time-limit" not in panther("bench", "sim", "--help").stdout
+    assert "--time-limit" not in panther("bench", "sim", "--help", cwd=tmp_path).stdout
 
 
-def _run_on_a_terminal(args, env):
-    """Runs the command with stderr on a pseudo-terminal; returns what it wrote there."""
+def _run_on_a_terminal(args, env, cwd):
+    """Runs the command with stderr on a pseudo-terminal; returns what it wrote there.
+    (``cwd`` outside the repository: from its root, ``-m`` would import the source tree,
+    which lacks the installed ``panther_drake.models``.)"""
     main_fd, child_fd = pty.openpty()
     fcntl.ioctl(child_fd, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))
     proc = subprocess.Popen([sys.executable, "-m", "panther_drake.cli", *args],
-                            stdout=subprocess.DEVNULL, stderr=child_fd, env=env)
+                            stdout=subprocess.DEVNULL, stderr=child_fd, env=env, cwd=cwd)
     os.close(child_fd)
     chunks = []
     while True:
@@ -83,9 +85,9 @@ def _run_on_a_terminal(args, env):
 
 def test_progress_bar_on_a_terminal_only(tmp_path):
     args = ["sim", "stand", "--duration", "1.0"]
-    shown = _run_on_a_terminal(args, _env())
+    shown = _run_on_a_terminal(args, _env(), tmp_path)
     assert "simulating" in shown and "%|" in shown
-    assert "%|" not in _run_on_a_terminal([*args, "--quiet"], _env())
+    assert "%|" not in _run_on_a_terminal([*args, "--quiet"], _env(), tmp_path)
     piped = panther(*args, cwd=tmp_path, env=_env())
     assert "%|" not in piped.stderr and "simulating" not in piped.stderr
     forced = panther(*args, cwd=tmp_path, env=_env(PANTHER_PROGRESS="1"))

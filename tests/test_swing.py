@@ -200,7 +200,8 @@ def test_swing_torque_realizes_the_workspace_acceleration(welded, leg):
     gains = SwingConfig(kp_fb=[0.0] * 3, kd_fb=[0.0] * 3, damping=0.0).gains()
     k = kinematics.compute_leg_kinematics(MODEL.legs, q, v)
     leg_ = slice(3 * leg, 3 * leg + 3)
-    D, h = swing_leg_dynamics(MODEL.legs, leg, q[leg_], v[leg_])
+    D_all, h_all = swing_leg_dynamics(MODEL.legs, q, v)
+    D, h = D_all[leg], h_all[leg]
     p_d = k["p_BF"][leg] + np.array([0.01, -0.005, 0.02])
     v_d = k["v_BF"][leg] + np.array([0.1, 0.0, -0.2])
     a_d = np.array([1.0, 2.0, 3.0])
@@ -210,8 +211,7 @@ def test_swing_torque_realizes_the_workspace_acceleration(welded, leg):
     # The other legs get the torques that hold them (zero acceleration): no coupling.
     for j in range(4):
         if j != leg:
-            s = slice(3 * j, 3 * j + 3)
-            tau[s] = swing_leg_dynamics(MODEL.legs, j, q[s], v[s])[1]
+            tau[3 * j: 3 * j + 3] = h_all[j]
     tau[leg_] = tau_leg
     a_x = a_d + gains.kp_ff * (p_d - k["p_BF"][leg]) + gains.kd_ff * (v_d - k["v_BF"][leg])
     np.testing.assert_allclose(plant_foot_acceleration(welded, q, v, tau, leg), a_x,
@@ -287,7 +287,8 @@ def test_swing_torques_track_the_trajectory_in_the_moving_body():
     np.testing.assert_allclose(targets[1], p_W, atol=1e-15)
     dt = 1e-6
     v_d = (desired_in_body(dt) - desired_in_body(-dt)) / (2 * dt)
-    D, h = swing_leg_dynamics(MODEL.legs, 1, q[3:6], qd[3:6])
+    D_all, h_all = swing_leg_dynamics(MODEL.legs, q, qd)
+    D, h = D_all[1], h_all[1]
     expected = swing_leg_torque(D, h, k["J"][1], k["jdot_v"][1], k["p_BF"][1], k["v_BF"][1],
                                 desired_in_body(0.0), v_d, R.T @ a_W, gains)
     np.testing.assert_allclose(tau[3:6], expected, rtol=1e-6, atol=1e-6)

@@ -15,6 +15,15 @@ from panther_drake.systems.leg_kinematics import LegKinematics
 MODEL = panther_model()
 
 
+def leg_dynamics(legs, i, q, v):
+    """``D``, ``h`` of leg ``i`` at its own angles and rates (3 each), the other legs at
+    zero."""
+    q12, v12 = np.zeros(12), np.zeros(12)
+    q12[3 * i: 3 * i + 3], v12[3 * i: 3 * i + 3] = q, v
+    D, h = swing_leg_dynamics(legs, q12, v12)
+    return D[i], h[i]
+
+
 @pytest.fixture(scope="module")
 def welded():
     """Panther with its base welded level at the world origin (B = W, gravity -z): the
@@ -48,23 +57,23 @@ def test_d_and_h_equal_the_welded_plants(welded, seed):
     q = MODEL.nominal_joint_angles + rng.uniform(-1.0, 1.0, 12)
     v = rng.uniform(-10.0, 10.0, 12)
     M, h_plant = plant_terms(welded, q, v)
+    D, h = swing_leg_dynamics(MODEL.legs, q, v)
     for i in range(4):
         leg = slice(3 * i, 3 * i + 3)
-        D, h = swing_leg_dynamics(MODEL.legs, i, q[leg], v[leg])
-        np.testing.assert_allclose(D, M[leg, leg], rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(h, h_plant[leg], rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(D[i], M[leg, leg], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(h[i], h_plant[leg], rtol=1e-11, atol=1e-13)
         others = np.r_[0:3 * i, 3 * i + 3:12]
         assert np.abs(M[leg][:, others]).max() == 0.0
 
 
 def test_d_is_spd_and_carries_the_rotor_inertia(welded):
     q = MODEL.nominal_joint_angles[:3]
-    D, _ = swing_leg_dynamics(MODEL.legs, 0, q, np.zeros(3))
+    D, _ = leg_dynamics(MODEL.legs, 0, q, np.zeros(3))
     np.testing.assert_allclose(D, D.T, atol=1e-18)
     assert np.all(np.linalg.eigvalsh(D) > 0.0)
     # The knee's diagonal: shank inertia about the knee axis plus J_out K = 1.06e-3.
     no_rotor = MODEL.legs._replace(rotor_inertia=np.zeros((4, 3)))
-    D0, _ = swing_leg_dynamics(no_rotor, 0, q, np.zeros(3))
+    D0, _ = leg_dynamics(no_rotor, 0, q, np.zeros(3))
     np.testing.assert_allclose(np.diag(D - D0), MODEL.legs.rotor_inertia[0], rtol=1e-12)
     assert D[2, 2] - D0[2, 2] == pytest.approx(1.06e-3, rel=1e-3)  # Table 2.2
 
@@ -74,9 +83,9 @@ def test_h_at_rest_is_the_gravity_torque_and_quadratic_in_the_rates(welded):
     rng = np.random.default_rng(7)
     q = MODEL.nominal_joint_angles[3:6] + rng.uniform(-0.5, 0.5, 3)
     v = rng.uniform(-5.0, 5.0, 3)
-    _, h0 = swing_leg_dynamics(MODEL.legs, 1, q, np.zeros(3))
-    _, h1 = swing_leg_dynamics(MODEL.legs, 1, q, v)
-    _, h2 = swing_leg_dynamics(MODEL.legs, 1, q, 2.0 * v)
+    _, h0 = leg_dynamics(MODEL.legs, 1, q, np.zeros(3))
+    _, h1 = leg_dynamics(MODEL.legs, 1, q, v)
+    _, h2 = leg_dynamics(MODEL.legs, 1, q, 2.0 * v)
     np.testing.assert_allclose(h2 - h0, 4.0 * (h1 - h0), rtol=1e-10)
     q12 = MODEL.nominal_joint_angles.copy()
     q12[3:6] = q
@@ -85,7 +94,7 @@ def test_h_at_rest_is_the_gravity_torque_and_quadratic_in_the_rates(welded):
     np.testing.assert_allclose(h0, -plant.CalcGravityGeneralizedForces(ctx)[3:6], rtol=1e-12)
     # Straight down and at rest gravity acts along the thigh and shank: no HIP or KNEE
     # torque; the ABAD holds the links' weight at their lateral offset from its axis.
-    _, h_down = swing_leg_dynamics(MODEL.legs, 0, np.zeros(3), np.zeros(3))
+    _, h_down = leg_dynamics(MODEL.legs, 0, np.zeros(3), np.zeros(3))
     np.testing.assert_allclose(h_down[1:], 0.0, atol=1e-15)
     assert h_down[0] != 0.0
 

@@ -25,6 +25,7 @@ import numpy as np
 from panther_drake.control.foot_placement import footholds
 from panther_drake.dynamics.swing_leg import swing_leg_dynamics
 from panther_drake.jit import all_finite, njit
+from panther_drake.math.small import inv3, rotate_rows
 from panther_drake.math.so3 import cross3, mm, mv
 from panther_drake.robots.quadruped import LegGeometry
 
@@ -146,9 +147,11 @@ def swing_trajectory(p0: np.ndarray, p1: np.ndarray, apex_height: float, t_swing
 @njit
 def damped_inverse(J: np.ndarray, damping: float) -> np.ndarray:
     """``J^T (J J^T + lambda^2 I)^-1``: the least-squares inverse of ``J``, damped by
-    ``lambda`` (m) near singularities."""
-    J_T = J.T.copy()
-    return mm(J_T, np.linalg.inv(mm(J, J_T) + damping**2 * np.eye(3)))
+    ``lambda`` (m) near singularities (the 3x3 inverse in closed form)."""
+    A = mm(J, J.T)  # J J^T + lambda^2 I
+    for k in range(3):
+        A[k, k] += damping**2
+    return mm(J.T, inv3(A))
 
 
 @njit
@@ -161,15 +164,17 @@ def swing_leg_torque(D: np.ndarray, h: np.ndarray, J: np.ndarray, jdot_v: np.nda
     e, e_dot = p_d - p_BF, v_d - v_BF
     a_x = a_d + gains.kp_ff * e + gains.kd_ff * e_dot  # (2.15)
     tau_ff = mv(D, mv(damped_inverse(J, gains.damping), a_x - jdot_v)) + h  # (2.14)
-    return tau_ff + mv(J.T.copy(), gains.kp_fb * e + gains.kd_fb * e_dot)  # (2.16)
+    return tau_ff + mv(J.T, gains.kp_fb * e + gains.kd_fb * e_dot)  # (2.16)
 
 
 @njit
-def swing_torques(legs: LegGeometry, x18: np.ndarray, kinematics: np.ndarray,
-                  q: np.ndarray, v: np.ndarray, gait_state: np.ndarray, command: np.ndarray,
-                  t_stance: np.ndarray, gains: SwingGains) -> tuple[np.ndarray, np.ndarray]:
-    """Joint torques (12, N m; zero on stance legs) and desired foot positions (4, 3, W;
-    the current feet for stance legs) of the swing legs.
+def swing_torques_into(legs: LegGeometry, x18: np.ndarray, kinematics: np.ndarray,
+                       q: np.ndarray, v: np.ndarray, gait_state: np.ndarray,
+                       command: np.ndarray, t_stance: np.ndarray, gains: SwingGains,
+                       tau: np.ndarray, targets: np.ndarray) -> None:
+    """Joint torques (12, N m; zero on stance legs) into ``tau`` and desired foot
+    positions (4 x 3, W, row-major; the current feet for stance legs) into ``targets``
+    (12) of the swing legs.
 
     Args:
         legs: the legs' geometry and inertias.
@@ -190,40 +195,47 @@ def swing_torques(legs: LegGeometry, x18: np.ndarray, kinematics: np.ndarray,
             and all_finite(gait_state) and all_finite(command)):
         raise ValueError("swing controller: an input contains NaN or inf")
     p, v_WB = x18[0:3], x18[3:6]
-    R = np.ascontiguousarray(x18[6:15].reshape(3, 3).T)  # vec(R) is column-major
+    R = x18[6:15].reshape(3, 3).T  # vec(R) is column-major
     w_B = x18[15:18]
     p_BF = kinematics[0:12].reshape(4, 3)
-    feet_W = np.empty((4, 3))
-    for i in range(4):
-        feet_W[i] = p + mv(R, p_BF[i])
-    tau = np.zeros(12)
-    targets = feet_W.copy()
+    targets_W = targets.reshape(4, 3)
+    targets_W[:] = p + rotate_rows(R, p_BF)  # the feet in W
+    tau[:] = 0.0
     mode, phase, duration = gait_state[0:4], gait_state[4:8], gait_state[8:12]
     if (mode > 0.5).all():
-        return tau, targets
+        return
     t_swing = np.where(duration > 0.0, duration, 1.0)
     t_remaining = np.maximum((1.0 - phase) * t_swing, 0.0)
     # The command's heading frame: the body's yaw less the commanded yaw offset.
     heading = math.atan2(R[1, 0], R[0, 0]) - command[6]
     holds = footholds(x18, command, heading, t_remaining, t_stance,
                       legs.abad_origin + legs.hip_origin, gains.step_clip, 0.0)
+    D, h = swing_leg_dynamics(legs, q, v)
+    J = kinematics[12:48].reshape(4, 3, 3)
+    v_BF, jdot_v = kinematics[48:60].reshape(4, 3), kinematics[60:72].reshape(4, 3)
     for i in range(4):
         if mode[i] > 0.5:
             continue
         start = gait_state[12 + 3 * i: 15 + 3 * i]
-        target = holds[i].copy()
+        target = holds[i]
         target[2] = start[2]  # flat ground: land at the lift-off height
         p_W, v_W, a_W = swing_trajectory(start, target, gains.apex_height, t_swing[i],
                                          phase[i], gains.touchdown_speed)
-        targets[i] = p_W
+        targets_W[i] = p_W
         # The desired point relative to the moving body, in B.
-        R_T = R.T.copy()
-        p_d = mv(R_T, p_W - p)
-        v_d = mv(R_T, v_W - v_WB) - cross3(w_B, p_d)
-        a_d = mv(R_T, a_W)
-        D, h = swing_leg_dynamics(legs, i, q[3 * i: 3 * i + 3], v[3 * i: 3 * i + 3])
-        J = np.ascontiguousarray(kinematics[12 + 9 * i: 21 + 9 * i].reshape(3, 3))
-        tau[3 * i: 3 * i + 3] = swing_leg_torque(
-            D, h, J, kinematics[60 + 3 * i: 63 + 3 * i], p_BF[i],
-            kinematics[48 + 3 * i: 51 + 3 * i], p_d, v_d, a_d, gains)
-    return tau, targets
+        p_d = mv(R.T, p_W - p)
+        v_d = mv(R.T, v_W - v_WB) - cross3(w_B, p_d)
+        a_d = mv(R.T, a_W)
+        tau[3 * i: 3 * i + 3] = swing_leg_torque(D[i], h[i], J[i], jdot_v[i], p_BF[i],
+                                                 v_BF[i], p_d, v_d, a_d, gains)
+
+
+@njit
+def swing_torques(legs: LegGeometry, x18: np.ndarray, kinematics: np.ndarray,
+                  q: np.ndarray, v: np.ndarray, gait_state: np.ndarray, command: np.ndarray,
+                  t_stance: np.ndarray, gains: SwingGains) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`swing_torques_into` returning ``(tau (12), targets (4, 3))``."""
+    tau, targets = np.empty(12), np.empty(12)
+    swing_torques_into(legs, x18, kinematics, q, v, gait_state, command, t_stance, gains,
+                       tau, targets)
+    return tau, targets.reshape(4, 3)

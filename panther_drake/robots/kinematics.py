@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from panther_drake.jit import all_finite, njit
+from panther_drake.math.small import cross_rows, mm_rows, mv_rows
 from panther_drake.math.so3 import cross3, mm, mv
 from panther_drake.robots.quadruped import LegGeometry
 
@@ -43,56 +44,59 @@ KINEMATICS_SIZE = 84
 
 
 @njit
-def _rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    R = np.zeros((3, 3))  # entry by entry: nested-list literals are slow in numba
-    R[0, 0], R[1, 1], R[1, 2], R[2, 1], R[2, 2] = 1.0, c, -s, s, c
+def _rot_x(a: np.ndarray) -> np.ndarray:
+    """``Rx(a[k])`` for each angle ``a[k]`` (rad): (n, 3, 3)."""
+    R = np.zeros((a.shape[0], 3, 3))  # entry by entry: nested-list literals are slow in numba
+    for k in range(a.shape[0]):
+        c, s = math.cos(a[k]), math.sin(a[k])
+        R[k, 0, 0], R[k, 1, 1], R[k, 1, 2], R[k, 2, 1], R[k, 2, 2] = 1.0, c, -s, s, c
     return R
 
 
 @njit
-def _rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    R = np.zeros((3, 3))
-    R[0, 0], R[0, 2], R[1, 1], R[2, 0], R[2, 2] = c, s, 1.0, -s, c
+def _rot_y(a: np.ndarray) -> np.ndarray:
+    """``Ry(a[k])`` for each angle ``a[k]`` (rad): (n, 3, 3)."""
+    R = np.zeros((a.shape[0], 3, 3))
+    for k in range(a.shape[0]):
+        c, s = math.cos(a[k]), math.sin(a[k])
+        R[k, 0, 0], R[k, 0, 2], R[k, 1, 1], R[k, 2, 0], R[k, 2, 2] = c, s, 1.0, -s, c
     return R
 
 
 @njit
-def leg_frames(legs: LegGeometry, i: int, q: np.ndarray
+def leg_frames(legs: LegGeometry, q: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Joint origins, link rotations and joint axes of leg ``i`` at its angles ``q`` (3).
+    """Joint origins, link rotations and joint axes of the four legs at the joint angles
+    ``q`` (12), computed for all legs at once (each array's first axis is the leg).
 
-    Returns ``(p, R, z)``: ``p`` (4, 3) the ABAD, HIP, KNEE origins and the foot centre;
-    ``R`` (3, 3, 3) the rotations of the ABAD link, thigh and shank; ``z`` (3, 3) the
+    Returns ``(p, R, z)``: ``p`` (4, 4, 3) the ABAD, HIP, KNEE origins and the foot centre;
+    ``R`` (4, 3, 3, 3) the rotations of the ABAD link, thigh and shank; ``z`` (4, 3, 3) the
     three joint axes; all in B.
     """
-    s = legs.joint_sign[i]
-    R_A = _rot_x(s[0] * q[0])
-    R_T = mm(R_A, _rot_y(s[1] * q[1]))
-    R_S = mm(R_T, _rot_y(s[2] * q[2]))
-    p = np.empty((4, 3))
-    p[0] = legs.abad_origin[i]
-    p[1] = p[0] + mv(R_A, legs.hip_origin[i])
-    p[2] = p[1] + mv(R_T, legs.knee_origin[i])
-    p[3] = p[2] + mv(R_S, legs.foot_origin[i])
-    R = np.empty((3, 3, 3))
-    R[0], R[1], R[2] = R_A, R_T, R_S
-    z = np.zeros((3, 3))
-    z[0, 0] = s[0]
-    z[1] = s[1] * R_A[:, 1]
-    z[2] = s[2] * R_A[:, 1]
+    s = legs.joint_sign
+    angle = np.ascontiguousarray(q).reshape(4, 3) * s  # about the unsigned axes
+    R = np.empty((4, 3, 3, 3))
+    R[:, 0] = _rot_x(angle[:, 0])  # R_A
+    R[:, 1] = mm_rows(R[:, 0], _rot_y(angle[:, 1]))  # R_T = R_A Ry
+    R[:, 2] = mm_rows(R[:, 1], _rot_y(angle[:, 2]))  # R_S = R_T Ry
+    p = np.empty((4, 4, 3))
+    p[:, 0] = legs.abad_origin
+    p[:, 1] = p[:, 0] + mv_rows(R[:, 0], legs.hip_origin)
+    p[:, 2] = p[:, 1] + mv_rows(R[:, 1], legs.knee_origin)
+    p[:, 3] = p[:, 2] + mv_rows(R[:, 2], legs.foot_origin)
+    z = np.zeros((4, 3, 3))
+    for i in range(4):
+        z[i, 0, 0] = s[i, 0]
+        z[i, 1] = s[i, 1] * R[i, 0, :, 1]
+        z[i, 2] = s[i, 2] * R[i, 0, :, 1]
     return p, R, z
 
 
 @njit
 def foot_positions(legs: LegGeometry, q: np.ndarray) -> np.ndarray:
     """Foot-centre positions ``p_BF`` (4, 3) for the 12 joint angles ``q`` (rad)."""
-    out = np.empty((4, 3))
-    for i in range(4):
-        p, _, _ = leg_frames(legs, i, q[3 * i: 3 * i + 3])
-        out[i] = p[3]
-    return out
+    p, _, _ = leg_frames(legs, q)
+    return p[:, 3].copy()
 
 
 @njit
@@ -106,28 +110,28 @@ def leg_kinematics(legs: LegGeometry, q: np.ndarray, v: np.ndarray, out: np.ndar
     """
     if not (all_finite(q) and all_finite(v)):
         raise ValueError("leg kinematics: the joint state contains NaN or inf")
-    for i in range(4):
-        qi, vi = q[3 * i: 3 * i + 3], v[3 * i: 3 * i + 3]
-        p, _, z = leg_frames(legs, i, qi)
-        foot = p[3]
-        J = np.empty((3, 3))
-        for j in range(3):
-            J[:, j] = cross3(z[j], foot - p[j])
-        v_F = mv(J, vi)
-        # Angular velocities w_j of the links and velocities v_j of the joint origins.
-        w = np.zeros(3)
-        v_j = np.zeros(3)
-        bias = np.zeros(3)
-        for j in range(3):
-            if j > 0:
-                v_j = v_j + cross3(w, p[j] - p[j - 1])
-            bias += vi[j] * (cross3(cross3(w, z[j]), foot - p[j]) + cross3(z[j], v_F - v_j))
-            w = w + z[j] * vi[j]
-        out[3 * i: 3 * i + 3] = foot
-        out[12 + 9 * i: 12 + 9 * i + 9] = J.ravel()
-        out[48 + 3 * i: 48 + 3 * i + 3] = v_F
-        out[60 + 3 * i: 60 + 3 * i + 3] = bias
-        out[72 + 3 * i: 72 + 3 * i + 3] = w
+    p, _, z = leg_frames(legs, q)
+    q_dot = np.ascontiguousarray(v).reshape(4, 3)
+    foot = p[:, 3]
+    J = out[12:48].reshape(4, 3, 3)  # JACOBIAN, filled in place
+    for j in range(3):
+        J[:, :, j] = cross_rows(z[:, j], foot - p[:, j])
+    v_F = mv_rows(J, q_dot)
+    # Angular velocities w_j of the links and velocities v_j of the joint origins.
+    w = np.zeros((4, 3))
+    v_j = np.zeros((4, 3))
+    bias = np.zeros((4, 3))
+    for j in range(3):
+        if j > 0:
+            v_j += cross_rows(w, p[:, j] - p[:, j - 1])
+        z_j, q_dot_j = z[:, j], q_dot[:, j:j + 1]
+        bias += q_dot_j * (cross_rows(cross_rows(w, z_j), foot - p[:, j])
+                           + cross_rows(z_j, v_F - v_j))
+        w += z_j * q_dot_j
+    out[0:12].reshape(4, 3)[:] = foot  # P_BF
+    out[48:60] = v_F.reshape(12)  # V_BF
+    out[60:72] = bias.reshape(12)  # JDOT_V
+    out[72:84] = w.reshape(12)  # W_BS
 
 
 def unpack_kinematics(k: np.ndarray) -> dict[str, np.ndarray]:
@@ -160,9 +164,12 @@ def compute_leg_kinematics(legs: LegGeometry, q: np.ndarray,
 def _leg_ik(legs: LegGeometry, i: int, target: np.ndarray, q0: np.ndarray,
             iterations: int) -> tuple[np.ndarray, float]:
     q = q0.copy()
+    q12 = np.zeros(12)  # leg i's angles among the four legs' (the others unused)
     err = 0.0
     for _ in range(iterations):
-        p, _, z = leg_frames(legs, i, q)
+        q12[3 * i: 3 * i + 3] = q
+        p_all, _, z_all = leg_frames(legs, q12)
+        p, z = p_all[i], z_all[i]
         e = target - p[3]
         err = math.sqrt(e @ e)
         if err < 1e-12:

@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from panther_drake.control.gait import GaitParams
-from panther_drake.control.swing import SwingConfig, swing_torques
+from panther_drake.control.swing import SwingConfig, swing_torques_into
 from panther_drake.jit import specialize
 from panther_drake.reference.gait_reference import COMMAND_SIZE, default_command
 from panther_drake.robots.kinematics import KINEMATICS_SIZE
@@ -51,8 +51,9 @@ class SwingLegController(LeafSystem):
         self._gait_state = self.DeclareVectorInputPort("gait_state", GAIT_STATE_SIZE)
         self._command = self.DeclareVectorInputPort("command", COMMAND_SIZE)
         z = np.zeros
-        self._law = specialize(swing_torques, self._legs, z(18), z(KINEMATICS_SIZE), z(12),
-                               z(12), z(GAIT_STATE_SIZE), z(7), self._t_stance, self._gains)
+        self._law = specialize(swing_torques_into, self._legs, z(18), z(KINEMATICS_SIZE),
+                               z(12), z(12), z(GAIT_STATE_SIZE), z(7), self._t_stance,
+                               self._gains, z(12), z(12))
         self.DeclareVectorOutputPort("swing_torques", 12, self._calc_torques)
         self.DeclareVectorOutputPort("foot_targets", 12, self._calc_targets)
 
@@ -60,20 +61,23 @@ class SwingLegController(LeafSystem):
     def config(self) -> SwingConfig:
         return self._config
 
-    def _evaluate(self, context: Context, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _evaluate(self, context: Context, g: np.ndarray, tau: np.ndarray,
+                  targets: np.ndarray) -> None:
+        """The law into ``tau`` (12) and ``targets`` (12)."""
         body = self._body.Eval(context)
         joints = self._joints.Eval(context)
         command = (self._command.Eval(context) if self._command.HasValue(context)
                    else default_command(max(float(body[2]), 1e-3)))
-        return self._law(self._legs, body, self._kinematics.Eval(context), joints[:12],
-                         joints[12:], g, command, self._t_stance, self._gains)
+        self._law(self._legs, body, self._kinematics.Eval(context), joints[:12], joints[12:],
+                  g, command, self._t_stance, self._gains, tau, targets)
 
     def _calc_torques(self, context: Context, output: BasicVector) -> None:
         g = self._gait_state.Eval(context)
         if g[0] > 0.5 and g[1] > 0.5 and g[2] > 0.5 and g[3] > 0.5:  # all in stance
             output.SetZero()
             return
-        output.SetFromVector(self._evaluate(context, g)[0])
+        self._evaluate(context, g, output.get_mutable_value(), np.empty(12))
 
     def _calc_targets(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._evaluate(context, self._gait_state.Eval(context))[1].ravel())
+        self._evaluate(context, self._gait_state.Eval(context), np.empty(12),
+                       output.get_mutable_value())

@@ -186,11 +186,10 @@ def imu_measurement(quat_WB: np.ndarray, w_W: np.ndarray, a_W: np.ndarray,
     n = np.empty(9)
     for i in range(9):
         n[i] = standard_normal(noise.seed, IMU_STREAM, k, i)
-    R_T = R.T.copy()
-    out[4:7] = mv(R_T, w_W) + noise.gyro_bias + noise.gyro_noise * n[0:3]
+    out[4:7] = mv(R.T, w_W) + noise.gyro_bias + noise.gyro_noise * n[0:3]
     specific_force = a_W.copy()  # a_W - g_W
     specific_force[2] += GRAVITY
-    out[7:10] = mv(R_T, specific_force) + noise.accel_bias + noise.accel_noise * n[3:6]
+    out[7:10] = mv(R.T, specific_force) + noise.accel_bias + noise.accel_noise * n[3:6]
     q = quat_WB / math.sqrt(np.sum(quat_WB * quat_WB))
     if noise.orientation_noise > 0.0:
         q = _quat_multiply(q, _quat_exp(noise.orientation_noise * n[6:9]))
@@ -209,17 +208,24 @@ def encoder_measurement(q: np.ndarray, v: np.ndarray, noise: SensorNoise, k: int
 
 
 @njit
-def sample_sensors(x: np.ndarray, vdot: np.ndarray, layout: StateLayout, noise: SensorNoise,
-                   k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sample ``k`` of the IMU (10: :func:`imu_measurement`) and the encoders (24:
-    :func:`encoder_measurement`) from the robot's plant state ``x`` (nq + nv) and
-    accelerations ``vdot`` (nv), laid out as ``layout`` says."""
+def sample_sensors_into(x: np.ndarray, vdot: np.ndarray, layout: StateLayout,
+                        noise: SensorNoise, k: int, imu: np.ndarray,
+                        joints: np.ndarray) -> None:
+    """Sample ``k`` of the IMU into ``imu`` (10: :func:`imu_measurement`) and of the
+    encoders into ``joints`` (24: :func:`encoder_measurement`) from the robot's plant state
+    ``x`` (nq + nv) and accelerations ``vdot`` (nv), laid out as ``layout`` says."""
     if not (all_finite(x) and all_finite(vdot)):
         raise ValueError("sensors: the plant state or accelerations contain NaN or inf")
     q, v = x[:layout.nq], x[layout.nq:]
-    imu = np.empty(10)
     imu_measurement(q[layout.base_q[:4]], v[layout.base_v[:3]], vdot[layout.base_v[3:]],
                     noise, k, imu)
-    joints = np.empty(24)
     encoder_measurement(q[layout.joint_q], v[layout.joint_v], noise, k, joints)
+
+
+@njit
+def sample_sensors(x: np.ndarray, vdot: np.ndarray, layout: StateLayout, noise: SensorNoise,
+                   k: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`sample_sensors_into` returning ``(imu (10), joints (24))``."""
+    imu, joints = np.empty(10), np.empty(24)
+    sample_sensors_into(x, vdot, layout, noise, k, imu, joints)
     return imu, joints

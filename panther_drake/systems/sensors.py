@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from panther_drake.estimation.sensors import GRAVITY_W, SensorConfig, sample_sensors
+from panther_drake.estimation.sensors import GRAVITY_W, SensorConfig, sample_sensors_into
 from panther_drake.jit import specialize
 from panther_drake.robots.quadruped import StateLayout
 
@@ -50,10 +50,11 @@ class SensorModel(LeafSystem):
         imu0[0], imu0[IMU_ACCEL] = 1.0, -GRAVITY_W
         self._imu = self.DeclareDiscreteState(imu0)
         self._joints = self.DeclareDiscreteState(24)
-        self._sample_law = specialize(sample_sensors, np.zeros(layout.nq + layout.nv),
-                                      np.zeros(layout.nv), layout, self._noise, 0)
-        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / self._rate, 0.0, self._sample)
-        self.DeclareInitializationDiscreteUpdateEvent(self._sample)
+        self._sample_law = specialize(sample_sensors_into, np.zeros(layout.nq + layout.nv),
+                                      np.zeros(layout.nv), layout, self._noise, 0,
+                                      np.zeros(IMU_SIZE), np.zeros(24))
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / self._rate, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclareStateOutputPort("imu", self._imu)
         self.DeclareStateOutputPort("joint_state", self._joints)
 
@@ -61,9 +62,9 @@ class SensorModel(LeafSystem):
     def config(self) -> SensorConfig:
         return self._config
 
-    def _sample(self, context: Context, state: DiscreteValues) -> None:
-        imu, joints = self._sample_law(self._x.Eval(context), self._a.Eval(context),
-                                       self._layout, self._noise,
-                                       round(context.get_time() * self._rate))
-        state.set_value(self._imu, imu)
-        state.set_value(self._joints, joints)
+    def _update(self, context: Context, state: DiscreteValues) -> None:
+        """Sample ``k = round(t rate)``, written straight into the two groups."""
+        self._sample_law(self._x.Eval(context), self._a.Eval(context), self._layout,
+                         self._noise, round(context.get_time() * self._rate),
+                         state.get_mutable_value(self._imu),
+                         state.get_mutable_value(self._joints))

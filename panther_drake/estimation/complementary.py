@@ -32,7 +32,8 @@ sweep forward-to-back through stance, so ignoring it (``rolling_feet=False``:
 ``v_WF_i = 0``) reads the forward speed low by ``r`` times the sweep rate.
 
 Frames: W world (z up), B body; ``R = R_WB``; ``w_B`` in B.  Units SI.  The update is one
-compiled function, :func:`estimator_update`, of the estimator's state and inputs.
+compiled function, :func:`update_estimate`, of the estimator's state and inputs (in
+place; :func:`estimator_update` returns the new state instead).
 """
 
 import math
@@ -42,7 +43,8 @@ import numpy as np
 
 from panther_drake.estimation.sensors import GRAVITY, rotation_from_quaternion
 from panther_drake.jit import all_finite, njit
-from panther_drake.math.so3 import cross3, mv
+from panther_drake.math.small import rotate_rows
+from panther_drake.math.so3 import hat3, mv
 
 #: Layout of the estimator's memory (its second discrete-state group): the latched world
 #: foot positions (4 x 3, m), the previous contact flags (4) and an initialized flag (1).
@@ -106,11 +108,12 @@ def complementary_step(p: np.ndarray, v: np.ndarray, a_acc_W: np.ndarray,
 
 
 @njit
-def estimator_update(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
-                     kinematics: np.ndarray, contact: np.ndarray, k_position: np.ndarray,
-                     k_velocity: np.ndarray, dt: float, ground_height: float,
-                     foot_radius: float, rolling_feet: bool) -> tuple[np.ndarray, np.ndarray]:
-    """One update of the estimator (module docstring): ``(body', memory')``.
+def update_estimate(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
+                    kinematics: np.ndarray, contact: np.ndarray, k_position: np.ndarray,
+                    k_velocity: np.ndarray, dt: float, ground_height: float,
+                    foot_radius: float, rolling_feet: bool) -> None:
+    """One update of the estimator (module docstring), in place: ``body`` and ``memory``
+    become ``body'`` and ``memory'``.
 
     Args:
         body: the estimate ``[p_W, v_W, vec(R_WB) column-major, w_B]`` (18).
@@ -128,7 +131,8 @@ def estimator_update(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
         rolling_feet: move the stance feet as they roll.
 
     Raises:
-        ValueError: NaN or inf in the inputs, or a zero quaternion.
+        ValueError: NaN or inf in the inputs, or a zero quaternion (``body`` and
+            ``memory`` are then unchanged).
     """
     if not (all_finite(imu) and all_finite(kinematics) and all_finite(contact)):
         raise ValueError("state estimator: an input contains NaN or inf")
@@ -140,37 +144,39 @@ def estimator_update(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
     p_BF = kinematics[0:12].reshape(4, 3)
     v_BF = kinematics[48:60].reshape(4, 3)
     w_BS = kinematics[72:84].reshape(4, 3)
-    feet = memory[0:12].copy().reshape(4, 3)
+    feet = memory[0:12].reshape(4, 3)  # updated in place
     in_contact = contact > 0.5
     previous = memory[12:16] > 0.5
     pinned = not math.isnan(ground_height)
+    feet_B = rotate_rows(R, p_BF)  # R p_BF: the feet relative to the body, in W
     if memory[16] < 0.5:  # first update: no touchdown history; height from the legs
         previous[:] = False
         if pinned and in_contact.any():
             z = 0.0
             for i in range(4):
                 if in_contact[i]:
-                    z += ground_height + foot_radius - mv(R, p_BF[i])[2]
+                    z += ground_height + foot_radius - feet_B[i, 2]
             p[2] = z / in_contact.sum()
     # Touchdown: latch the foot where the estimate puts it.
     for i in range(4):
         if in_contact[i] and not previous[i]:
-            feet[i] = p + mv(R, p_BF[i])
+            feet[i] = p + feet_B[i]
             if pinned:
                 feet[i, 2] = ground_height + foot_radius
     # Leg kinematics of the stance feet.
     n = 0
     p_enc, v_enc = np.zeros(3), np.zeros(3)
+    v_feet = rotate_rows(R, v_BF + rotate_rows(hat3(w_B), p_BF))  # R (v_BF + w_B x p_BF)
+    w_WS = rotate_rows(R, w_B + w_BS)  # the shanks' angular velocities in W
     for i in range(4):
         if not in_contact[i]:
             continue
         n += 1
-        p_enc += feet[i] - mv(R, p_BF[i])
-        v_enc -= mv(R, v_BF[i] + cross3(w_B, p_BF[i]))
+        p_enc += feet[i] - feet_B[i]
+        v_enc -= v_feet[i]
         if rolling_feet:
-            w_WS = mv(R, w_B + w_BS[i])
             v_WF = np.zeros(3)  # r w_WS x e_z
-            v_WF[0], v_WF[1] = foot_radius * w_WS[1], -foot_radius * w_WS[0]
+            v_WF[0], v_WF[1] = foot_radius * w_WS[i, 1], -foot_radius * w_WS[i, 0]
             v_enc += v_WF
             feet[i] += v_WF * dt
     if n > 0:
@@ -180,15 +186,23 @@ def estimator_update(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
     a_acc_W[2] -= GRAVITY
     p_next, v_next = complementary_step(p, v, a_acc_W, p_enc, v_enc, n > 0, k_position,
                                         k_velocity, dt)
-    body_next = np.empty(BODY_STATE_SIZE)
-    body_next[0:3] = p_next
-    body_next[3:6] = v_next
-    body_next[6:15] = R.T.copy().reshape(9)  # vec(R): the columns of R
-    body_next[15:18] = w_B
-    memory_next = np.empty(MEMORY_SIZE)
-    memory_next[0:12] = feet.reshape(12)
-    memory_next[12:16] = contact
-    memory_next[16] = 1.0
+    body[0:3] = p_next
+    body[3:6] = v_next
+    body[6:15] = R.T.copy().reshape(9)  # vec(R): the columns of R
+    body[15:18] = w_B
+    memory[12:16] = contact
+    memory[16] = 1.0
+
+
+@njit
+def estimator_update(body: np.ndarray, memory: np.ndarray, imu: np.ndarray,
+                     kinematics: np.ndarray, contact: np.ndarray, k_position: np.ndarray,
+                     k_velocity: np.ndarray, dt: float, ground_height: float,
+                     foot_radius: float, rolling_feet: bool) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`update_estimate` on copies: ``(body', memory')``."""
+    body_next, memory_next = body.copy(), memory.copy()
+    update_estimate(body_next, memory_next, imu, kinematics, contact, k_position,
+                    k_velocity, dt, ground_height, foot_radius, rolling_feet)
     return body_next, memory_next
 
 

@@ -13,7 +13,7 @@ from panther_drake.estimation.complementary import (
     MEMORY_SIZE,
     ComplementaryFilterConfig,
     body_state_from_plant_state,
-    estimator_update,
+    update_estimate,
 )
 from panther_drake.jit import specialize
 from panther_drake.robots.kinematics import KINEMATICS_SIZE
@@ -87,10 +87,8 @@ class StateEstimator(LeafSystem):
         self._ground = math.nan if filt.ground_height is None else float(filt.ground_height)
         self._foot_radius = float(model.foot_radius)
         self._rolling = bool(filt.rolling_feet)
-        readonly = np.zeros(BODY_STATE_SIZE), np.zeros(MEMORY_SIZE)
-        for a in readonly:  # as the Context's state values are
-            a.setflags(write=False)
-        self._law = specialize(estimator_update, *readonly, np.zeros(10),
+        self._law = specialize(update_estimate, np.zeros(BODY_STATE_SIZE),
+                               np.zeros(MEMORY_SIZE), np.zeros(10),
                                np.zeros(KINEMATICS_SIZE), np.zeros(4), self._k_p, self._k_v,
                                self._dt, self._ground, self._foot_radius, self._rolling)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
@@ -101,15 +99,14 @@ class StateEstimator(LeafSystem):
         return self._config
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        # Drake hands the update the current discrete state to overwrite: the law updates
+        # both groups in place.
         contact = (self._contact.Eval(context) if self._contact.HasValue(context)
                    else np.ones(4))
-        body, memory = self._law(
-            context.get_discrete_state(self._body_state).get_value(),
-            context.get_discrete_state(self._memory).get_value(), self._imu.Eval(context),
-            self._kinematics.Eval(context), contact, self._k_p, self._k_v, self._dt,
-            self._ground, self._foot_radius, self._rolling)
-        discrete_state.set_value(self._body_state, body)
-        discrete_state.set_value(self._memory, memory)
+        self._law(discrete_state.get_mutable_value(self._body_state),
+                  discrete_state.get_mutable_value(self._memory), self._imu.Eval(context),
+                  self._kinematics.Eval(context), contact, self._k_p, self._k_v, self._dt,
+                  self._ground, self._foot_radius, self._rolling)
 
 
 class GroundTruthState(LeafSystem):

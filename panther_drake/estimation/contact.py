@@ -110,11 +110,12 @@ def residual_update(state: np.ndarray, qdot: np.ndarray, tau: np.ndarray,
 
 
 @njit
-def knee_observer_update(state: np.ndarray, joints: np.ndarray, tau: np.ndarray,
+def update_knee_observer(state: np.ndarray, joints: np.ndarray, tau: np.ndarray,
                          inertia: np.ndarray, gain: np.ndarray, threshold: np.ndarray,
-                         dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One step of (2.18) on the four knees (joint indices 2, 5, 8, 11 of the 12):
-    ``(state', contact_detected, residual)``.
+                         dt: float, detected: np.ndarray, r: np.ndarray) -> None:
+    """One step of (2.18) on the four knees (joint indices 2, 5, 8, 11 of the 12), in
+    place: ``state`` becomes ``state'``; ``detected`` (4) gets the contact flags, ``r`` (4)
+    the residual.
 
     ``state`` is ``[p_0 (4), integral (4), r (4), initialized]`` (13): ``p_0`` latches the
     knees' momentum at the first step; ``joints`` the encoders ``[q, q_dot]`` (24); ``tau``
@@ -122,19 +123,26 @@ def knee_observer_update(state: np.ndarray, joints: np.ndarray, tau: np.ndarray,
     """
     if not (all_finite(joints) and all_finite(tau)):
         raise ValueError("contact observer: joint_state or joint_torques contain NaN/inf")
-    qdot = np.empty(4)
-    tau_knee = np.empty(4)
-    for i in range(4):
-        qdot[i], tau_knee[i] = joints[12 + 3 * i + 2], tau[3 * i + 2]
-    core = state[:12].copy()
+    qdot = joints[14:24:3]  # the knees' rates and torques
+    tau_knee = tau[2:12:3]
     if state[12] < 0.5:
-        core[:] = 0.0
-        core[:4] = inertia * qdot
-    out = np.empty(13)
-    out[:12] = residual_update(core, qdot, tau_knee, inertia, gain, dt)
-    out[12] = 1.0
-    r = out[8:12].copy()
-    return out, np.where(np.abs(r) > threshold, 1.0, 0.0), r
+        state[:12] = 0.0
+        state[:4] = inertia * qdot
+    state[:12] = residual_update(state[:12], qdot, tau_knee, inertia, gain, dt)
+    state[12] = 1.0
+    r[:] = state[8:12]
+    detected[:] = np.where(np.abs(r) > threshold, 1.0, 0.0)
+
+
+@njit
+def knee_observer_update(state: np.ndarray, joints: np.ndarray, tau: np.ndarray,
+                         inertia: np.ndarray, gain: np.ndarray, threshold: np.ndarray,
+                         dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`update_knee_observer` on a copy of ``state``: ``(state', contact_detected,
+    residual)``."""
+    out, detected, r = state.copy(), np.empty(4), np.empty(4)
+    update_knee_observer(out, joints, tau, inertia, gain, threshold, dt, detected, r)
+    return out, detected, r
 
 
 def residual(state: np.ndarray, n: int) -> np.ndarray:

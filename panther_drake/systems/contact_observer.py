@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from panther_drake.estimation.contact import MomentumObserver, knee_observer_update
+from panther_drake.estimation.contact import MomentumObserver, update_knee_observer
 from panther_drake.jit import specialize
 from panther_drake.robots.quadruped import QuadrupedModel
 
@@ -75,10 +75,9 @@ class ContactObserver(LeafSystem):
         self._state = self.DeclareDiscreteState(13)
         self._detected = self.DeclareDiscreteState(4)
         self._residual = self.DeclareDiscreteState(4)
-        readonly = np.zeros(13)
-        readonly.setflags(write=False)
-        self._law = specialize(knee_observer_update, readonly, np.zeros(24), np.zeros(12),
-                               self._inertia, self._gain, self._threshold, self._observer.dt)
+        self._law = specialize(update_knee_observer, np.zeros(13), np.zeros(24), np.zeros(12),
+                               self._inertia, self._gain, self._threshold, self._observer.dt,
+                               np.zeros(4), np.zeros(4))
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, 0.0, self._update)
         self.DeclareStateOutputPort("contact_detected", self._detected)
         self.DeclareStateOutputPort("residual", self._residual)
@@ -88,10 +87,9 @@ class ContactObserver(LeafSystem):
         return self._config
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        state, detected, r = self._law(
-            context.get_discrete_state(self._state).get_value(), self._joints.Eval(context),
-            self._tau.Eval(context), self._inertia, self._gain, self._threshold,
-            self._observer.dt)
-        discrete_state.set_value(self._state, state)
-        discrete_state.set_value(self._detected, detected)
-        discrete_state.set_value(self._residual, r)
+        # Drake hands the update the current discrete state to overwrite: the law updates
+        # the core in place and writes the two outputs' groups.
+        self._law(discrete_state.get_mutable_value(self._state), self._joints.Eval(context),
+                  self._tau.Eval(context), self._inertia, self._gain, self._threshold,
+                  self._observer.dt, discrete_state.get_mutable_value(self._detected),
+                  discrete_state.get_mutable_value(self._residual))

@@ -65,13 +65,20 @@ def check_command(command: np.ndarray) -> np.ndarray:
 
 
 @njit
-def pack_reference(X: np.ndarray, U: np.ndarray, p_feet: np.ndarray) -> np.ndarray:
+def pack_reference_into(X: np.ndarray, U: np.ndarray, p_feet: np.ndarray,
+                        out: np.ndarray) -> None:
     """Flattens ``X`` (N+1, 18), ``U`` (N, 12) and ``p_feet`` (N, 12) into the reference
-    vector (module docstring)."""
-    out = np.empty(X.size + U.size + p_feet.size)
+    vector ``out`` (module docstring)."""
     out[:X.size] = X.ravel()
     out[X.size: X.size + U.size] = U.ravel()
     out[X.size + U.size:] = p_feet.ravel()
+
+
+@njit
+def pack_reference(X: np.ndarray, U: np.ndarray, p_feet: np.ndarray) -> np.ndarray:
+    """:func:`pack_reference_into` a new vector."""
+    out = np.empty(X.size + U.size + p_feet.size)
+    pack_reference_into(X, U, p_feet, out)
     return out
 
 
@@ -185,12 +192,13 @@ def assemble_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray,
                        yaw_d: float, fsm_state: np.ndarray, timing: gait.GaitTiming,
                        feet_W: np.ndarray, dt_pred: float, horizon: int, mass: float,
                        hips_B: np.ndarray, clip: float, ground_z: float, impulse_fz: float,
-                       orbit: np.ndarray, bounding_U: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """The contact schedule (N, 4) and the flattened reference (module docstring) of
-    :func:`build_reference`'s arguments: ``orbit`` (N+1, 4) the bounding reference's orbit
-    (zeros otherwise), ``bounding_U`` its forces (N, 12) or an empty (0, 12) array for the
-    weight-sharing forces (``impulse_fz`` > 0: impulse-scaled).
+                       orbit: np.ndarray, bounding_U: np.ndarray, out: np.ndarray
+                       ) -> np.ndarray:
+    """The flattened reference (module docstring) of :func:`build_reference`'s arguments,
+    written into ``out`` (:func:`reference_size`); returns the contact schedule (N, 4).
+    ``orbit`` (N+1, 4) is the bounding reference's orbit (zeros otherwise), ``bounding_U``
+    its forces (N, 12) or an empty (0, 12) array for the weight-sharing forces
+    (``impulse_fz`` > 0: impulse-scaled).
 
     Raises:
         ValueError: NaN or inf in the body state, the command or the feet.
@@ -207,7 +215,8 @@ def assemble_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray,
         holds = footholds(x18, command, yaw_d, touchdown_times(fsm_state, timing),
                           timing.t_stance, hips_B, clip, ground_z)
     feet = foot_positions_over_horizon(fsm_state, timing, feet_W, holds, dt_pred, horizon)
-    return schedule, pack_reference(X, U, feet)
+    pack_reference_into(X, U, feet, out)
+    return schedule
 
 
 def impulse_force(timing: gait.GaitTiming, mass: float) -> float:
@@ -261,8 +270,10 @@ def build_reference(x18: np.ndarray, command: np.ndarray, p_d_xy: np.ndarray, ya
     else:
         orbit, U = np.zeros((N + 1, 4)), np.zeros((0, 12))
     fz = impulse_force(timing, mass) if impulse_scaling and not timing.is_stand else 0.0
-    return assemble_reference(
+    reference = np.empty(reference_size(N))
+    schedule = assemble_reference(
         np.asarray(x18, dtype=float), check_command(command), np.asarray(p_d_xy, dtype=float),
         float(yaw_d), np.asarray(fsm_state, dtype=float), timing,
         np.ascontiguousarray(feet_W, dtype=float), float(dt_pred), N, float(mass),
-        np.asarray(hips_B, dtype=float), float(clip), float(ground_z), fz, orbit, U)
+        np.asarray(hips_B, dtype=float), float(clip), float(ground_z), fz, orbit, U, reference)
+    return schedule, reference

@@ -13,6 +13,7 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from panther_drake.control import gait
 from panther_drake.control.gait import FSM_STATE_SIZE, GaitParams, GaitTiming
 from panther_drake.jit import all_finite, njit, specialize
+from panther_drake.math.small import rotate_rows
 from panther_drake.math.so3 import mv
 from panther_drake.reference import gait_reference
 from panther_drake.reference.bounding import BoundingReference
@@ -92,11 +93,10 @@ def check_bound(g: GaitParams) -> None:
 
 @njit
 def gait_state(timing: GaitTiming, fsm_state: np.ndarray, started: bool,
-               liftoff: np.ndarray) -> np.ndarray:
-    """The ``gait_state`` output (24): ``[mode (4), phase s (4), mode duration T_j (4),
-    lift-off foot positions (12, W)]`` (the duration with the phase-lock stretch); while
-    standing (or before the gait starts) phase 0 and duration 1 s."""
-    out = np.empty(GAIT_STATE_SIZE)
+               liftoff: np.ndarray, out: np.ndarray) -> None:
+    """The ``gait_state`` output (24), into ``out``: ``[mode (4), phase s (4), mode
+    duration T_j (4), lift-off foot positions (12, W)]`` (the duration with the phase-lock
+    stretch); while standing (or before the gait starts) phase 0 and duration 1 s."""
     out[12:24] = liftoff
     out[0:4] = fsm_state[0:4]
     if not started or timing.is_stand:
@@ -105,7 +105,6 @@ def gait_state(timing: GaitTiming, fsm_state: np.ndarray, started: bool,
     else:
         out[4:8] = gait.phase(timing, fsm_state)
         out[8:12] = gait.mode_duration(timing, fsm_state)
-    return out
 
 
 @njit
@@ -113,8 +112,10 @@ def scheduler_update(x: np.ndarray, body: np.ndarray, kinematics: np.ndarray,
                      command: np.ndarray, t: float,
                      dt: float, start_time: float, timing: GaitTiming,
                      detected: np.ndarray, use_detections: bool, max_position_error: float,
-                     max_yaw_error: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One scheduler step: ``(state', contact_state, gait_state)``.
+                     max_yaw_error: float, contact: np.ndarray, gait_out: np.ndarray) -> None:
+    """One scheduler step, in place: the state ``x`` (:data:`STATE_SIZE`) becomes
+    ``x'``; ``contact`` (4) gets the ``contact_state`` and ``gait_out`` (24) the
+    ``gait_state`` of ``x'``.
 
     The desired x, y are integrated from the commanded velocity (kept within
     ``max_position_error`` of the estimate) and the heading from the yaw rate (within
@@ -160,13 +161,44 @@ def scheduler_update(x: np.ndarray, body: np.ndarray, kinematics: np.ndarray,
     else:
         out[0:FSM_STATE_SIZE] = gait.fsm_step(timing, x[0:FSM_STATE_SIZE], dt, detected,
                                               use_detections, t - start_time)
-    R = np.ascontiguousarray(body[6:15].reshape(3, 3).T)  # vec(R) is column-major
+    R = body[6:15].reshape(3, 3).T  # vec(R) is column-major
     for i in range(4):
         if x[i] > 0.5 and out[i] < 0.5:  # lift-off
             out[17 + 3 * i: 20 + 3 * i] = body[0:3] + mv(R, kinematics[3 * i: 3 * i + 3])
-    fsm = out[0:FSM_STATE_SIZE]
-    contact = np.where(fsm[0:4] > 0.5, 1.0, 0.0)
-    return out, contact, gait_state(timing, fsm, out[_STARTED] > 0.5, out[_LIFTOFF])
+    x[:] = out
+    contact[:] = np.where(x[0:4] > 0.5, 1.0, 0.0)
+    gait_state(timing, x[0:FSM_STATE_SIZE], x[_STARTED] > 0.5, x[17:29], gait_out)
+
+
+@njit
+def contact_schedule(timing: GaitTiming, fsm_state: np.ndarray, dt_pred: float,
+                     horizon: int, out: np.ndarray) -> None:
+    """The ``contact_schedule`` output (4 N, row-major ``(N, 4)``) of
+    :func:`~panther_drake.control.gait.timeline`, into ``out``."""
+    contact, _ = gait.timeline(timing, fsm_state, dt_pred, horizon)
+    out[:] = contact.ravel()
+
+
+@njit
+def scheduler_reference(x: np.ndarray, body: np.ndarray, kinematics: np.ndarray,
+                        command: np.ndarray, timing: GaitTiming, dt_pred: float,
+                        horizon: int, mass: float, hips_B: np.ndarray, clip: float,
+                        ground_z: float, impulse_fz: float, orbit: np.ndarray,
+                        bounding_U: np.ndarray, out: np.ndarray) -> None:
+    """The ``reference`` output into ``out``
+    (:func:`~panther_drake.reference.gait_reference.assemble_reference`) from the
+    scheduler's state ``x``: the desired x, y and heading of the state once initialized
+    (before: the estimate's), the FSM state, the feet in W from the body state and the
+    legs' ``kinematics``."""
+    R = body[6:15].reshape(3, 3).T  # vec(R) is column-major
+    feet_W = body[0:3] + rotate_rows(R, kinematics[0:12].reshape(4, 3))
+    if x[_INIT] > 0.5:
+        p_d_xy, yaw_d = x[14:16].copy(), x[_YAW]
+    else:
+        p_d_xy, yaw_d = body[0:2].copy(), math.atan2(R[1, 0], R[0, 0])
+    gait_reference.assemble_reference(
+        body, command, p_d_xy, yaw_d, x[0:FSM_STATE_SIZE].copy(), timing, feet_W, dt_pred,
+        horizon, mass, hips_B, clip, ground_z, impulse_fz, orbit, bounding_U, out)
 
 
 class GaitScheduler(LeafSystem):
@@ -233,15 +265,16 @@ class GaitScheduler(LeafSystem):
                             if cfg.impulse_scaling and not self._timing.is_stand else 0.0)
         self._flat_orbit = np.zeros((self._n + 1, 4))
         self._no_forces = np.zeros((0, 12))
-        readonly_fsm = np.zeros(STATE_SIZE)[0:FSM_STATE_SIZE]
-        readonly_fsm.setflags(write=False)
-        self._timeline_law = specialize(gait.timeline, self._timing, readonly_fsm,
-                                        self._dt_pred, self._n)
+        readonly = np.zeros(STATE_SIZE)
+        readonly.setflags(write=False)  # as the Context's state values are
+        self._timeline_law = specialize(contact_schedule, self._timing,
+                                        readonly[0:FSM_STATE_SIZE], self._dt_pred, self._n,
+                                        np.zeros(4 * self._n))
         self._reference_law = specialize(
-            gait_reference.assemble_reference, np.zeros(18), np.zeros(7), np.zeros(2), 0.0,
-            np.zeros(FSM_STATE_SIZE), self._timing, np.zeros((4, 3)), self._dt_pred, self._n,
-            self._mass, self._hips, self._step_clip, self._feet_z, 0.0, self._flat_orbit,
-            self._no_forces)
+            scheduler_reference, readonly, np.zeros(18), np.zeros(KINEMATICS_SIZE),
+            np.zeros(7), self._timing, self._dt_pred, self._n, self._mass, self._hips,
+            self._step_clip, self._feet_z, 0.0, self._flat_orbit, self._no_forces,
+            np.zeros(gait_reference.reference_size(self._n)))
         self._bounding = None
         if cfg.bounding_reference:
             check_bound(gait_params)
@@ -259,14 +292,14 @@ class GaitScheduler(LeafSystem):
         x0[0:FSM_STATE_SIZE] = gait.standing_state()
         self._state = self.DeclareDiscreteState(x0)
         self._contact_group = self.DeclareDiscreteState(np.ones(4))
-        self._gait_group = self.DeclareDiscreteState(
-            gait_state(self._timing, x0[0:FSM_STATE_SIZE], False, x0[_LIFTOFF]))
-        readonly = np.zeros(STATE_SIZE)
-        readonly.setflags(write=False)
-        self._law = specialize(scheduler_update, readonly, np.zeros(18),
+        g0 = np.empty(GAIT_STATE_SIZE)
+        gait_state(self._timing, x0[0:FSM_STATE_SIZE], False, x0[_LIFTOFF], g0)
+        self._gait_group = self.DeclareDiscreteState(g0)
+        self._law = specialize(scheduler_update, np.zeros(STATE_SIZE), np.zeros(18),
                                np.zeros(KINEMATICS_SIZE), np.zeros(7), 0.0,
                                self._dt, self._start_time, self._timing, np.zeros(4), True,
-                               cfg.max_position_error, cfg.max_yaw_error)
+                               cfg.max_position_error, cfg.max_yaw_error, np.zeros(4),
+                               np.zeros(GAIT_STATE_SIZE))
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareVectorOutputPort("contact_schedule", 4 * self._n, self._calc_schedule,
                                      {self.discrete_state_ticket(self._state)})
@@ -289,50 +322,41 @@ class GaitScheduler(LeafSystem):
         return self._timing if x[_STARTED] > 0.5 else self._stand_timing
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        # Drake hands the update the current discrete state to overwrite: the law updates
+        # the main group in place and writes the two outputs' groups.
         cfg = self._config
-        x = context.get_discrete_state(self._state).get_value()
         use_detections = self._detected.HasValue(context)
         detected = self._detected.Eval(context) if use_detections else np.zeros(4)
         command = (self._command.Eval(context) if self._command.HasValue(context)
                    else self._default_command)
-        state, contact, g = self._law(
-            x, self._body.Eval(context), self._kinematics.Eval(context), command,
-            context.get_time(), self._dt, self._start_time, self._timing, detected,
-            use_detections, cfg.max_position_error, cfg.max_yaw_error)
-        discrete_state.set_value(self._state, state)
-        discrete_state.set_value(self._contact_group, contact)
-        discrete_state.set_value(self._gait_group, g)
+        self._law(discrete_state.get_mutable_value(self._state), self._body.Eval(context),
+                  self._kinematics.Eval(context), command, context.get_time(), self._dt,
+                  self._start_time, self._timing, detected, use_detections,
+                  cfg.max_position_error, cfg.max_yaw_error,
+                  discrete_state.get_mutable_value(self._contact_group),
+                  discrete_state.get_mutable_value(self._gait_group))
 
     def _calc_schedule(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        schedule, _ = self._timeline_law(self._timing_of(x), x[0:FSM_STATE_SIZE],
-                                         self._dt_pred, self._n)
-        output.SetFromVector(schedule.ravel())
+        self._timeline_law(self._timing_of(x), x[0:FSM_STATE_SIZE], self._dt_pred, self._n,
+                           output.get_mutable_value())
 
     def _calc_reference(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        body = self._body.Eval(context)
-        R = body[6:15].reshape(3, 3).T
-        feet_W = body[:3] + self._kinematics.Eval(context)[0:12].reshape(4, 3) @ R.T
-        if x[_INIT] > 0.5:
-            p_d_xy, yaw_d = x[14:16].copy(), float(x[_YAW])
-        else:
-            p_d_xy, yaw_d = body[:2].copy(), math.atan2(R[1, 0], R[0, 0])
-        fsm = x[0:FSM_STATE_SIZE].copy()
         started = x[_STARTED] > 0.5
         timing = self._timing if started else self._stand_timing
         if self._bounding is not None and started:
-            orbit, U = gait_reference.bounding_terms(timing, fsm, self._dt_pred, self._n,
-                                                     self._bounding)
+            orbit, U = gait_reference.bounding_terms(timing, x[0:FSM_STATE_SIZE].copy(),
+                                                     self._dt_pred, self._n, self._bounding)
         else:
             orbit, U = self._flat_orbit, self._no_forces
         command = (self._command.Eval(context) if self._command.HasValue(context)
                    else self._default_command)
-        _, reference = self._reference_law(
-            body, command, p_d_xy, yaw_d, fsm, timing, feet_W, self._dt_pred, self._n,
-            self._mass, self._hips, self._step_clip, self._feet_z,
-            self._impulse_fz if started else 0.0, orbit, U)
-        output.SetFromVector(reference)
+        self._reference_law(x, self._body.Eval(context), self._kinematics.Eval(context),
+                            command, timing, self._dt_pred, self._n, self._mass, self._hips,
+                            self._step_clip, self._feet_z,
+                            self._impulse_fz if started else 0.0, orbit, U,
+                            output.get_mutable_value())
 
 
 def mpc_reference_fields(reference: np.ndarray, contact_schedule: np.ndarray,

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from panther_drake.jit import all_finite, njit
-from panther_drake.math.so3 import mv
+from panther_drake.math.small import mtv_rows, unrotate_rows
 from panther_drake.robots.actuator import FrictionParams, friction_torque
 
 
@@ -92,13 +92,15 @@ def joint_torques(x18: np.ndarray, kinematics: np.ndarray, v: np.ndarray,
     if not (all_finite(x18) and all_finite(kinematics) and all_finite(v)
             and all_finite(forces_W) and all_finite(swing) and all_finite(contact)):
         raise ValueError("joint controller: an input contains NaN or inf")
-    R = np.ascontiguousarray(x18[6:15].reshape(3, 3).T)  # vec(R) is column-major
+    R = x18[6:15].reshape(3, 3).T  # vec(R) is column-major
+    J = kinematics[12:48].reshape(4, 3, 3)
+    f = np.ascontiguousarray(forces_W).reshape(4, 3)
+    stance = -mtv_rows(J, unrotate_rows(R, f))  # -J^T R^T f for all legs
     tau = out
     tau[:] = swing
     for i in range(4):
         if contact[i] > 0.5:
-            J = np.ascontiguousarray(kinematics[12 + 9 * i: 21 + 9 * i].reshape(3, 3))
-            tau[3 * i: 3 * i + 3] = -mv(J.T.copy(), mv(R.T.copy(), forces_W[3 * i: 3 * i + 3]))
+            tau[3 * i: 3 * i + 3] = stance[i]
     for k in range(12):
         if friction.enabled:
             load = abs(tau[k]) if friction.load_abs else tau[k]

@@ -624,24 +624,31 @@ def friction_compensation(
 
 
 @njit
-def actuator_output(tau_cmd: np.ndarray, omega: np.ndarray, c1: float, c2: float,
-                    omega_thr: float) -> np.ndarray:
+def actuator_output_into(tau_cmd: np.ndarray, omega: np.ndarray, c1: float, c2: float,
+                         omega_thr: float, out: np.ndarray) -> None:
     """What joints with friction deliver for the commands ``tau_cmd`` (N m) at the speeds
-    ``omega`` (rad/s): ``tau_cmd - (c1 + c2 |tau_cmd|) sat(omega)``, the friction of (2.20)
-    in its dissipative form (the load term uses ``|tau|``, so that friction always opposes
-    the motion and is odd in ``(tau, omega)``; it equals the printed (2.20) where
-    ``tau >= 0``: for ``tau < 0`` the printed ``c2 tau sat`` has the other sign, even while
-    the motor drives).  The plant side of the friction that the joint controller
-    compensates.
+    ``omega`` (rad/s), into ``out``: ``tau_cmd - (c1 + c2 |tau_cmd|) sat(omega)``, the
+    friction of (2.20) in its dissipative form (the load term uses ``|tau|``, so that
+    friction always opposes the motion and is odd in ``(tau, omega)``; it equals the
+    printed (2.20) where ``tau >= 0``: for ``tau < 0`` the printed ``c2 tau sat`` has the
+    other sign, even while the motor drives).  The plant side of the friction that the
+    joint controller compensates.
 
     Raises:
         ValueError: NaN or inf in the commands or speeds.
     """
     if not (all_finite(tau_cmd) and all_finite(omega)):
         raise ValueError("actuator: joint torques or joint speeds contain NaN or inf")
-    out = np.empty(tau_cmd.shape[0])
     for k in range(tau_cmd.shape[0]):
         out[k] = tau_cmd[k] - friction_torque(omega[k], abs(tau_cmd[k]), c1, c2, omega_thr)
+
+
+@njit
+def actuator_output(tau_cmd: np.ndarray, omega: np.ndarray, c1: float, c2: float,
+                    omega_thr: float) -> np.ndarray:
+    """:func:`actuator_output_into` a new array."""
+    out = np.empty(tau_cmd.shape[0])
+    actuator_output_into(tau_cmd, omega, c1, c2, omega_thr, out)
     return out
 
 

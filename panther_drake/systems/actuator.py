@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from panther_drake.jit import specialize
-from panther_drake.robots.actuator import FrictionParams, actuator_output
+from panther_drake.robots.actuator import FrictionParams, actuator_output_into
 
 
 class ActuatorFriction(LeafSystem):
@@ -29,10 +29,11 @@ class ActuatorFriction(LeafSystem):
         self._n = int(num_joints)
         self._tau = self.DeclareVectorInputPort("joint_torques", self._n)
         self._x = self.DeclareVectorInputPort("joint_state", 2 * self._n)
-        self._law = specialize(actuator_output, np.zeros(self._n), np.zeros(self._n),
-                               *self._c)
+        self._law = specialize(actuator_output_into, np.zeros(self._n), np.zeros(self._n),
+                               *self._c, np.zeros(self._n))
         self.DeclareVectorOutputPort("actuation", self._n, self._calc)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._law(self._tau.Eval(context),
-                                       self._x.Eval(context)[self._n:], *self._c))
+        c1, c2, omega_thr = self._c
+        self._law(self._tau.Eval(context), self._x.Eval(context)[self._n:], c1, c2, omega_thr,
+                  output.get_mutable_value())

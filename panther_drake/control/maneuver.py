@@ -283,14 +283,16 @@ def posture_torques(legs: LegGeometry, kinematics: np.ndarray, q: np.ndarray,
             and all_finite(start_B) and all_finite(target_B)):
         raise ValueError("posture controller: an input contains NaN or inf")
     tau = np.zeros(12)
+    if np.all(np.isnan(elapsed)):
+        return tau
+    D, h = swing_leg_dynamics(legs, q, v)
     for i in range(4):
         if math.isnan(elapsed[i]):
             continue
         p_d, v_d, a_d = posture_blend(start_B[i], target_B[i], elapsed[i], t_blend)
-        D, h = swing_leg_dynamics(legs, i, q[3 * i: 3 * i + 3], v[3 * i: 3 * i + 3])
         J = np.ascontiguousarray(kinematics[12 + 9 * i: 21 + 9 * i].reshape(3, 3))
         tau[3 * i: 3 * i + 3] = swing_leg_torque(
-            D, h, J, kinematics[60 + 3 * i: 63 + 3 * i], kinematics[3 * i: 3 * i + 3],
+            D[i], h[i], J, kinematics[60 + 3 * i: 63 + 3 * i], kinematics[3 * i: 3 * i + 3],
             kinematics[48 + 3 * i: 51 + 3 * i], p_d, v_d, a_d, gains)
     return tau
 

@@ -291,12 +291,12 @@ def com_offset(legs: LegGeometry, q: np.ndarray, q_ref: np.ndarray, mass: float
     c_l(q_ref)) / M`` over the legs' links (ABAD link, thigh, shank), ``c_l`` a link's CoM
     in B, ``M`` (kg) the robot's mass."""
     out = np.zeros(3)
+    p, R, _ = leg_frames(legs, q)
+    p0, R0, _ = leg_frames(legs, q_ref)
     for i in range(4):
-        p, R, _ = leg_frames(legs, i, q[3 * i: 3 * i + 3])
-        p0, R0, _ = leg_frames(legs, i, q_ref[3 * i: 3 * i + 3])
         for link in range(3):
-            c = p[link] + mv(R[link], legs.link_com[i, link])
-            c0 = p0[link] + mv(R0[link], legs.link_com[i, link])
+            c = p[i, link] + mv(R[i, link], legs.link_com[i, link])
+            c0 = p0[i, link] + mv(R0[i, link], legs.link_com[i, link])
             out += (legs.link_mass[i, link] / mass) * (c - c0)
     return out
 
@@ -311,8 +311,9 @@ def legs_angular_momentum(legs: LegGeometry, q: np.ndarray, v: np.ndarray,
     link ``l``.  The rotors' reflected inertia is left out, as Drake's plant leaves it
     out of the robot's momentum (it adds it to the joints' diagonal only)."""
     out = np.zeros(3)
+    P, Rs, Z = leg_frames(legs, q)
     for i in range(4):
-        p, R, z = leg_frames(legs, i, q[3 * i: 3 * i + 3])
+        p, R, z = P[i], Rs[i], Z[i]
         w = np.zeros(3)
         for link in range(3):
             c = p[link] + mv(R[link], legs.link_com[i, link])

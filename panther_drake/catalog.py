@@ -34,6 +34,10 @@ SCENARIOS: dict[str, str] = {
     "squat-jump": "Panther squat-jumps from a crouch (Section 2.6: the point-mass TO's "
                   "feed-forward, the QP wrench controller, the landing from the contact "
                   "observer) (Figs. 2.10-2.12)",
+    "backflip": "Panther tumbles backward off an 80 mm stage through the upright pose "
+                "(the Euler singularity) and lands upside down: a collocation TO's "
+                "reference tracked by the RF-MPC (Table B.2, Exp. Backflip) (Section 3.5.4, "
+                "Figs. 3.14-3.16)",
 }
 
 #: The scenarios that run the full control stack (``--plot`` and ``--teleop`` apply).
@@ -43,7 +47,7 @@ LOCOMOTION_SCENARIOS: tuple[str, ...] = (
 
 #: The maneuver scenarios (``--plot`` applies; their figures are Figs. 2.11-2.12, 3.5 and
 #: 3.16).
-MANEUVER_SCENARIOS: tuple[str, ...] = ("squat-jump",)
+MANEUVER_SCENARIOS: tuple[str, ...] = ("squat-jump", "backflip")
 
 #: ``panther study NAME``: name -> one-line description.
 STUDIES: dict[str, str] = {
@@ -55,7 +59,14 @@ STUDIES: dict[str, str] = {
                   "first (about a minute; cached on disk)",
     "robustness": "full-stack trot-walk, 20 seeded trials with a random lateral push of up "
                   "to 27 N and a +-10 % mass error (minutes)",
+    "backflip-trials": "controlled tumble on the full stack: --runs seeded trials (default "
+                       "10) as mean and std tube, the 130 mm stage and the EA-MPC (Fig. "
+                       "3.16; minutes)",
 }
+
+#: The largest ``panther study backflip-trials --runs`` (each run simulates 2 s of the
+#: full stack).
+MAX_STUDY_RUNS = 50
 
 #: ``panther bench NAME``.
 BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "startup")

@@ -13,13 +13,12 @@ from panther_drake.control.qp import make_qp_solver
 from panther_drake.control.wrench_qp import (
     WrenchGainsConfig,
     WrenchQpConfig,
-    com_offset,
     desired_wrench,
-    legs_angular_momentum,
     net_wrench_of,
     solve_wrench_qp,
     wrench_qp_problem,
 )
+from panther_drake.dynamics.centroidal import com_offset, legs_angular_momentum
 from panther_drake.math.so3 import exp_so3, log_so3
 from panther_drake.robots import kinematics
 from panther_drake.robots.loading import load_quadruped, panther_model

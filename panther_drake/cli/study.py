@@ -1,4 +1,4 @@
-"""``panther study NAME [--plot FILE.png] [--metrics FILE.json] [--fast]``."""
+"""``panther study NAME [--plot FILE.png] [--metrics FILE.json] [--fast] [--runs N]``."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 import os
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, choice, report, table
+from panther_drake.cli.common import add_output_options, choice, positive_int, report, table
 
 __all__ = ["add_parser"]
 
@@ -21,6 +21,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="write the figure")
     p.add_argument("--fast", action="store_true",
                    help="shortened settings (also with PANTHER_FAST=1)")
+    p.add_argument("--runs", type=_runs,
+                   help=f"number of seeded trials, 1..{catalog.MAX_STUDY_RUNS} "
+                        "(backflip-trials; default 10)")
     add_output_options(p)
     p.set_defaults(handler=_cmd_study)
 
@@ -38,10 +41,21 @@ def summary(name: str, metrics: dict, limit: int = 12) -> list[str]:
     return lines
 
 
+def _runs(text: str) -> int:
+    n = positive_int(text)
+    if n > catalog.MAX_STUDY_RUNS:
+        raise argparse.ArgumentTypeError(f"at most {catalog.MAX_STUDY_RUNS} runs, got {n}")
+    return n
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
+    from panther_drake.cli.common import CliError
+
+    if args.runs is not None and args.name not in ("backflip-trials",):
+        raise CliError(f"--runs is only for backflip-trials, not {args.name!r}")
     from panther_drake.studies import run_study
 
     fast = args.fast or os.environ.get("PANTHER_FAST", "") not in ("", "0")
-    metrics = run_study(args.name, fast=fast, plot=args.plot)
+    metrics = run_study(args.name, fast=fast, plot=args.plot, runs=args.runs)
     report(args, metrics, summary(args.name, metrics), {"plot": args.plot})
     return 0

@@ -17,8 +17,9 @@ and the QP (2.22) finds the 12 GRFs ``f = [f_1 .. f_4]`` (N, W) whose wrench is 
 
 with ``e_f = sum f_i - f_d`` (W) and ``e_tau = R^T sum r_i x f_i - tau_d`` (B), ``r_i =
 R (p_BF,i - c_B)`` the foot's lever arm about the CoM ``c_B`` (in B).  The body frame sits
-at the CoM of the nominal stance; as the legs fold the CoM moves (:func:`com_offset`, from
-the legs' link masses: 0.8 mm back and 2.5 mm up in Panther's squat-jump crouch).
+at the CoM of the nominal stance; as the legs fold the CoM moves
+(:func:`~panther_drake.dynamics.centroidal.com_offset`, from the legs' link masses: 0.8 mm
+back and 2.5 mm up in Panther's squat-jump crouch).
 ``eps`` (chosen 1e-4 / N^2, the "regularization" of :class:`WrenchQpConfig`) is not in
 (2.22): six wrench rows cannot fix twelve forces, and the tiny term picks the least-norm
 split, making the Hessian positive definite for the dual active-set back ends of
@@ -52,13 +53,10 @@ import numpy as np
 
 from panther_drake.control.qp import QpProblem, QpSolver
 from panther_drake.jit import all_finite, njit
-from panther_drake.math.so3 import cross3, mm, mv, vee_skew3
-from panther_drake.robots.kinematics import leg_frames
-from panther_drake.robots.quadruped import LegGeometry
+from panther_drake.math.so3 import mm, mv, vee_skew3
 
 __all__ = ["WRENCH_QP_ROWS", "WrenchGains", "WrenchGainsConfig", "WrenchQpConfig",
-           "WrenchQpParams", "com_offset", "desired_wrench", "legs_angular_momentum",
-           "net_wrench_of",
+           "WrenchQpParams", "desired_wrench", "net_wrench_of",
            "solve_wrench_qp", "wrench_qp_problem"]
 
 #: Rows of the QP's constraint matrix: 12 simple bounds, 4 pyramid faces per leg and the
@@ -281,49 +279,6 @@ def wrench_qp_problem(x18: np.ndarray, kinematics: np.ndarray, com_B: np.ndarray
             lim = params.torque_limit[3 * i + j] if stance else 1e20
             lb[r], ub[r] = -lim, lim
     return H, g, A, lb, ub
-
-
-@njit
-def com_offset(legs: LegGeometry, q: np.ndarray, q_ref: np.ndarray, mass: float
-               ) -> np.ndarray:
-    """The CoM's displacement (3, m, B) at the joint angles ``q`` (12) from where it is at
-    ``q_ref`` (the nominal stance, where B's origin is the CoM): ``sum_l m_l (c_l(q) -
-    c_l(q_ref)) / M`` over the legs' links (ABAD link, thigh, shank), ``c_l`` a link's CoM
-    in B, ``M`` (kg) the robot's mass."""
-    out = np.zeros(3)
-    p, R, _ = leg_frames(legs, q)
-    p0, R0, _ = leg_frames(legs, q_ref)
-    for i in range(4):
-        for link in range(3):
-            c = p[i, link] + mv(R[i, link], legs.link_com[i, link])
-            c0 = p0[i, link] + mv(R0[i, link], legs.link_com[i, link])
-            out += (legs.link_mass[i, link] / mass) * (c - c0)
-    return out
-
-
-@njit
-def legs_angular_momentum(legs: LegGeometry, q: np.ndarray, v: np.ndarray,
-                          com_B: np.ndarray) -> np.ndarray:
-    """The legs' angular momentum (3, N m s, B) about the CoM ``com_B`` (B) from their
-    joint motion relative to the body (joint angles and rates ``q``, ``v`` (12)): ``sum_l
-    (I_l w_l + m_l (c_l - com_B) x v_l)`` over the legs' links, ``w_l = sum_j z_j
-    q_dot_j`` and ``v_l = sum_j z_j x (c_l - p_j) q_dot_j`` over the joints ``j`` before
-    link ``l``.  The rotors' reflected inertia is left out, as Drake's plant leaves it
-    out of the robot's momentum (it adds it to the joints' diagonal only)."""
-    out = np.zeros(3)
-    P, Rs, Z = leg_frames(legs, q)
-    for i in range(4):
-        p, R, z = P[i], Rs[i], Z[i]
-        w = np.zeros(3)
-        for link in range(3):
-            c = p[link] + mv(R[link], legs.link_com[i, link])
-            w += z[link] * v[3 * i + link]
-            vl = np.zeros(3)
-            for j in range(link + 1):
-                vl += cross3(z[j], c - p[j]) * v[3 * i + j]
-            I_B = mm(mm(R[link], legs.link_inertia[i, link]), R[link].T.copy())
-            out += mv(I_B, w) + legs.link_mass[i, link] * cross3(c - com_B, vl)
-    return out
 
 
 @njit

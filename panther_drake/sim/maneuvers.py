@@ -69,13 +69,15 @@ def add_maneuver_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                        instance: ModelInstanceIndex, robot: QuadrupedModel,
                        config: ControlStackConfig, scheduler: ManeuverScheduler,
                        force: System, posture: PostureController,
-                       ground_truth: bool = False) -> ManeuverStack:
+                       ground_truth: bool = False, centroidal: bool = False) -> ManeuverStack:
     """Adds the sensors, leg kinematics, estimator, contact observer, joint controller and
     the plant's joint friction around ``plant`` (finalized), adds ``scheduler``, the stance
     force system ``force`` (a :class:`~panther_drake.systems.wrench_qp.
     WrenchQpController`, fed the scheduler's ``wrench_reference``, or an
     :class:`~panther_drake.systems.rf_mpc.RfMpcController`, fed its ``reference`` and
-    ``contact_schedule``) and ``posture``, and wires them (module docstring).
+    ``contact_schedule``) and ``posture``, and wires them (module docstring).  With
+    ``centroidal`` the force system reads the body state with the centroidal rate
+    (:class:`~panther_drake.systems.centroidal.CentroidalBodyState`).
 
     Raises:
         ValueError: a bad configuration, or a force system with neither input.
@@ -111,8 +113,17 @@ def add_maneuver_stack(builder: DiagramBuilder, plant: MultibodyPlant,
         truth = builder.AddNamedSystem("ground_truth", GroundTruthState(layout))
         builder.Connect(plant_state, truth.GetInputPort("plant_state"))
         body_state = truth.GetOutputPort("body_state")
-    for system in (scheduler, joint, force):
+    for system in (scheduler, joint):
         builder.Connect(body_state, system.GetInputPort("body_state"))
+    if centroidal:
+        from panther_drake.systems.centroidal import CentroidalBodyState
+
+        rate = builder.AddNamedSystem("centroidal_rate", CentroidalBodyState(robot))
+        builder.Connect(body_state, rate.GetInputPort("body_state"))
+        builder.Connect(joint_state, rate.GetInputPort("joint_state"))
+        builder.Connect(rate.GetOutputPort("body_state"), force.GetInputPort("body_state"))
+    else:
+        builder.Connect(body_state, force.GetInputPort("body_state"))
     builder.Connect(scheduler.GetOutputPort("contact_state"),
                     estimator.GetInputPort("contact_state"))
     stance = scheduler.GetOutputPort("stance_legs")
@@ -362,3 +373,119 @@ def squat_jump_feasibility(robot: QuadrupedModel, scenario) -> dict:
         out[f"max_clearance_{label}_m"] = plan.apex_height - posture_height
     out["com_apex_for_0.7_m_clearance_m"] = 0.7 + posture_height
     return out
+
+
+# ---------------------------------------------------------------------------------------
+# The controlled tumble (Section 3.5.4)
+# ---------------------------------------------------------------------------------------
+
+
+def inverted_posture(robot: QuadrupedModel) -> np.ndarray:
+    """Joint angles (12) of the upside-down landing posture: each leg's nominal stance
+    turned over at the hip by pi (the hip rotates 360 deg, Section 2.1.3), the feet above
+    the body in B, below it in the world once the body has flipped."""
+    q = np.asarray(robot.nominal_joint_angles, dtype=float).copy()
+    q[1::3] += np.pi
+    return q
+
+
+def stage_box(robot: QuadrupedModel, stage_height: float, front_x: float):
+    """The stage under the front feet (a :class:`~panther_drake.planning.terrain.
+    TerrainBox`; ``None`` for a zero height): 0.3 m deep from 5 cm behind the front feet
+    (at ``front_x``), as wide as 0.5 m (chosen)."""
+    from panther_drake.planning.terrain import TerrainBox
+
+    if stage_height <= 0.0:
+        return None
+    return TerrainBox(name="stage", size=[0.3, 0.5, float(stage_height)],
+                      position=[float(front_x) - 0.05 + 0.15, 0.0, stage_height / 2.0],
+                      rpy=[0.0, 0.0, 0.0], mu=0.8)
+
+
+def tumble_plan(robot: QuadrupedModel, scenario):
+    """The tumble's TO for a :class:`~panther_drake.sim.scenario.BackflipScenario` (the
+    reference's stage, not the plant's: the perturbed case keeps the 80 mm reference).
+
+    Raises:
+        TumbleOptimizationError: the TO did not converge.
+    """
+    from panther_drake.reference.tumble import optimize_tumble, tumble_setup
+
+    cfg = scenario.tumble
+    setup = tumble_setup(robot, stage_height=cfg.stage_height,
+                         landing_height=cfg.landing_height, over_rotation=cfg.over_rotation)
+    return optimize_tumble(setup, solver=cfg.solver)
+
+
+def make_backflip_diagram(scenario=None, meshcat: Meshcat | None = None,
+                          robot: QuadrupedModel | None = None) -> ManeuverDiagram:
+    """Panther's controlled tumble (Section 3.5.4, Figs. 3.14-3.16) on the full plant: the
+    front feet on the stage, the RF-MPC (Table B.2, Exp. Backflip) tracking the tumble TO's
+    reference through the four-foot and the hind-foot stance, then a joint impedance to the
+    upside-down posture through the flight and the landing.  ``scenario.controller``
+    ``"ea-mpc"`` runs the Euler-angle MPC on the same reference instead.
+
+    Raises:
+        ScenarioError: bad scenario values.
+        TumbleOptimizationError: the TO did not converge.
+    """
+    from panther_drake.reference.tumble import start_pose, tumble_maneuver, tumble_setup
+    from panther_drake.sim.scenario import BackflipScenario
+    from panther_drake.sim.terrain import add_terrain_boxes
+    from panther_drake.systems.maneuver_mpc import EaMpcController
+    from panther_drake.systems.rf_mpc import RfMpcController
+
+    scenario = (scenario or BackflipScenario()).validate()
+    robot = robot or panther_model()
+    plan = tumble_plan(robot, scenario)
+    maneuver = tumble_maneuver(plan, robot.hip_positions_B[:, 1])
+    # The plant's start: on the scenario's stage (the perturbed case: higher than the
+    # reference's).
+    actual = tumble_setup(robot, stage_height=scenario.stage_height,
+                          landing_height=scenario.tumble.landing_height)
+    q0_2d, feet_2d = start_pose(actual)
+    c, s = np.cos(q0_2d[2]), np.sin(q0_2d[2])
+    R0 = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    p0 = np.array([q0_2d[0], 0.0, q0_2d[1]])
+    feet_W = np.array([[feet_2d[pair][0], robot.hip_positions_B[leg, 1], feet_2d[pair][1]]
+                       for leg, pair in enumerate((0, 0, 1, 1))])
+    q0 = joint_angles_for(robot, (feet_W - p0) @ R0)
+    builder = DiagramBuilder()
+    plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
+    plant_util.add_environment(plant, scenario.plant, [])
+    box = stage_box(robot, scenario.stage_height, feet_2d[0][0])
+    if box is not None:
+        add_terrain_boxes(plant, [box])
+    instance = load_quadruped(plant, robot.description)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, instance)
+    cls = EaMpcController if scenario.controller == "ea-mpc" else RfMpcController
+    force = cls(robot, scenario.mpc)
+    scheduler = ManeuverScheduler(robot, maneuver, scenario.t_start, horizon=force.horizon,
+                                  dt_pred=force.mpc.config.dt, landing_stance=False,
+                                  config=scenario.scheduler)
+    posture = PostureController(robot, target_q=inverted_posture(robot),
+                                config=scenario.posture)
+    stack = add_maneuver_stack(builder, plant, instance, robot, scenario.stack, scheduler,
+                               force, posture, scenario.ground_truth, scenario.centroidal)
+    loggers = add_loggers(builder, plant, instance, stack, scenario.log_period)
+    loggers["reference"] = plant_util.add_logger(
+        builder, force.GetOutputPort("reference_state"), scenario.log_period, "reference_log")
+    if meshcat is not None:
+        from pydrake.visualization import AddFrameTriadIllustration
+
+        AddFrameTriadIllustration(scene_graph=scene_graph, plant=plant,
+                                  body=plant.GetBodyByName(robot.description.base_link,
+                                                           instance),
+                                  length=0.15, radius=0.004)
+        add_visualization(builder, plant, scene_graph, meshcat, robot, stack,
+                          camera=np.array([0.3, -1.4, 0.5]), target=np.array([0.0, 0.0, 0.25]))
+    diagram = builder.Build()
+    diagram.set_name(f"{robot.name}_{scenario.name}")
+    return ManeuverDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,
+                           model=instance, robot=robot, scenario=scenario, stack=stack,
+                           maneuver=maneuver, X_WB0=RigidTransform(RotationMatrix(R0),
+                                                                  p0 + np.array([0.0, 0.0, 0.001])),
+                           q0=q0, loggers=loggers, meshcat=meshcat,
+                           nominal_height=robot.nominal_height,
+                           extras={"plan": plan, "stage": box})

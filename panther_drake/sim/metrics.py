@@ -395,3 +395,84 @@ def qp_metrics(status: np.ndarray) -> dict:
     period; repeated solve counts dropped, like :func:`mpc_metrics`)."""
     m = mpc_metrics(status)
     return {k.replace("mpc_", "qp_"): v for k, v in m.items()}
+
+
+def unwrapped_rotation_y(true_body: np.ndarray) -> np.ndarray:
+    """``log(R)_y`` (rad) per sample, continued through +-pi (Fig. 3.16 (c)): the y part
+    of the rotation vector of ``R_WB``, unwrapped over time where it jumps by 2 pi."""
+    from panther_drake.math.so3 import log_so3
+
+    R = np.asarray(true_body, dtype=float)[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    return np.unwrap(np.array([log_so3(Rk)[1] for Rk in R]))
+
+
+def kappa_inv_series(true_body: np.ndarray) -> np.ndarray:
+    """``kappa^-1(T_Theta)`` of (3.4) per sample of the body states (T, 18)."""
+    from panther_drake.math.so3 import euler_zyx_from_rotation, kappa_inv
+
+    R = np.asarray(true_body, dtype=float)[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    return np.array([kappa_inv(euler_zyx_from_rotation(Rk)) for Rk in R])
+
+
+def tracking_errors(times: np.ndarray, true_body: np.ndarray, X_ref: np.ndarray,
+                    dt_ref: float, t_start: float) -> tuple[np.ndarray, np.ndarray]:
+    """``|e_p|`` (m) and ``|e_R|`` (rad) of (3.44) per sample against the reference states
+    ``X_ref`` (K, 18) sampled every ``dt_ref`` (s) from ``t_start`` (held outside)."""
+    from panther_drake.math.so3 import log_so3
+
+    t = np.asarray(times, dtype=float)
+    k = np.clip(np.rint((t - t_start) / dt_ref).astype(int), 0, X_ref.shape[0] - 1)
+    x = np.asarray(true_body, dtype=float)
+    e_p = np.linalg.norm(x[:, 0:3] - X_ref[k, 0:3], axis=1)
+    R = x[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    Rd = X_ref[k, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    e_R = np.array([np.linalg.norm(log_so3(a.T @ b)) for a, b in zip(Rd, R, strict=True)])
+    return e_p, e_R
+
+
+def tumble_metrics(times: np.ndarray, true_body: np.ndarray, phase: np.ndarray,
+                   foot_height: np.ndarray, X_ref: np.ndarray, dt_ref: float,
+                   t_start: float, kinv_ref: np.ndarray, settle: float = 0.3) -> dict:
+    """Outcome of a controlled tumble from its logs at ``times`` (T,) (s).
+
+    Args:
+        true_body: the plant's body states (T, 18); phase: the maneuver phase per sample
+            (T,) (1 four feet, 2 hind feet, 3 flight, 4 landing).
+        foot_height: the feet's bottoms above the ground (T, 4) (m).
+        X_ref, dt_ref, t_start: the reference states, their period and start (s).
+        kinv_ref: ``kappa^-1`` along the reference (K,).
+        settle: the landing is judged over the last ``settle`` seconds (s).
+
+    ``min_kappa_inv_hind_stance``: the smallest ``kappa^-1`` (3.4) of the true orientation
+    while the scheduler has only the hind feet in stance.  ``landed``: over the last
+    ``settle`` s the body stays upside down within 0.5 rad (the angle between body z and
+    world -z), its origin above 0.12 m, at least three feet on the ground and the body's
+    speed below 0.5 m/s (chosen criteria of a landing that did not fall).
+    """
+    t = np.asarray(times, dtype=float)
+    x = np.asarray(true_body, dtype=float)
+    ph = np.rint(np.asarray(phase, dtype=float))
+    kinv = kappa_inv_series(x)
+    e_p, e_R = tracking_errors(t, x, X_ref, dt_ref, t_start)
+    hind = ph == 2
+    stance = (ph == 1) | hind
+    inverted_tilt = np.arccos(np.clip(-x[:, 14], -1.0, 1.0))  # body z against world -z
+    last = t >= t[-1] - settle
+    feet_down = np.sum(np.asarray(foot_height) < 0.002, axis=1)
+    speed = np.linalg.norm(x[:, 3:6], axis=1)
+    landed = bool(np.all(inverted_tilt[last] < 0.5) and np.all(x[last, 2] > 0.12)
+                  and np.all(feet_down[last] >= 3) and np.all(speed[last] < 0.5)
+                  and np.all(np.isfinite(x)))
+    out = {
+        "min_kappa_inv_hind_stance": float(np.min(kinv[hind])) if hind.any() else None,
+        "time_kappa_inv_below_0.1_in_contact_s": float(np.sum((kinv < 0.1) & hind)
+                                                      * np.median(np.diff(t))),
+        "reference_min_kappa_inv": float(np.min(kinv_ref)),
+        "peak_e_R_stance_rad": float(np.max(e_R[stance])) if stance.any() else None,
+        "peak_e_p_stance_m": float(np.max(e_p[stance])) if stance.any() else None,
+        "landed": landed,
+        "final_inverted_tilt_rad": float(inverted_tilt[-1]),
+        "final_base_height_m": float(x[-1, 2]),
+        "final_rotation_y_rad": float(unwrapped_rotation_y(x)[-1]),
+    }
+    return out

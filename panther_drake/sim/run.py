@@ -17,6 +17,7 @@ from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim.locomotion import LocomotionDiagram, make_locomotion_diagram
 from panther_drake.sim.planar import PlanarDiagram, make_planar_diagram
 from panther_drake.sim.scenario import (
+    BackflipScenario,
     LocomotionScenario,
     PlanarScenario,
     ScenarioError,
@@ -299,6 +300,73 @@ def simulate_squat_jump(scenario=None, meshcat: Meshcat | None = None,
     return out, handles
 
 
+def backflip_series(handles, step: float = 2e-3, span: tuple[float, float] = (-0.1, 1.2)
+                    ) -> dict:
+    """The series of Fig. 3.16 of a finished tumble run on a grid of times from the
+    maneuver's start (``span`` (s), every ``step``): ``t``, ``com_height`` (m),
+    ``knee_FL``, ``knee_HL`` (N m), ``pitch``, ``rotation_y``, ``kappa_inv`` (rad, -), and
+    the phases' ends (``phase_end``, s) for the shading."""
+    logs, sc = handles.logs, handles.scenario
+    grid = np.arange(span[0], span[1] + 1e-9, step)
+    t = logs["t"] - sc.t_start
+    keep = grid <= t[-1]
+    grid = grid[keep]
+
+    def on_grid(y):
+        return np.interp(grid, t, y)
+
+    return {"t": grid, "com_height": on_grid(logs["com_height"]),
+            "knee_FL": on_grid(logs["torque"][:, 2]), "knee_HL": on_grid(logs["torque"][:, 8]),
+            "pitch": on_grid(logs["pitch"]), "rotation_y": on_grid(logs["rotation_y"]),
+            "kappa_inv": on_grid(logs["kappa_inv"]),
+            "phase_end": np.asarray(handles.maneuver.phase_end, dtype=float)}
+
+
+def simulate_backflip(scenario=None, meshcat: Meshcat | None = None,
+                      record: str | Path | None = None,
+                      realtime_rate: float = 0.0) -> tuple[dict, object]:
+    """Builds and runs the controlled tumble (:func:`panther_drake.sim.maneuvers.
+    make_backflip_diagram`); returns ``(metrics, handles)``; ``handles.logs`` gains the
+    series of Fig. 3.16: ``kappa_inv``, ``pitch`` (the Euler angle), ``rotation_y``
+    (``log(R)_y``, unwrapped), ``e_p`` and ``e_R`` (3.44).
+
+    Raises:
+        TumbleOptimizationError: the TO did not converge.
+    """
+    from panther_drake.estimation.complementary import roll_pitch
+    from panther_drake.sim.maneuvers import make_backflip_diagram
+
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_backflip_diagram(scenario, meshcat=meshcat)
+    wall = simulate(handles, meshcat, record, realtime_rate)
+    logs = handles.logs = maneuver_logs(handles)
+    sc, robot, plan, man = (handles.scenario, handles.robot, handles.extras["plan"],
+                            handles.maneuver)
+    t, x = logs["t"], logs["true_body"]
+    kinv_ref = metrics_mod.kappa_inv_series(man.X)
+    logs["kappa_inv"] = metrics_mod.kappa_inv_series(x)
+    logs["pitch"] = roll_pitch(x)[1]
+    logs["rotation_y"] = metrics_mod.unwrapped_rotation_y(x)
+    logs["e_p"], logs["e_R"] = metrics_mod.tracking_errors(t, x, man.X, man.dt, sc.t_start)
+    out = {"scenario": sc.name, "robot": robot.name, "controller": sc.controller,
+           "stage_height_m": sc.stage_height, "reference_stage_height_m":
+           sc.tumble.stage_height, "mpc_table": sc.mpc.table, "mpc_rate_hz": sc.mpc.rate}
+    out.update(metrics_mod.timing_metrics(sc.duration, wall))
+    out.update(metrics_mod.tumble_metrics(t, x, logs["phase"][:, 0], logs["foot_height"],
+                                          man.X, man.dt, sc.t_start, kinv_ref))
+    out.update(metrics_mod.torque_metrics(logs["torque"], _limits(handles)))
+    out.update(metrics_mod.joint_limit_metrics(logs["torque"], _joint_speeds(
+        handles, logs["state"]), robot.effort_limit, robot.velocity_limit))
+    out.update(metrics_mod.mpc_metrics(logs["status"]))
+    out.update({"to_status": plan.status, "to_solver": plan.solver,
+                "to_solve_time_s": plan.solve_time, "to_from_cache": plan.from_cache,
+                "to_variables": plan.num_variables, "to_constraints": plan.constraint_count,
+                "to_knots": int(plan.t.size), "to_hind_liftoff_s": plan.t_liftoff_hind,
+                "to_flight_time_s": plan.flight_time})
+    return out, handles
+
+
 #: Simulated time of a teleoperated run without ``duration`` (s).
 TELEOP_DURATION = 300.0
 
@@ -325,6 +393,16 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
     scenario = named_scenario(name, config,
                               TELEOP_DURATION if teleop and duration is None else duration)
     locomotion = isinstance(scenario, LocomotionScenario)
+    if isinstance(scenario, BackflipScenario):
+        if teleop:
+            raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")
+        metrics, handles = simulate_backflip(scenario, meshcat, record, realtime_rate)
+        if plot is not None:
+            from panther_drake.viz.maneuver_plots import plot_backflip_trials
+
+            plot_backflip_trials([backflip_series(handles)], None, plot,
+                                 title=f"panther sim {name}")
+        return metrics
     if isinstance(scenario, SquatJumpScenario):
         if teleop:
             raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")

@@ -30,6 +30,7 @@ from panther_drake.sim.balance import PlatformConfig
 from panther_drake.systems.contact_observer import MomentumObserverConfig
 from panther_drake.systems.gait import GaitSchedulerConfig, check_bound
 from panther_drake.systems.maneuver import ManeuverSchedulerConfig
+from panther_drake.systems.maneuver_mpc import ManeuverMpcConfig
 from panther_drake.systems.posture import PostureControllerConfig
 from panther_drake.systems.push import PushConfig
 from panther_drake.systems.rf_mpc import F_MPC_TABLE_B2, RfMpcControllerConfig
@@ -479,6 +480,130 @@ class SquatJumpScenario:
         return self
 
 
+#: The stage heights ``panther sim backflip`` accepts (m): chosen up to 0.2, where the
+#: front legs still reach the stage with the hind feet on the ground (the body is 0.301 m
+#: long, Table 2.1).
+STAGE_HEIGHT_RANGE = (0.0, 0.2)
+#: The MPCs a maneuver can run.
+MANEUVER_CONTROLLERS = ("rf-mpc", "ea-mpc")
+
+
+@dataclass
+class TumbleConfig:
+    """The tumble's TO (:mod:`panther_drake.reference.tumble`).
+
+    Attributes:
+        stage_height: the stage the reference is solved for (m): 0.08 (Section 3.5.4).
+        landing_height: CoM height at touchdown (m): chosen 0.21.
+        over_rotation: the reference's rotation beyond upside down (rad)
+            (:mod:`panther_drake.reference.tumble`).
+        solver: the NLP solver (:data:`TO_SOLVERS`).
+    """
+
+    stage_height: float = 0.08  # Section 3.5.4
+    landing_height: float = 0.21  # chosen
+    over_rotation: float = 0.4  # chosen
+    solver: str = "snopt"
+
+    def validate(self, s) -> None:
+        if not (_finite(self.over_rotation) and 0.0 <= self.over_rotation < 1.0):
+            _fail(s.name, f"tumble.over_rotation must be in [0, 1) rad, got "
+                          f"{self.over_rotation!r}")
+        lo, hi = STAGE_HEIGHT_RANGE
+        if not (_finite(self.stage_height) and lo <= self.stage_height <= hi):
+            _fail(s.name, f"tumble.stage_height must be in [{lo}, {hi}] m, got "
+                          f"{self.stage_height!r}")
+        _positive(s, "tumble.landing_height", self.landing_height)
+        if self.solver not in TO_SOLVERS:
+            _fail(s.name, f"tumble.solver must be one of {TO_SOLVERS}, got {self.solver!r}")
+
+
+def _backflip_stack() -> ControlStackConfig:
+    """The maneuvers' stack with the estimator latching the feet's heights from its
+    estimate (the front feet stand on the stage, not on the flat ground)."""
+    from panther_drake.estimation.complementary import ComplementaryFilterConfig
+
+    stack = _maneuver_stack()
+    stack.estimator = StateEstimatorConfig(filter=ComplementaryFilterConfig(ground_height=None))
+    return stack
+
+
+def _backflip_mpc() -> ManeuverMpcConfig:
+    """Table B.1's Acro. Mnvr. weights (the thesis' simulation column for its acrobatic
+    maneuver: N 7, T_pred 0.01 s, f_MPC 100 Hz), normal forces within 80 N a foot (the
+    TO's bound).  Table B.2's Exp. Backflip column (``table: b2-backflip``) leaves the
+    pitch unweighted (``Q_Ry = Q_wy = 0``, the pitch left to the feed-forward forces); on
+    the plant the front legs' swing after their lift-off then slows the body's rotation
+    unopposed: it is 0.37 rad behind the reference at the hind lift-off and lands 1 rad
+    short of upside down (measured), where Table B.1's weights keep |e_R| below 0.01 rad
+    through the hind stance."""
+    return ManeuverMpcConfig(table="acro", rate=100.0, fz_max=80.0)  # Table B.1
+
+
+def _joint_posture() -> PostureControllerConfig:
+    """The tumble's impedance: joint mode, the legs turned over in 0.2 s (chosen: a pi
+    turn of the hips then peaks near 24 rad/s, within Table 2.1's 33.4 rad/s), stiffness
+    12 N m/rad and damping 0.4 N m s/rad (:class:`~panther_drake.systems.posture.
+    PostureControllerConfig`'s; stiffer legs, 15 and 0.6, stop the body on its hind feet
+    when it lands short of upside down and hold it there, measured)."""
+    return PostureControllerConfig(mode="joint", t_blend=0.2)
+
+
+@dataclass
+class BackflipScenario:
+    """Panther's controlled tumble (Section 3.5.4, Figs. 3.14-3.16) on the full control
+    stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        t_start: the tumble starts here (s); before it the MPC holds the start pose.
+        stage_height: the plant's stage under the front feet (m): 0.08 (Section 3.5.4);
+            0.13 is the thesis' perturbed case (the reference stays the 80 mm one).
+        tumble: the reference's TO.
+        controller: ``"rf-mpc"`` or ``"ea-mpc"`` (the Euler-angle MPC, same weights).
+        plant, stack, scheduler: as :class:`SquatJumpScenario`'s.
+        mpc: the MPC (Table B.1, Acro. Mnvr., see :func:`_backflip_mpc`; normal forces
+            within 80 N a foot, the TO's bound).
+        posture: the flight's and landing's impedance (joint mode).
+        centroidal: the MPC reads the centroidal rate (``w_B + I^-1 L_legs``,
+            :mod:`panther_drake.dynamics.centroidal`) instead of the body's: chosen, so
+            that it gives the robot the angular momentum the reference's flight needs
+            while the front legs swing over in the hind stance.
+        ground_truth: the controllers read the plant's true body state (debugging).
+        log_period: period of the loggers (s).
+    """
+
+    name: str = "backflip"
+    duration: float = 2.0
+    t_start: float = 0.3
+    stage_height: float = 0.08  # Section 3.5.4
+    tumble: TumbleConfig = field(default_factory=TumbleConfig)
+    controller: str = "rf-mpc"
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=_backflip_stack)
+    scheduler: ManeuverSchedulerConfig = field(default_factory=ManeuverSchedulerConfig)
+    mpc: ManeuverMpcConfig = field(default_factory=_backflip_mpc)
+    posture: PostureControllerConfig = field(default_factory=_joint_posture)
+    centroidal: bool = True  # chosen
+    ground_truth: bool = False
+    log_period: float = 2e-3
+
+    def validate(self) -> "BackflipScenario":
+        _validate_common(self, (self.scheduler, self.mpc, self.posture))
+        lo, hi = STAGE_HEIGHT_RANGE
+        if not (_finite(self.stage_height) and lo <= self.stage_height <= hi):
+            _fail(self.name, f"stage_height must be in [{lo}, {hi}] m, got "
+                             f"{self.stage_height!r}")
+        self.tumble.validate(self)
+        if self.controller not in MANEUVER_CONTROLLERS:
+            _fail(self.name, f"controller must be one of {MANEUVER_CONTROLLERS}, got "
+                             f"{self.controller!r}")
+        if self.posture.mode != "joint":
+            _fail(self.name, "posture.mode must be 'joint' (the impedance of Section 3.5.4)")
+        return self
+
+
 T = TypeVar("T")
 
 
@@ -657,6 +782,7 @@ SCENARIOS: dict[str, Callable[[], object]] = {
     "pose": pose,
     "balance": balance,
     "squat-jump": SquatJumpScenario,
+    "backflip": BackflipScenario,
 }
 assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
 

@@ -73,6 +73,21 @@ def _robustness(fast: bool, plot: str | Path | None) -> dict:
     return m
 
 
+def _backflip_trials(fast: bool, plot: str | Path | None, runs: int | None = None) -> dict:
+    from panther_drake.parallel import default_workers
+    from panther_drake.sim import backflip_trials
+
+    runs = runs if runs is not None else (2 if fast else 10)
+    m, data = backflip_trials.run_trials(runs, workers=min(default_workers(), runs + 2),
+                                         perturbed=True, ea_mpc=not fast)
+    if plot:
+        backflip_trials.plot(data, plot)
+    return m
+
+
+#: The studies that take ``--runs``.
+RUNS_STUDIES = ("backflip-trials",)
+
 #: name -> function(fast, plot_path) -> metrics; the names and their descriptions are
 #: :data:`panther_drake.catalog.STUDIES`.
 STUDIES: dict[str, Callable[[bool, str | Path | None], dict]] = {
@@ -82,12 +97,23 @@ STUDIES: dict[str, Callable[[bool, str | Path | None], dict]] = {
     "linearization": _linearization,
     "twist-jump": _twist_jump,
     "robustness": _robustness,
+    "backflip-trials": _backflip_trials,
 }
 assert tuple(STUDIES) == tuple(catalog.STUDIES)
 
 
-def run_study(name: str, fast: bool = False, plot: str | Path | None = None) -> dict:
-    """Run study ``name``; writes the PNG to ``plot`` if given; returns the metrics."""
+def run_study(name: str, fast: bool = False, plot: str | Path | None = None,
+              runs: int | None = None) -> dict:
+    """Run study ``name``; writes the PNG to ``plot`` if given; returns the metrics.
+    ``runs``: the number of trials of the studies of :data:`RUNS_STUDIES`.
+
+    Raises:
+        ValueError: an unknown study, or ``runs`` for a study without trials.
+    """
     if name not in STUDIES:
         raise ValueError(f"unknown study {name!r}; choose one of {', '.join(STUDIES)}")
+    if runs is not None:
+        if name not in RUNS_STUDIES:
+            raise ValueError(f"study {name!r} has no --runs (only {', '.join(RUNS_STUDIES)})")
+        return STUDIES[name](fast, plot, runs=runs)
     return STUDIES[name](fast, plot)

@@ -11,11 +11,10 @@ from panther_drake.control.qp import QpProblem, QpSolver, make_qp_solver
 from panther_drake.control.wrench_qp import (
     WrenchGainsConfig,
     WrenchQpConfig,
-    com_offset,
     desired_wrench,
-    legs_angular_momentum,
     wrench_qp_problem,
 )
+from panther_drake.dynamics.centroidal import com_offset, legs_angular_momentum
 from panther_drake.jit import specialize
 from panther_drake.robots.kinematics import KINEMATICS_SIZE
 from panther_drake.robots.quadruped import QuadrupedModel
@@ -63,7 +62,7 @@ class WrenchQpControllerConfig:
         centroidal: the angular velocity error (2.24) is taken on the centroidal angular
             velocity ``w_B + I^-1 L_legs`` (``I`` the robot's composite inertia, ``L_legs``
             the legs' angular momentum about the CoM from the encoders,
-            :func:`~panther_drake.control.wrench_qp.legs_angular_momentum`) instead of the
+            :func:`~panther_drake.dynamics.centroidal.legs_angular_momentum`) instead of the
             body's: in the push-off the legs swing at up to 30 rad/s and hold three times
             the body's angular momentum, which the GRFs' torque builds unseen by ``w_B``
             and which turns into a 0.45 rad/s pitch of the body once the legs stop in the
@@ -101,7 +100,7 @@ class WrenchQpController(LeafSystem):
         ``body_state`` (18): the estimate ``[p_W, v_W, vec(R_WB), w_B]``.
         ``leg_kinematics`` (84): the legs' kinematics (the feet in B, their Jacobians).
         ``joint_state`` (24): encoders ``[q, q_dot]`` (the CoM's shift as the legs fold,
-            :func:`~panther_drake.control.wrench_qp.com_offset`).
+            :func:`~panther_drake.dynamics.centroidal.com_offset`).
         ``contact_state`` (4): legs that may carry force (1) or must not (0).
         ``wrench_reference`` (25): ``[p_d, v_d, vec(R_d), w_d, f_ff, tau_ff, gain set]``
             (:data:`panther_drake.systems.maneuver.WRENCH_REFERENCE_SIZE`; gain set 0, 1,

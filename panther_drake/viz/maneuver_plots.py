@@ -9,7 +9,7 @@ import numpy as np
 
 from panther_drake.outputs import save_figure
 
-__all__ = ["plot_squat_jump"]
+__all__ = ["plot_backflip_trials", "plot_squat_jump"]
 
 
 def _pyplot():
@@ -108,5 +108,63 @@ def plot_squat_jump(logs: dict, plan, t_start: float, path: str | Path,
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(title or "Squat jump (Figs. 2.11-2.12)", fontsize=11)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def _tube(ax, t: np.ndarray, runs: np.ndarray, color: str, label: str) -> None:
+    """Mean (solid) and one-standard-deviation tube of ``runs`` (n, T)."""
+    mean, std = runs.mean(axis=0), runs.std(axis=0)
+    ax.plot(t, mean, color=color, lw=1.4, label=f"{label} (avg.)" if len(runs) > 1 else label)
+    if len(runs) > 1:
+        ax.fill_between(t, mean - std, mean + std, color=color, alpha=0.25, lw=0)
+
+
+def plot_backflip_trials(trials: list[dict], perturbed: dict | None, path: str | Path,
+                         title: str = "") -> Path:
+    """Fig. 3.16 from the series of tumble runs (:func:`panther_drake.sim.run.
+    backflip_series`): the mean and one-standard-deviation tube of ``trials`` and, dash-dot,
+    the ``perturbed`` run (the 130 mm stage) in (a) and (c): (a) the CoM height, (b) the
+    knee torques of FL and HL, (c) the pitch angle against ``log(R)_y``, (d)
+    ``kappa^-1`` (3.4).  Deep shade: four feet in contact; light: the hind feet; none:
+    the impedance phase."""
+    plt = _pyplot()
+    n = min(len(s["t"]) for s in trials)
+    t = trials[0]["t"][:n]
+
+    def stack(key):
+        return np.array([s[key][:n] for s in trials])
+
+    fig, axes = plt.subplots(4, 1, figsize=(7.5, 10), sharex=True)
+    _tube(axes[0], t, stack("com_height"), "C0", "CoM height")
+    _tube(axes[1], t, stack("knee_FL"), "C0", "knee FL")
+    _tube(axes[1], t, stack("knee_HL"), "C3", "knee HL")
+    _tube(axes[2], t, stack("pitch"), "C1", r"pitch $\theta$")
+    _tube(axes[2], t, stack("rotation_y"), "C2", r"$\log(R)^\vee_y$")
+    _tube(axes[3], t, stack("kappa_inv"), "C3", r"$\kappa^{-1}(T_\Theta)$")
+    if perturbed is not None:
+        m = min(len(perturbed["t"]), n)
+        kw = {"color": "k", "ls": "-.", "lw": 1.1}
+        axes[0].plot(perturbed["t"][:m], perturbed["com_height"][:m], label="pert. (130 mm)",
+                     **kw)
+        axes[2].plot(perturbed["t"][:m], perturbed["pitch"][:m], label=r"pert. $\theta$", **kw)
+        axes[2].plot(perturbed["t"][:m], perturbed["rotation_y"][:m],
+                     label=r"pert. $\log(R)_y$", **{**kw, "color": "0.35"})
+    axes[3].axhline(0.1, color="r", ls=":", lw=0.8)
+    axes[3].set_yscale("log")
+    axes[3].set_ylim(1e-3, 1.5)
+    end = trials[0]["phase_end"]
+    for ax in axes:
+        ax.axvspan(0.0, end[0], color="0.55", alpha=0.35, lw=0)
+        ax.axvspan(end[0], end[1], color="0.82", alpha=0.35, lw=0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[0].set_ylabel("CoM height (m)")
+    axes[1].set_ylabel("knee torque (N m)")
+    axes[2].set_ylabel("angle (rad)")
+    axes[3].set_ylabel(r"$\kappa^{-1}$")
+    axes[3].set_xlabel("time from the tumble's start (s)")
+    fig.suptitle(title or f"Controlled tumble, {len(trials)} trial(s) (Fig. 3.16)",
+                 fontsize=11)
     fig.tight_layout()
     return save_figure(fig, path)

@@ -38,6 +38,9 @@ SCENARIOS: dict[str, str] = {
                 "(the Euler singularity) and lands upside down: a collocation TO's "
                 "reference tracked by the RF-MPC (Table B.2, Exp. Backflip) (Section 3.5.4, "
                 "Figs. 3.14-3.16)",
+    "twist-jump": "Panther jumps off a 45 deg slope with a backflip and a half twist: the "
+                  "24-variable TO's reference tracked by the RF-MPC (Table B.1, Acro. "
+                  "Mnvr.) on the full plant (Section 3.3.3, Fig. 3.5)",
 }
 
 #: The scenarios that run the full control stack (``--plot`` and ``--teleop`` apply).
@@ -47,7 +50,15 @@ LOCOMOTION_SCENARIOS: tuple[str, ...] = (
 
 #: The maneuver scenarios (``--plot`` applies; their figures are Figs. 2.11-2.12, 3.5 and
 #: 3.16).
-MANEUVER_SCENARIOS: tuple[str, ...] = ("squat-jump", "backflip")
+MANEUVER_SCENARIOS: tuple[str, ...] = ("squat-jump", "backflip", "twist-jump")
+
+#: ``panther sim backflip --stage-height M``: the stages it accepts (m), chosen up to 0.2,
+#: where the front legs still reach the stage with the hind feet on the ground (the body is
+#: 0.301 m long, Table 2.1).
+STAGE_HEIGHT_RANGE: tuple[float, float] = (0.0, 0.2)
+#: ``panther sim twist-jump --slope-deg D``: the slopes it accepts (deg), chosen 30-60,
+#: around the thesis' 45 deg and its 53.6 deg perturbation.
+SLOPE_RANGE_DEG: tuple[float, float] = (30.0, 60.0)
 
 #: ``panther study NAME``: name -> one-line description.
 STUDIES: dict[str, str] = {
@@ -69,7 +80,8 @@ STUDIES: dict[str, str] = {
 MAX_STUDY_RUNS = 50
 
 #: ``panther bench NAME``.
-BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "startup")
+BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "maneuvers",
+                               "startup")
 
 #: ``panther plan r1 --terrain NAME`` (Chapter 4).
 MICP_TERRAINS: tuple[str, ...] = ("parkour", "gap", "step_up")

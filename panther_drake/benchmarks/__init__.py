@@ -19,6 +19,7 @@ _FUNCTIONS: dict[str, tuple[str, str]] = {
     "mpc": ("panther_drake.benchmarks.mpc", "bench_mpc"),
     "hybrid": ("panther_drake.benchmarks.hybrid", "bench_hybrid"),
     "sim": ("panther_drake.benchmarks.sim", "bench_sim"),
+    "maneuvers": ("panther_drake.benchmarks.maneuvers", "bench_maneuvers"),
     "startup": ("panther_drake.benchmarks.startup", "bench_startup"),
 }
 assert tuple(_FUNCTIONS) == catalog.BENCHMARKS

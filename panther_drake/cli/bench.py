@@ -72,6 +72,11 @@ BENCHES: dict[str, _Bench] = {
     "sim": _Bench("the trot-walk stack's CPU per step over one plant step's",
                   (_RUNS, _DURATION), {"runs": 1, "duration": 1.0},
                   ("stack_over_plant_step", "plant_step_cpu_median_ms")),
+    "maneuvers": _Bench("the squat jump's wrench QP step (12 variables) per back end and the "
+                        "maneuvers' TO solve times",
+                        (_RUNS, _Option("--problems", "problems", positive_int,
+                                        "recorded push-off QPs per pass")),
+                        {"runs": 1, "problems": 100, "quick": True}),
     "startup": _Bench("'panther --help' and a rejected argument against 'import numpy'",
                       (_RUNS,), {"runs": 3}, ("help_over_numpy", "rejected_over_numpy")),
 }

@@ -25,8 +25,33 @@ def add_parser(subparsers) -> None:
                      help="drive a locomotion scenario from Meshcat (gamepad sticks; keys "
                           "W/S, A/D, Q/E, Space; or the sliders); implies --meshcat")
     sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
+    lo, hi = catalog.STAGE_HEIGHT_RANGE
+    sim.add_argument("--stage-height", metavar="M", type=_in_range("stage height", lo, hi,
+                                                                  "m"),
+                     help=f"backflip: the stage under the front feet, {lo:g}-{hi:g} m "
+                          "(default 0.08; the thesis' perturbation: 0.13)")
+    lo, hi = catalog.SLOPE_RANGE_DEG
+    sim.add_argument("--slope-deg", metavar="D", type=_in_range("slope", lo, hi, "deg"),
+                     help=f"twist-jump: the plant's slope, {lo:g}-{hi:g} deg (default 45; "
+                          "the thesis' perturbation: 53.6)")
     add_output_options(sim)
     sim.set_defaults(handler=run)
+
+
+def _in_range(what: str, lo: float, hi: float, unit: str):
+    """An argument type: a number in ``[lo, hi]`` (a one-line error otherwise)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not lo <= value <= hi:  # also rejects NaN
+            raise argparse.ArgumentTypeError(f"{what} must be in [{lo:g}, {hi:g}] {unit}, "
+                                             f"got {text!r}")
+        return value
+
+    return parse
 
 
 #: The summary's rows: metric key, label, unit.
@@ -48,6 +73,11 @@ SUMMARY = (
     ("landing_max_abs_pitch_rad", "max |pitch| after touchdown", "rad"),
     ("landing_xy_settle_time_s", "x-y speed below 0.1 m/s after touchdown in", "s"),
     ("qp_fallbacks", "wrench QP fallbacks (failed QPs)", ""),
+    ("min_kappa_inv_hind_stance", "min kappa^-1 (3.4) in the hind stance", ""),
+    ("peak_e_R_stance_rad", "peak |e_R| (3.44) in stance", "rad"),
+    ("peak_e_p_stance_m", "peak |e_p| (3.44) in stance", "m"),
+    ("landed", "landed without falling", ""),
+    ("landed_upright", "landed upright", ""),
     ("torque_saturation_fraction", "joint torque samples at a limit", ""),
     ("max_joint_torque_nm", "max joint torque", "N m"),
     ("realtime_factor", "realtime factor", ""),
@@ -74,6 +104,10 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--teleop needs a locomotion scenario, not {args.scenario!r}")
     if args.config and not Path(args.config).is_file():
         raise CliError(f"config file not found: {args.config}")
+    if args.stage_height is not None and args.scenario != "backflip":
+        raise CliError(f"--stage-height is only for backflip, not {args.scenario!r}")
+    if args.slope_deg is not None and args.scenario != "twist-jump":
+        raise CliError(f"--slope-deg is only for twist-jump, not {args.scenario!r}")
 
     from panther_drake.sim.run import make_meshcat, run_scenario
 
@@ -89,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
     metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
                            record=args.record, meshcat=meshcat,
                            realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot,
-                           teleop=args.teleop)
+                           teleop=args.teleop, stage_height=args.stage_height,
+                           slope_deg=args.slope_deg)
     report(args, metrics, summary(args.scenario, metrics),
            {"recording": args.record, "plot": args.plot})
     if meshcat is not None and sys.stdin.isatty():

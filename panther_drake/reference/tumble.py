@@ -356,10 +356,10 @@ def _solve(setup: TumbleSetup, solver_name: str
     w = 1.0 / s.weight
     for k in range(K + 1):
         hk = h[min(k, K - 1)]
-        prog.AddCost(hk * w * w * (F[k] @ F[k]))
+        prog.AddCost(hk * w * w * sum(F[k, i] * F[k, i] for i in range(4)))
     for k in range(K):
-        d = F[k + 1] - F[k]
-        prog.AddCost(s.w_smooth * w * w * (d @ d))
+        prog.AddCost(s.w_smooth * w * w * sum((F[k + 1, i] - F[k, i]) ** 2
+                                              for i in range(4)))
     # Initial guess: a linear sweep of the pose, weight shared by the stance pairs.
     t_guess = np.cumsum([0.0] + [s.t_four / n1] * n1 + [(t_hind - s.t_four) / n2] * n2
                         + [s.t_flight / n3] * n3)

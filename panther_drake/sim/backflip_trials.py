@@ -82,6 +82,7 @@ def run_trials(runs: int = 10, seed: int = 0, workers: int | None = 1,
         "study": "backflip-trials", "figure": "3.16", "runs": len(trials),
         "landed": len(landed), "not_landed_seeds": [r["seed"] for r in trials
                                                     if not r["landed"]],
+        "settled": int(sum(r["settled"] for r in trials)),
         "min_kappa_inv_hind_stance_max": float(np.max(kinv)),
         "min_kappa_inv_hind_stance_mean": float(np.mean(kinv)),
         "all_pass_singularity_in_contact": bool(np.all(kinv < 0.1)),
@@ -95,6 +96,7 @@ def run_trials(runs: int = 10, seed: int = 0, workers: int | None = 1,
     for r in results:
         if r["label"] == "130 mm stage":
             metrics["perturbed_landed"] = bool(r["landed"])
+            metrics["perturbed_settled"] = bool(r["settled"])
             metrics["perturbed_min_kappa_inv_hind_stance"] = r["min_kappa_inv_hind_stance"]
             metrics["perturbed_peak_e_R_stance_rad"] = r["peak_e_R_stance_rad"]
         if r["label"] == "EA-MPC":

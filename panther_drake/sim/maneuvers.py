@@ -489,3 +489,129 @@ def make_backflip_diagram(scenario=None, meshcat: Meshcat | None = None,
                            q0=q0, loggers=loggers, meshcat=meshcat,
                            nominal_height=robot.nominal_height,
                            extras={"plan": plan, "stage": box})
+
+
+# ---------------------------------------------------------------------------------------
+# The twist jump off a slope (Section 3.3.3)
+# ---------------------------------------------------------------------------------------
+
+
+def twist_jump_setup_for(robot: QuadrupedModel, slope_deg: float):
+    """The twist jump's :class:`~panther_drake.reference.twist_jump.TwistJumpSetup` for
+    ``robot`` on a ``slope_deg`` slope: its hips, shortest thigh + shank and nominal CoM
+    height (the SRB studies' setup, so the cached TO is shared)."""
+    from panther_drake.reference.twist_jump import TwistJumpSetup
+
+    return TwistJumpSetup(
+        hips_B=tuple(tuple(float(c) for c in h) for h in robot.hip_positions_B),
+        leg_reach=float(np.min(robot.thigh_lengths + robot.shank_lengths)),
+        height=float(robot.nominal_height), slope_deg=float(slope_deg))
+
+
+def twist_jump_plan(robot: QuadrupedModel, scenario):
+    """The twist jump's TO on the reference's slope (45 deg, Section 3.3.3) for a
+    :class:`~panther_drake.sim.scenario.TwistJumpScenario` (cached on disk).
+
+    Raises:
+        TrajectoryOptimizationError: the TO did not converge.
+    """
+    from panther_drake.dynamics.srb import SrbParams
+    from panther_drake.errors import TrajectoryOptimizationError
+    from panther_drake.reference.twist_jump import optimize_twist_jump
+
+    setup = twist_jump_setup_for(robot, scenario.reference_slope_deg)
+    plan = optimize_twist_jump(setup, SrbParams(mass=robot.mass,
+                                                inertia_B=robot.srb_inertia_B),
+                               solver=scenario.solver)
+    if not plan.success:
+        raise TrajectoryOptimizationError(
+            f"twist-jump TO ({scenario.solver}) did not converge: {plan.status} (slope "
+            f"{scenario.reference_slope_deg:g} deg, max violation {plan.max_violation:.2g})")
+    return plan, setup
+
+
+def twist_jump_maneuver(plan, setup, actual) -> ManeuverReference:
+    """The twist jump as a :class:`~panther_drake.reference.maneuver.ManeuverReference`:
+    the TO's 1 ms reference (``plan.reference``), its phases (four feet, then the hind
+    feet, Section 3.3.3), the feet of ``setup``'s start and the contact frames of the
+    ``actual`` slope under every foot."""
+    ref = plan.reference
+    _, feet, _ = setup.initial_state()
+    return ManeuverReference(
+        name="twist-jump", dt=float(ref.t[1] - ref.t[0]), X=ref.X, U=ref.U,
+        phase_end=np.array([setup.t_four, setup.t_four + setup.t_hind]),
+        phase_contact=np.array([[1.0, 1, 1, 1], [0, 0, 1, 1]]),
+        flight_time=setup.t_flight, feet_W=feet, frames=np.tile(actual.frame, (4, 1, 1)),
+        source=plan.solver)
+
+
+def slope_box(setup, foot_radius: float, mu: float):
+    """The slope of ``setup`` as a :class:`~panther_drake.planning.terrain.TerrainBox`:
+    its top face ``foot_radius`` below the plane of the feet's centres (through the world
+    origin, normal ``setup.frame[2]``), from 0.1 m below the origin to 1 m up the slope,
+    1 m wide, 0.1 m thick."""
+    from panther_drake.planning.terrain import TerrainBox
+
+    F = setup.frame
+    top = 0.45 * F[0] - foot_radius * F[2]
+    center = top - 0.05 * F[2]
+    return TerrainBox(name="slope", size=[1.1, 1.0, 0.1], position=center.tolist(),
+                      rpy=[0.0, -setup.angle, 0.0], mu=float(mu))
+
+
+def make_twist_jump_diagram(scenario=None, meshcat: Meshcat | None = None,
+                            robot: QuadrupedModel | None = None) -> ManeuverDiagram:
+    """Panther's twist jump off a slope (Section 3.3.3, Fig. 3.5) on the full plant: the
+    robot at rest on the plant's slope (``scenario.slope_deg``; the body parallel to it),
+    the RF-MPC (Table B.1, Acro. Mnvr.) tracking the 45 deg TO's reference through the
+    four-foot and the hind-foot stance with the slope's friction pyramids, a joint
+    impedance to the upright stance posture for flight and landing.
+
+    Raises:
+        ScenarioError: bad scenario values.
+        TrajectoryOptimizationError: the TO did not converge.
+    """
+    from panther_drake.sim.scenario import TwistJumpScenario
+    from panther_drake.sim.terrain import add_terrain_boxes
+    from panther_drake.systems.maneuver_mpc import EaMpcController
+    from panther_drake.systems.rf_mpc import RfMpcController
+
+    scenario = (scenario or TwistJumpScenario()).validate()
+    robot = robot or panther_model()
+    plan, setup = twist_jump_plan(robot, scenario)
+    actual = twist_jump_setup_for(robot, scenario.slope_deg)
+    maneuver = twist_jump_maneuver(plan, setup, actual)
+    x0, feet_W, R0 = actual.initial_state()
+    p0 = x0[0:3]
+    q0 = joint_angles_for(robot, (feet_W - p0) @ R0)
+    builder = DiagramBuilder()
+    plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
+    plant_util.add_environment(plant, scenario.plant, [])
+    box = slope_box(actual, robot.foot_radius, scenario.slope_mu)
+    add_terrain_boxes(plant, [box])
+    instance = load_quadruped(plant, robot.description)
+    plant.Finalize()
+    plant_util.exclude_self_collisions(plant, scene_graph, instance)
+    cls = EaMpcController if scenario.controller == "ea-mpc" else RfMpcController
+    force = cls(robot, scenario.mpc, contact_frames=np.tile(actual.frame, (4, 1, 1)))
+    scheduler = ManeuverScheduler(robot, maneuver, scenario.t_start, horizon=force.horizon,
+                                  dt_pred=force.mpc.config.dt, landing_stance=False,
+                                  config=scenario.scheduler)
+    posture = PostureController(robot, target_q=np.asarray(robot.nominal_joint_angles),
+                                config=scenario.posture)
+    stack = add_maneuver_stack(builder, plant, instance, robot, scenario.stack, scheduler,
+                               force, posture, scenario.ground_truth, scenario.centroidal)
+    loggers = add_loggers(builder, plant, instance, stack, scenario.log_period)
+    if meshcat is not None:
+        add_visualization(builder, plant, scene_graph, meshcat, robot, stack,
+                          camera=np.array([0.4, -1.8, 0.8]), target=np.array([0.0, 0.0, 0.3]))
+    diagram = builder.Build()
+    diagram.set_name(f"{robot.name}_{scenario.name}")
+    n = actual.frame[2]
+    return ManeuverDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,
+                           model=instance, robot=robot, scenario=scenario, stack=stack,
+                           maneuver=maneuver,
+                           X_WB0=RigidTransform(RotationMatrix(R0), p0 + 0.001 * n),
+                           q0=q0, loggers=loggers, meshcat=meshcat,
+                           nominal_height=robot.nominal_height,
+                           extras={"plan": plan, "slope": box, "setup": setup})

@@ -430,9 +430,22 @@ def tracking_errors(times: np.ndarray, true_body: np.ndarray, X_ref: np.ndarray,
     return e_p, e_R
 
 
+def body_corner_heights(true_body: np.ndarray, body_size: np.ndarray) -> np.ndarray:
+    """Height (m) above z = 0 of the lowest corner of the body's box (extents
+    ``body_size``, centred on B) per sample of the body states (T, 18)."""
+    x = np.asarray(true_body, dtype=float)
+    R = x[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    half = 0.5 * np.asarray(body_size, dtype=float)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
+                        for sz in (-1, 1)]) * half
+    z = x[:, 2:3] + np.einsum("tj,cj->tc", R[:, 2, :], corners)
+    return z.min(axis=1)
+
+
 def tumble_metrics(times: np.ndarray, true_body: np.ndarray, phase: np.ndarray,
                    foot_height: np.ndarray, X_ref: np.ndarray, dt_ref: float,
-                   t_start: float, kinv_ref: np.ndarray, settle: float = 0.3) -> dict:
+                   t_start: float, kinv_ref: np.ndarray, body_size: np.ndarray,
+                   settle: float = 0.3) -> dict:
     """Outcome of a controlled tumble from its logs at ``times`` (T,) (s).
 
     Args:
@@ -441,13 +454,15 @@ def tumble_metrics(times: np.ndarray, true_body: np.ndarray, phase: np.ndarray,
         foot_height: the feet's bottoms above the ground (T, 4) (m).
         X_ref, dt_ref, t_start: the reference states, their period and start (s).
         kinv_ref: ``kappa^-1`` along the reference (K,).
-        settle: the landing is judged over the last ``settle`` seconds (s).
+        body_size: the body box's extents (m), for its contact with the ground.
+        settle: the settling is judged over the last ``settle`` seconds (s).
 
     ``min_kappa_inv_hind_stance``: the smallest ``kappa^-1`` (3.4) of the true orientation
-    while the scheduler has only the hind feet in stance.  ``landed``: over the last
-    ``settle`` s the body stays upside down within 0.5 rad (the angle between body z and
-    world -z), its origin above 0.12 m, at least three feet on the ground and the body's
-    speed below 0.5 m/s (chosen criteria of a landing that did not fall).
+    while the scheduler has only the hind feet in stance.  ``landed`` (it did not fall,
+    chosen criteria): the body's box never touches the ground after the start, and at the
+    end the body is upside down within 0.5 rad (the angle between body z and world -z)
+    with its origin above 0.12 m.  ``settled``: landed, and over the last ``settle`` s on
+    at least three feet with the body slower than 0.5 m/s.
     """
     t = np.asarray(times, dtype=float)
     x = np.asarray(true_body, dtype=float)
@@ -460,9 +475,11 @@ def tumble_metrics(times: np.ndarray, true_body: np.ndarray, phase: np.ndarray,
     last = t >= t[-1] - settle
     feet_down = np.sum(np.asarray(foot_height) < 0.002, axis=1)
     speed = np.linalg.norm(x[:, 3:6], axis=1)
-    landed = bool(np.all(inverted_tilt[last] < 0.5) and np.all(x[last, 2] > 0.12)
-                  and np.all(feet_down[last] >= 3) and np.all(speed[last] < 0.5)
+    corner = body_corner_heights(x, body_size)
+    body_touched = bool(np.any(corner[t >= t_start] < 0.0))
+    landed = bool(not body_touched and inverted_tilt[-1] < 0.5 and x[-1, 2] > 0.12
                   and np.all(np.isfinite(x)))
+    settled = bool(landed and np.all(feet_down[last] >= 3) and np.all(speed[last] < 0.5))
     out = {
         "min_kappa_inv_hind_stance": float(np.min(kinv[hind])) if hind.any() else None,
         "time_kappa_inv_below_0.1_in_contact_s": float(np.sum((kinv < 0.1) & hind)
@@ -471,6 +488,9 @@ def tumble_metrics(times: np.ndarray, true_body: np.ndarray, phase: np.ndarray,
         "peak_e_R_stance_rad": float(np.max(e_R[stance])) if stance.any() else None,
         "peak_e_p_stance_m": float(np.max(e_p[stance])) if stance.any() else None,
         "landed": landed,
+        "settled": settled,
+        "body_touched_ground": body_touched,
+        "min_body_corner_height_m": float(np.min(corner[t >= t_start])),
         "final_inverted_tilt_rad": float(inverted_tilt[-1]),
         "final_base_height_m": float(x[-1, 2]),
         "final_rotation_y_rad": float(unwrapped_rotation_y(x)[-1]),

@@ -23,6 +23,7 @@ from panther_drake.sim.scenario import (
     ScenarioError,
     SquatJumpScenario,
     StandScenario,
+    TwistJumpScenario,
     named_scenario,
 )
 from panther_drake.sim.stand import StandDiagram, make_stand_diagram
@@ -300,7 +301,7 @@ def simulate_squat_jump(scenario=None, meshcat: Meshcat | None = None,
     return out, handles
 
 
-def backflip_series(handles, step: float = 2e-3, span: tuple[float, float] = (-0.1, 1.2)
+def backflip_series(handles, step: float = 2e-3, span: tuple[float, float] = (-0.1, 1.6)
                     ) -> dict:
     """The series of Fig. 3.16 of a finished tumble run on a grid of times from the
     maneuver's start (``span`` (s), every ``step``): ``t``, ``com_height`` (m),
@@ -354,7 +355,8 @@ def simulate_backflip(scenario=None, meshcat: Meshcat | None = None,
            sc.tumble.stage_height, "mpc_table": sc.mpc.table, "mpc_rate_hz": sc.mpc.rate}
     out.update(metrics_mod.timing_metrics(sc.duration, wall))
     out.update(metrics_mod.tumble_metrics(t, x, logs["phase"][:, 0], logs["foot_height"],
-                                          man.X, man.dt, sc.t_start, kinv_ref))
+                                          man.X, man.dt, sc.t_start, kinv_ref,
+                                          robot.body_size))
     out.update(metrics_mod.torque_metrics(logs["torque"], _limits(handles)))
     out.update(metrics_mod.joint_limit_metrics(logs["torque"], _joint_speeds(
         handles, logs["state"]), robot.effort_limit, robot.velocity_limit))
@@ -367,6 +369,75 @@ def simulate_backflip(scenario=None, meshcat: Meshcat | None = None,
     return out, handles
 
 
+def simulate_twist_jump(scenario=None, meshcat: Meshcat | None = None,
+                        record: str | Path | None = None,
+                        realtime_rate: float = 0.0) -> tuple[dict, object]:
+    """Builds and runs the twist jump off a slope (:func:`panther_drake.sim.maneuvers.
+    make_twist_jump_diagram`); returns ``(metrics, handles)``; ``handles.logs`` gains
+    ``e_p``, ``e_R`` (3.44), ``kappa_inv`` and ``kappa_inv_reference`` (3.4) and
+    ``terrain_clearance`` (the feet's bottoms above the slope or the ground, m).
+
+    Raises:
+        TrajectoryOptimizationError: the TO did not converge.
+    """
+    from panther_drake.sim.maneuvers import make_twist_jump_diagram
+
+    if record is not None and meshcat is None:
+        meshcat = make_meshcat()
+    handles = make_twist_jump_diagram(scenario, meshcat=meshcat)
+    wall = simulate(handles, meshcat, record, realtime_rate)
+    logs = handles.logs = maneuver_logs(handles)
+    sc, robot, plan, man = (handles.scenario, handles.robot, handles.extras["plan"],
+                            handles.maneuver)
+    t, x = logs["t"], logs["true_body"]
+    logs["e_p"], logs["e_R"] = metrics_mod.tracking_errors(t, x, man.X, man.dt, sc.t_start)
+    logs["kappa_inv"] = metrics_mod.kappa_inv_series(x)
+    k = np.clip(np.rint((t - sc.t_start) / man.dt).astype(int), 0, man.X.shape[0] - 1)
+    logs["kappa_inv_reference"] = metrics_mod.kappa_inv_series(man.X)[k]
+    n = man.frames[0, 2]
+    centers = logs["foot_height"] + robot.foot_radius  # the centres' heights above z = 0
+    feet = foot_centers(handles, logs["state"])
+    logs["terrain_clearance"] = np.minimum(centers - robot.foot_radius, feet @ n)
+    ph = np.rint(logs["phase"][:, 0])
+    out = {"scenario": sc.name, "robot": robot.name, "controller": sc.controller,
+           "slope_deg": sc.slope_deg, "reference_slope_deg": sc.reference_slope_deg,
+           "mpc_table": sc.mpc.table, "mpc_rate_hz": sc.mpc.rate}
+    out.update(metrics_mod.timing_metrics(sc.duration, wall))
+    for label, mask in (("stance", (ph == 1) | (ph == 2)), ("four_feet", ph == 1),
+                        ("hind_feet", ph == 2), ("flight", ph == 3)):
+        out[f"peak_e_R_{label}_rad"] = float(np.max(logs["e_R"][mask])) if mask.any() \
+            else None
+        out[f"peak_e_p_{label}_m"] = float(np.max(logs["e_p"][mask])) if mask.any() else None
+    hind = ph == 2
+    out["min_kappa_inv_hind_stance"] = float(np.min(logs["kappa_inv"][hind])) \
+        if hind.any() else None
+    out["reference_min_kappa_inv"] = float(np.min(metrics_mod.kappa_inv_series(man.X)))
+    lift = np.flatnonzero(ph >= 3)
+    out["e_R_at_liftoff_rad"] = float(logs["e_R"][lift[0]]) if lift.size else None
+    tilt = np.arccos(np.clip(x[:, 14], -1.0, 1.0))
+    out["final_tilt_rad"] = float(tilt[-1])
+    out["landed_upright"] = bool(tilt[-1] < 0.5 and x[-1, 2] > 0.12)
+    out.update(metrics_mod.torque_metrics(logs["torque"], _limits(handles)))
+    out.update(metrics_mod.mpc_metrics(logs["status"]))
+    out.update({"to_status": plan.status, "to_solver": plan.solver,
+                "to_solve_time_s": plan.solve_time, "to_from_cache": plan.from_cache,
+                "to_max_violation": plan.max_violation})
+    return out, handles
+
+
+def foot_centers(handles, states: np.ndarray) -> np.ndarray:
+    """The feet's centres (T, 4, 3) (m, W) per logged plant state."""
+    plant, model = handles.plant, handles.model
+    context = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(n, model) for n in handles.robot.description.foot_links]
+    out = np.empty((len(states), 4, 3))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, model, x)
+        for i, frame in enumerate(frames):
+            out[k, i] = frame.CalcPoseInWorld(context).translation()
+    return out
+
+
 #: Simulated time of a teleoperated run without ``duration`` (s).
 TELEOP_DURATION = 300.0
 
@@ -374,7 +445,7 @@ TELEOP_DURATION = 300.0
 def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
                  record: str | Path | None = None, meshcat: Meshcat | None = None,
                  realtime_rate: float = 0.0, plot: str | Path | None = None,
-                 teleop: bool = False) -> dict:
+                 teleop: bool = False, **fields) -> dict:
     """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns the
     metrics.
 
@@ -386,13 +457,26 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
         teleop: take the velocity command from ``meshcat`` (gamepad, keys, sliders)
             instead of the scenario's ramp (locomotion scenarios; needs ``meshcat``);
             without ``duration`` it runs :data:`TELEOP_DURATION`.
+        fields: top-level scenario fields to set (``stage_height``, ``slope_deg``).
 
     Raises:
         ScenarioError: unknown name, bad config file or bad values.
     """
     scenario = named_scenario(name, config,
-                              TELEOP_DURATION if teleop and duration is None else duration)
+                              TELEOP_DURATION if teleop and duration is None else duration,
+                              **fields)
     locomotion = isinstance(scenario, LocomotionScenario)
+    if isinstance(scenario, TwistJumpScenario):
+        if teleop:
+            raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")
+        metrics, handles = simulate_twist_jump(scenario, meshcat, record, realtime_rate)
+        if plot is not None:
+            from panther_drake.viz.maneuver_plots import plot_twist_jump
+
+            plot_twist_jump({f"{scenario.controller}, {scenario.slope_deg:g} deg":
+                             handles.logs}, scenario.t_start, handles.maneuver, plot,
+                            title=f"panther sim {name}")
+        return metrics
     if isinstance(scenario, BackflipScenario):
         if teleop:
             raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")

@@ -480,10 +480,9 @@ class SquatJumpScenario:
         return self
 
 
-#: The stage heights ``panther sim backflip`` accepts (m): chosen up to 0.2, where the
-#: front legs still reach the stage with the hind feet on the ground (the body is 0.301 m
-#: long, Table 2.1).
-STAGE_HEIGHT_RANGE = (0.0, 0.2)
+#: The stage heights ``panther sim backflip`` accepts (m) (:data:`panther_drake.catalog.
+#: STAGE_HEIGHT_RANGE`).
+STAGE_HEIGHT_RANGE = catalog.STAGE_HEIGHT_RANGE
 #: The MPCs a maneuver can run.
 MANEUVER_CONTROLLERS = ("rf-mpc", "ea-mpc")
 
@@ -601,6 +600,76 @@ class BackflipScenario:
                              f"{self.controller!r}")
         if self.posture.mode != "joint":
             _fail(self.name, "posture.mode must be 'joint' (the impedance of Section 3.5.4)")
+        return self
+
+
+#: The slopes ``panther sim twist-jump`` accepts (deg) (:data:`panther_drake.catalog.
+#: SLOPE_RANGE_DEG`).
+SLOPE_RANGE_DEG = catalog.SLOPE_RANGE_DEG
+
+
+def _twist_mpc() -> ManeuverMpcConfig:
+    """Table B.1's Acro. Mnvr. column (the thesis' twist-jump simulation: N 7, T_pred
+    0.01 s, f_MPC 100 Hz), normal forces within the TO's 150 N a foot."""
+    return ManeuverMpcConfig(table="acro", rate=100.0, fz_max=150.0)  # Table B.1
+
+
+@dataclass
+class TwistJumpScenario:
+    """Panther's twisting jump off a slope (Section 3.3.3, Fig. 3.5) on the full control
+    stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        t_start: the jump starts here (s): 0, at rest on the slope (the thesis' start).
+        slope_deg: the plant's slope (deg): 45 (Section 3.3.3); 53.6 is the thesis'
+            perturbation (the start pose parallel to the slope, the 45 deg reference).
+        reference_slope_deg: the slope the TO is solved for (deg): 45.
+        slope_mu: the slope's friction coefficient: chosen 1.0 (with the feet's 0.6 the
+            plant's contact has 0.75, above the TO's pyramid of 0.6).
+        solver: the TO's NLP solver (``snopt``, ``ipopt``).
+        controller: ``"rf-mpc"`` or ``"ea-mpc"``.
+        plant, stack, scheduler: as :class:`BackflipScenario`'s.
+        mpc: the MPC (:func:`_twist_mpc`).
+        posture: the flight's and landing's impedance (joint mode, to the nominal stance).
+        centroidal: the MPC reads the centroidal rate (as :class:`BackflipScenario`).
+        ground_truth: the controllers read the plant's true body state (debugging).
+        log_period: period of the loggers (s).
+    """
+
+    name: str = "twist-jump"
+    duration: float = 1.2
+    t_start: float = 0.0
+    slope_deg: float = 45.0  # Section 3.3.3
+    reference_slope_deg: float = 45.0  # Section 3.3.3
+    slope_mu: float = 1.0  # chosen
+    solver: str = "snopt"
+    controller: str = "rf-mpc"
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=_backflip_stack)
+    scheduler: ManeuverSchedulerConfig = field(default_factory=ManeuverSchedulerConfig)
+    mpc: ManeuverMpcConfig = field(default_factory=_twist_mpc)
+    posture: PostureControllerConfig = field(default_factory=_joint_posture)
+    centroidal: bool = True  # chosen
+    ground_truth: bool = False
+    log_period: float = 2e-3
+
+    def validate(self) -> "TwistJumpScenario":
+        _validate_common(self, (self.scheduler, self.mpc, self.posture))
+        lo, hi = SLOPE_RANGE_DEG
+        for name in ("slope_deg", "reference_slope_deg"):
+            value = getattr(self, name)
+            if not (_finite(value) and lo <= value <= hi):
+                _fail(self.name, f"{name} must be in [{lo:g}, {hi:g}] deg, got {value!r}")
+        _positive(self, "slope_mu", self.slope_mu)
+        if self.solver not in TO_SOLVERS:
+            _fail(self.name, f"solver must be one of {TO_SOLVERS}, got {self.solver!r}")
+        if self.controller not in MANEUVER_CONTROLLERS:
+            _fail(self.name, f"controller must be one of {MANEUVER_CONTROLLERS}, got "
+                             f"{self.controller!r}")
+        if self.posture.mode != "joint":
+            _fail(self.name, "posture.mode must be 'joint'")
         return self
 
 
@@ -783,16 +852,20 @@ SCENARIOS: dict[str, Callable[[], object]] = {
     "balance": balance,
     "squat-jump": SquatJumpScenario,
     "backflip": BackflipScenario,
+    "twist-jump": TwistJumpScenario,
 }
 assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
 
 
 def named_scenario(name: str, config: str | Path | None = None,
-                   duration: float | None = None):
-    """Scenario ``name`` with the YAML overrides of ``config`` and the ``duration`` (s).
+                   duration: float | None = None, **fields):
+    """Scenario ``name`` with the YAML overrides of ``config``, the ``duration`` (s) and
+    top-level ``fields`` (e.g. ``stage_height`` of the backflip, ``slope_deg`` of the
+    twist jump; ``None`` values are skipped).
 
     Raises:
-        ScenarioError: unknown name, bad config file or bad values.
+        ScenarioError: unknown name, bad config file, bad values, or a field the
+            scenario does not have.
     """
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
@@ -800,4 +873,10 @@ def named_scenario(name: str, config: str | Path | None = None,
     scenario = load_scenario(type(defaults), config, defaults=defaults)
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration).validate()
+    fields = {k: v for k, v in fields.items() if v is not None}
+    for key in fields:
+        if key not in {f.name for f in dataclasses.fields(scenario)}:
+            raise ScenarioError(f"scenario {name!r} has no {key.replace('_', '-')}")
+    if fields:
+        scenario = dataclasses.replace(scenario, **fields).validate()
     return scenario

@@ -5,6 +5,8 @@ of Sections 3.3.3 and 3.5.4."""
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from panther_drake.control.ea_mpc import EaMpc
 from panther_drake.control.qp import QpSolver
 from panther_drake.control.rf_mpc import RfMpcConfig
@@ -64,8 +66,9 @@ class EaMpcController(RfMpcController):
     Euler singularity falls back on the previous plan, as a failed QP does)."""
 
     def __init__(self, model: QuadrupedModel, config: RfMpcControllerConfig | None = None,
-                 solver: QpSolver | None = None) -> None:
-        super().__init__(model, config, solver)
+                 solver: QpSolver | None = None,
+                 contact_frames: np.ndarray | None = None) -> None:
+        super().__init__(model, config, solver, contact_frames)
         self._mpc = EaMpc(self.config.mpc_config(), self._params, self._solver)
 
     @property

@@ -133,13 +133,19 @@ class RfMpcController(LeafSystem):
     """
 
     def __init__(self, model: QuadrupedModel, config: RfMpcControllerConfig | None = None,
-                 solver: QpSolver | None = None) -> None:
+                 solver: QpSolver | None = None,
+                 contact_frames: np.ndarray | None = None) -> None:
         """Args:
             model: the robot; its mass and SRB inertia make the MPC's single rigid body.
             config: rate, weights and QP back end (default :class:`RfMpcControllerConfig`).
             solver: a QP back end overriding ``config.solver`` (e.g. for tests).
+            contact_frames: (4, 3, 3) the ground's frame under each foot (rows: two
+                tangents, the normal) for the friction pyramid (3.39)-(3.40), e.g. a slope;
+                default: the flat ground's (world axes).
         """
         super().__init__()
+        self._frames = None if contact_frames is None else np.ascontiguousarray(
+            contact_frames, dtype=float).reshape(4, 3, 3)
         self._config = (config or RfMpcControllerConfig()).validate()
         self._params = SrbParams(mass=model.mass, inertia_B=model.srb_inertia_B)
         mpc_cfg = self._config.mpc_config()
@@ -192,6 +198,8 @@ class RfMpcController(LeafSystem):
             reference = self._reference.Eval(context)
             discrete_state.set_value(self._reference_state, reference[:18])
             fields = mpc_reference_fields(reference, self._schedule.Eval(context), self._n)
+            if self._frames is not None:
+                fields["frames"] = np.broadcast_to(self._frames, (self._n, 4, 3, 3))
             ref = MpcReference(**fields)
             sol = self._mpc.solve(x18, u_op, ref, self._previous(context))
         except ValueError:  # NaN/inf or malformed inputs: keep the previous forces

@@ -9,7 +9,7 @@ import numpy as np
 
 from panther_drake.outputs import save_figure
 
-__all__ = ["plot_backflip_trials", "plot_squat_jump"]
+__all__ = ["plot_backflip_trials", "plot_squat_jump", "plot_twist_jump"]
 
 
 def _pyplot():
@@ -168,3 +168,46 @@ def plot_backflip_trials(trials: list[dict], perturbed: dict | None, path: str |
                  fontsize=11)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def plot_twist_jump(runs: dict[str, dict], t_start: float, maneuver, path: str | Path,
+                    title: str = "") -> Path:
+    """Fig. 3.5 (c)-(e) on the full plant for the runs' logs (label -> logs of
+    :func:`panther_drake.sim.run.simulate_twist_jump`): ``|e_R|`` and ``|e_p|`` of (3.44)
+    and ``kappa^-1`` (3.4) against time from the jump's start, the reference's
+    ``kappa^-1`` red; deep shade: four feet in contact, light: the hind feet."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.5), sharex=True)
+    for j, (label, logs) in enumerate(runs.items()):
+        t = np.asarray(logs["t"]) - t_start
+        color = f"C{j}"
+        axes[0].plot(t, logs["e_R"], color=color,
+                     label=f"{label}: stance peak "
+                           f"{np.max(logs['e_R'][_stance(logs)]):.3f} rad")
+        axes[1].plot(t, logs["e_p"], color=color,
+                     label=f"{label}: stance peak "
+                           f"{np.max(logs['e_p'][_stance(logs)]):.3f} m")
+        axes[2].semilogy(t, np.maximum(logs["kappa_inv"], 1e-4), color=color, label=label)
+        if j == 0:
+            axes[2].semilogy(t, np.maximum(logs["kappa_inv_reference"], 1e-4), "r--",
+                             lw=0.9, label="reference")
+    axes[0].axhline(0.3, color="k", ls=":", lw=0.8)
+    axes[2].axhline(0.1, color="r", ls=":", lw=0.8)
+    end = maneuver.phase_end
+    for ax in axes:
+        ax.axvspan(0.0, end[0], color="0.55", alpha=0.35, lw=0)
+        ax.axvspan(end[0], end[1], color="0.82", alpha=0.35, lw=0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel(r"$|e_R|$ (rad)")
+    axes[1].set_ylabel(r"$|e_p|$ (m)")
+    axes[2].set_ylabel(r"$\kappa^{-1}(T_\Theta)$")
+    axes[2].set_xlabel("time from the jump's start (s)")
+    fig.suptitle(title or "Twist jump off a slope on the full plant (Fig. 3.5)", fontsize=11)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def _stance(logs: dict) -> np.ndarray:
+    p = np.rint(np.asarray(logs["phase"])[:, 0])
+    return (p == 1) | (p == 2)

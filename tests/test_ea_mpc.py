@@ -20,8 +20,9 @@ from panther_drake.math.so3 import (
     log_so3,
     rotation_from_euler_zyx,
 )
+from panther_drake.robots.loading import panther_model
 
-PARAMS = SrbParams.panther()
+PARAMS = SrbParams.from_model(panther_model())  # Table 2.1
 FEET = np.array([[0.15, 0.094, 0.0], [0.15, -0.094, 0.0], [-0.15, 0.094, 0.0],
                  [-0.15, -0.094, 0.0]])
 WEIGHT = PARAMS.mass * PARAMS.gravity

@@ -17,8 +17,9 @@ from panther_drake.control.rf_mpc import (
 )
 from panther_drake.dynamics.srb import SrbParams, srb_dynamics, srb_step, state_from
 from panther_drake.math.so3 import exp_so3, hat, log_so3, right_jacobian_inverse
+from panther_drake.robots.loading import panther_model
 
-PARAMS = SrbParams.panther()
+PARAMS = SrbParams.from_model(panther_model())  # Table 2.1
 FEET = np.array([[0.15, 0.094, 0.0], [0.15, -0.094, 0.0], [-0.15, 0.094, 0.0],
                  [-0.15, -0.094, 0.0]])
 WEIGHT = PARAMS.mass * PARAMS.gravity

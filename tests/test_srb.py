@@ -19,6 +19,11 @@ from panther_drake.dynamics.srb import (
     wrench_from_forces,
 )
 from panther_drake.math.so3 import exp_so3, hat, vec
+from panther_drake.robots.loading import panther_model
+from panther_drake.robots.panther import PantherParams
+
+MODEL = panther_model()
+PANTHER = SrbParams.from_model(MODEL)  # Table 2.1
 
 # Nominal feet of the author's SRB code, FL, FR, HL, HR, on the ground.
 FEET = np.array(
@@ -46,9 +51,12 @@ def _invariants(X: np.ndarray, params: SrbParams) -> tuple[np.ndarray, np.ndarra
 # Parameters and packing
 # --------------------------------------------------------------------------
 def test_panther_params_table_2_1():
-    P = SrbParams.panther()
-    assert P.mass == 5.5
-    np.testing.assert_array_equal(P.inertia_B, np.diag([0.026, 0.112, 0.075]))
+    """Panther's single rigid body is its model's: Table 2.1's mass and inertia, as
+    PantherParams writes them."""
+    table = PantherParams()
+    P = SrbParams.from_model(MODEL)
+    assert P.mass == pytest.approx(table.total_mass, rel=1e-12)  # the URDF's links summed
+    np.testing.assert_array_equal(P.inertia_B, np.diag(table.inertia_table))
     np.testing.assert_array_equal(P.a_g, [0.0, 0.0, -9.81])
     np.testing.assert_allclose(P.inertia_B @ P.inertia_B_inv, np.eye(3), atol=1e-14)
     # Table 2.1 violates the triangle inequality; the SRB model accepts it.
@@ -58,6 +66,17 @@ def test_panther_params_table_2_1():
         P.mass = 1.0
     with pytest.raises(ValueError):
         P.inertia_B[0, 0] = 1.0  # read-only array
+
+
+def test_params_from_model_read_the_model():
+    """from_model takes the mass and srb_inertia_B of the model it is given (and gravity)."""
+    inertia = np.array([[0.2, 0.01, 0.0], [0.01, 0.3, 0.0], [0.0, 0.0, 0.4]])
+    other = dataclasses.replace(MODEL, mass=7.25, srb_inertia_B=inertia)
+    P = SrbParams.from_model(other, gravity=3.7)
+    assert P.mass == 7.25 and P.gravity == 3.7
+    np.testing.assert_array_equal(P.inertia_B, inertia)
+    np.testing.assert_array_equal(P.a_g, [0.0, 0.0, -3.7])
+    assert SrbParams.from_model(MODEL).gravity == 9.81
 
 
 @pytest.mark.parametrize(
@@ -120,7 +139,7 @@ def test_wrench_hand_example():
 
 
 def test_dynamics_standing_equilibrium():
-    P = SrbParams.panther()
+    P = PANTHER
     x = state_from([0.0, 0.0, 0.2], np.zeros(3), np.eye(3), np.zeros(3))
     u = np.tile([0.0, 0.0, P.mass * P.gravity / 4], 4)
     np.testing.assert_allclose(srb_dynamics(x, u, FEET, P), np.zeros(18), atol=1e-14)
@@ -150,7 +169,7 @@ def test_dynamics_terms(rng):
 
 
 def test_dynamics_input_validation():
-    P = SrbParams.panther()
+    P = PANTHER
     x = state_from(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
     with pytest.raises(ValueError, match="NaN"):
         srb_dynamics(x, np.full(12, np.nan), FEET, P)
@@ -176,7 +195,7 @@ def _reference(x0, u, feet, params, t_final, ext=None):
 
 
 def test_step_matches_high_accuracy_ode_solution(rng):
-    P = SrbParams.panther()
+    P = PANTHER
     R0 = exp_so3(np.array([0.2, -0.3, 0.5]))
     # near-balanced stance; the residual torque spins the body up to ~10 rad/s in 0.5 s
     x0 = state_from([0.0, 0.0, 0.21], [0.05, -0.02, 0.03], R0, [1.0, -2.0, 0.5])
@@ -198,7 +217,7 @@ def test_step_matches_high_accuracy_ode_solution(rng):
 
 
 def test_simulate_equals_repeated_steps(rng):
-    P = SrbParams.panther()
+    P = PANTHER
     x = state_from([0, 0, 0.2], [0.1, 0, 0], exp_so3([0.1, 0.2, 0.3]), [0.3, 0.2, -0.1])
 
     def u_fn(t, x):
@@ -219,9 +238,9 @@ def test_simulate_equals_repeated_steps(rng):
     ("name", "params", "w0"),
     [
         # Panther's Table 2.1 inertia; a generic spin
-        ("panther", SrbParams.panther(gravity=0.0), np.array([2.0, -1.0, 3.0])),
+        ("panther", SrbParams.from_model(MODEL, gravity=0.0), np.array([2.0, -1.0, 3.0])),
         # intermediate-axis tumble (Dzhanibekov): Izz = 0.075 is the middle moment
-        ("tumble", SrbParams.panther(gravity=0.0), np.array([0.01, 0.01, 4.0])),
+        ("tumble", SrbParams.from_model(MODEL, gravity=0.0), np.array([0.01, 0.01, 4.0])),
     ],
 )
 def test_free_rotation_conserves_momentum_and_energy(name, params, w0):
@@ -255,7 +274,7 @@ def test_forces_cancelling_gravity_give_free_rotation():
 
 
 def test_constant_force_closed_form(rng):
-    P = SrbParams.panther()
+    P = PANTHER
     p0, v0 = np.array([0.1, -0.2, 0.3]), np.array([1.0, 0.5, 2.0])
     x0 = state_from(p0, v0, exp_so3([0.4, 0.1, -0.2]), [1.0, 2.0, -0.5])
     # foot forces (which also spin the body) plus an external force
@@ -272,7 +291,7 @@ def test_constant_force_closed_form(rng):
 
 
 def test_total_energy_of_spinning_projectile():
-    P = SrbParams.panther()
+    P = PANTHER
     x0 = state_from([0, 0, 0], [1.0, 0.0, 4.0], np.eye(3), [3.0, 1.0, -2.0])
     _, X = simulate(x0, None, None, P, 1e-3, 1.0)
     _, E_rot, _ = _invariants(X, P)
@@ -281,7 +300,7 @@ def test_total_energy_of_spinning_projectile():
 
 
 def test_simulate_validation():
-    P = SrbParams.panther()
+    P = PANTHER
     x0 = state_from(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
     with pytest.raises(ValueError, match="t_final"):
         simulate(x0, None, None, P, 1e-3, -1.0)

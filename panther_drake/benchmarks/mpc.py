@@ -40,7 +40,7 @@ from panther_drake.control.rf_mpc import RfMpc, table_b1
 from panther_drake.dynamics.srb import SrbParams
 from panther_drake.reference.trot import TrotReference
 from panther_drake.robots.loading import panther_model
-from panther_drake.studies.common import rest_state
+from panther_drake.studies.common import nominal_com, rest_state
 from panther_drake.studies.srb_runner import SrbRunConfig, nominal_feet, run_srb
 
 __all__ = ["bench_mpc", "first_step_times", "record_trot_problems"]
@@ -60,10 +60,10 @@ class _Recorder:
 
 
 def record_trot_problems(horizon: int, steps: int = 500) -> list:
-    """MPC problems of a trot rollout (``steps`` MPC ticks at 100 Hz)."""
-    prm = SrbParams.panther()
-    p0 = np.array([0.0, 0.0, 0.2])
+    """MPC problems of Panther's trot rollout (``steps`` MPC ticks at 100 Hz)."""
     model = panther_model()
+    prm = SrbParams.from_model(model)
+    p0 = nominal_com(model)
     rec = _Recorder(RfMpc(table_b1("trot", horizon=horizon), prm))  # Table B.1, Sim. TrotWalk
     log = run_srb(rec, TrotReference(mass=prm.mass, p0=tuple(p0)), GaitSchedule.trot(),
                   rest_state(p0), nominal_feet(model, p0), model,
@@ -81,7 +81,7 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
     all ``runs * steps`` solves.  ``compile_time`` adds the first-step times of a
     cold and a warm numba cache (two subprocesses; see the module docstring).
     """
-    prm = SrbParams.panther()
+    prm = SrbParams.from_model(panther_model())
     results: dict = {"steps": steps, "runs": runs, "machine": platform.machine(),
                      "python": platform.python_version()}
     for N in horizons:
@@ -124,7 +124,7 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
 def _stage_times(N: int, problems: list, runs: int) -> dict:
     """CPU medians (ms) of the stages of the default step, in their usual order, and
     the ratio of the whole step to the QP solve."""
-    mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.panther())
+    mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.from_model(panther_model()))
     stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "total": []}
     clock = time.process_time
     for _ in range(runs):
@@ -156,15 +156,16 @@ def first_step_times() -> dict:
 
     model = panther_model()
     t1 = time.perf_counter()
-    prm = SrbParams.panther()
+    prm = SrbParams.from_model(model)
     cfg = table_b1("trot")
-    N, feet = cfg.horizon, nominal_feet(model, np.array([0.0, 0.0, 0.2]))
+    p0 = nominal_com(model)
+    N, feet = cfg.horizon, nominal_feet(model, p0)
     weight = np.tile([0.0, 0.0, prm.mass * prm.gravity / 4], 4)
-    ref = MpcReference(p=np.tile([0.0, 0.0, 0.2], (N + 1, 1)), v=np.zeros((N + 1, 3)),
+    ref = MpcReference(p=np.tile(p0, (N + 1, 1)), v=np.zeros((N + 1, 3)),
                        R=np.tile(np.eye(3), (N + 1, 1, 1)), w=np.zeros((N + 1, 3)),
                        u=np.tile(weight, (N, 1)), contact=np.ones((N, 4), bool),
                        p_feet=np.tile(feet, (N, 1, 1)))
-    x = rest_state(np.array([0.0, 0.0, 0.2]))
+    x = rest_state(p0)
     out = {}
     t2 = time.perf_counter()
     mpc = RfMpc(cfg, prm)  # looks its compiled calls up (compiles them on a cold cache)

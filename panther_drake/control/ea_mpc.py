@@ -136,11 +136,11 @@ class EaMpc:
     Euler-rate linearization (see the module docstring).
     """
 
-    def __init__(self, config: RfMpcConfig | None = None, params: SrbParams | None = None,
-                 solver: QpSolver | None = None, rate_jacobian: bool = True) -> None:
-        self.config = config or RfMpcConfig()
-        self.params = params or SrbParams.panther()
-        self.qp_solver = solver or make_qp_solver(self.config.solver)
+    def __init__(self, config: RfMpcConfig, params: SrbParams, solver: QpSolver | None = None,
+                 rate_jacobian: bool = True) -> None:
+        self.config = config
+        self.params = params
+        self.qp_solver = solver or make_qp_solver(config.solver)
         self.rate_jacobian = bool(rate_jacobian)
 
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> HorizonProblem:

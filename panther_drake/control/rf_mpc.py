@@ -724,16 +724,21 @@ class RfMpc:
 
     Example::
 
-        mpc = RfMpc(table_b1("trot"), SrbParams.panther())
+        mpc = RfMpc(table_b1("trot"), SrbParams.from_model(model))
         sol = mpc.solve(x18, u_op, reference, previous=sol)
         apply(sol.u)
     """
 
-    def __init__(self, config: RfMpcConfig | None = None, params: SrbParams | None = None,
+    def __init__(self, config: RfMpcConfig, params: SrbParams,
                  solver: QpSolver | None = None) -> None:
-        self.config = config or RfMpcConfig()
-        self.params = params or SrbParams.panther()
-        self.qp_solver = solver or make_qp_solver(self.config.solver)
+        """Args:
+            config: horizon, weights, force bounds, scheme and QP back end.
+            params: the single rigid body (3.8) (e.g. ``SrbParams.from_model(model)``).
+            solver: a QP back end overriding ``config.solver``.
+        """
+        self.config = config
+        self.params = params
+        self.qp_solver = solver or make_qp_solver(config.solver)
         # The weights of x_1..x_N and du_0..du_{N-1} with decay and terminal weights,
         # (3.41a) and (3.38): gamma^k Q (gamma^N Q_T at k = N), gamma^k R_u.
         cfg = self.config

@@ -34,6 +34,7 @@ import numpy as np
 
 from panther_drake.jit import njit
 from panther_drake.math.so3 import cross3, exp3, hat3, mm, mv, right_jacobian_inverse3, vec
+from panther_drake.robots.quadruped import GRAVITY, QuadrupedModel
 
 __all__ = [
     "SrbParams",
@@ -54,8 +55,11 @@ class SrbParams:
         mass: total mass M (kg), > 0.
         inertia_B: 3x3 rotational inertia about the CoM in the body frame B
             (kg m^2), symmetric positive definite.  The triangle inequality is
-            deliberately *not* enforced (Table 2.1 violates it, see
-            :meth:`panther`).
+            deliberately *not* enforced: Table 2.1's inertia (Panther's, see
+            :meth:`from_model`) violates it (Ixx + Izz < Iyy), so no physical rigid body
+            has it; the SRB model (3.8) only needs a symmetric positive definite matrix,
+            and the MPC keeps the thesis values (a model mismatch against the plant's
+            valid inertia).
         gravity: g (m/s^2); gravity acts along -z of W, ``a_g = [0, 0, -g]``.
             Use 0 for free-flight (torque-free) studies.
     """
@@ -94,17 +98,11 @@ class SrbParams:
         object.__setattr__(self, "a_g", a_g)
 
     @classmethod
-    def panther(cls, gravity: float = 9.81) -> SrbParams:
-        """Panther's SRB parameters from Table 2.1: 5.5 kg, I = diag(0.026, 0.112, 0.075).
-
-        Note: Ixx + Izz = 0.101 < Iyy = 0.112 violates the triangle inequality,
-        so no physical rigid body has this inertia (Drake's parser would
-        replace it).  That is harmless for the SRB model (3.8), which only
-        needs a symmetric positive definite matrix, so the MPC model keeps the
-        thesis values (a realistic model mismatch against the URDF's valid
-        inertia).
-        """
-        return cls(mass=5.5, inertia_B=np.diag([0.026, 0.112, 0.075]), gravity=gravity)
+    def from_model(cls, model: QuadrupedModel, gravity: float = GRAVITY) -> SrbParams:
+        """The single rigid body of a robot: its total mass and ``srb_inertia_B`` (about
+        the CoM, B axes: the composite inertia in the nominal stance, unless the robot's
+        description gives one, as Panther's gives Table 2.1's)."""
+        return cls(mass=model.mass, inertia_B=model.srb_inertia_B, gravity=gravity)
 
 
 # --------------------------------------------------------------------------

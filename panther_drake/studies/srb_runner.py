@@ -60,7 +60,7 @@ class Controller(Protocol):
 def srb_params(model: QuadrupedModel) -> SrbParams:
     """The single rigid body (3.8) of ``model``: its mass (kg) and ``srb_inertia_B``
     (kg m^2, about the CoM, B axes)."""
-    return SrbParams(mass=model.mass, inertia_B=model.srb_inertia_B)
+    return SrbParams.from_model(model)
 
 
 #: How far (m) the nominal-stance CoM may sit from the base frame's origin for the SRB

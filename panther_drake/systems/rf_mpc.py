@@ -141,7 +141,7 @@ class RfMpcController(LeafSystem):
         """
         super().__init__()
         self._config = (config or RfMpcControllerConfig()).validate()
-        self._params = SrbParams(mass=model.mass, inertia_B=model.srb_inertia_B)
+        self._params = SrbParams.from_model(model)
         mpc_cfg = self._config.mpc_config()
         self._solver = solver or make_qp_solver(mpc_cfg.solver)
         self._mpc = RfMpc(mpc_cfg, self._params, self._solver)

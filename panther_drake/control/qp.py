@@ -19,17 +19,23 @@ is: it contains the control weight ``R_u > 0``).  Back ends:
 
 A failed solve never raises: :class:`QpResult` carries ``success=False`` and
 the solver's status text, and the caller (the MPC) decides what to do.
+
+:meth:`QpSolver.solve` takes a :class:`QpProblem` and returns a :class:`QpResult`;
+:meth:`QpSolver.solve_arrays` is the same solve on the bare arrays, for a caller that
+made them itself (the RF-MPC's compiled step: C-contiguous float arrays of consistent
+shapes, ``lb <= ub``), without the two wrappers.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
-from panther_drake.jit import njit
+from panther_drake.jit import njit, specialize
 
 __all__ = [
     "QP_SOLVERS",
@@ -42,10 +48,6 @@ __all__ = [
     "make_qp_solver",
 ]
 
-#: A finite stand-in for infinite bounds, for back ends that need one.
-_BIG = 1e20
-
-
 @njit
 def _crossed_bounds(lb: np.ndarray, ub: np.ndarray) -> bool:
     """Some ``lb > ub`` (compiled: the MPC builds a QP every step)."""
@@ -57,7 +59,8 @@ def _crossed_bounds(lb: np.ndarray, ub: np.ndarray) -> bool:
 
 @dataclass
 class QpProblem:
-    """``min 1/2 z^T H z + f^T z  s.t.  lb <= A z <= ub``; ``H`` (n, n), ``A`` (m, n)."""
+    """``min 1/2 z^T H z + f^T z  s.t.  lb <= A z <= ub``; ``H`` (n, n), ``A`` (m, n).
+    The arrays are made C-contiguous floats (copies only where they are not)."""
 
     H: np.ndarray
     f: np.ndarray
@@ -66,6 +69,8 @@ class QpProblem:
     ub: np.ndarray
 
     def __post_init__(self) -> None:
+        for name in ("H", "f", "A", "lb", "ub"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         n = self.f.shape[0]
         if self.H.shape != (n, n):
             raise ValueError(f"QP: H must be ({n}, {n}), got {self.H.shape}")
@@ -100,50 +105,94 @@ class QpResult:
 
 
 class QpSolver(ABC):
-    """Base class: ``solve(problem) -> QpResult``; never raises on a failed solve."""
+    """Base class: ``solve(problem) -> QpResult``; never raises on a failed solve.
+
+    A back end implements :meth:`_solve`; one that can skip the :class:`QpProblem`
+    overrides :meth:`_solve_arrays` too (as :class:`DaqpSolver` does).
+    """
 
     name: str = "base"
 
     def solve(self, problem: QpProblem) -> QpResult:
+        z, ok, status, iters, seconds = self.solve_arrays(problem.H, problem.f, problem.A,
+                                                          problem.lb, problem.ub)
+        return QpResult(z, ok, status, self.name, seconds, iters)
+
+    def solve_arrays(self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lb: np.ndarray,
+                     ub: np.ndarray) -> tuple[np.ndarray, bool, str, int, float]:
+        """The solve of :meth:`solve` on the arrays of a :class:`QpProblem` (C-contiguous
+        floats, shapes consistent, ``lb <= ub``: not checked here).  Returns ``(z,
+        success, status text, iterations, wall time (s))``; ``z`` is a C-contiguous
+        float array."""
         t0 = time.perf_counter()
-        n = problem.num_vars
+        n = f.shape[0]
         if n == 0:
-            return QpResult(np.zeros(0), True, "empty", self.name, 0.0)
+            return np.zeros(0), True, "empty", 0, 0.0
         try:
-            z, ok, status, iters = self._solve(problem)
+            z, ok, status, iters = self._solve_arrays(H, f, A, lb, ub)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
             z, ok, status, iters = np.full(n, np.nan), False, f"error: {e}", 0
-        if ok and not np.isfinite(z).all():
+        # A sum is non-finite iff an entry is (or it overflows: then look closer).
+        if ok and not (math.isfinite(sum(z.tolist())) or np.isfinite(z).all()):
             ok, status = False, "non-finite solution"
-        return QpResult(z, ok, status, self.name, time.perf_counter() - t0, iters)
+        return z, ok, status, iters, time.perf_counter() - t0
+
+    def _solve_arrays(self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lb: np.ndarray,
+                      ub: np.ndarray) -> tuple[np.ndarray, bool, str, int]:
+        """Back-end solve on the arrays: ``(z, success, status text, iterations)`` with
+        ``z`` a C-contiguous float array (default: :meth:`_solve` of a :class:`QpProblem`
+        made of them)."""
+        z, ok, status, iters = self._solve(QpProblem(H, f, A, lb, ub))
+        return np.ascontiguousarray(z, dtype=float), ok, status, iters
 
     @abstractmethod
     def _solve(self, problem: QpProblem) -> tuple[np.ndarray, bool, str, int]:
         """Back-end solve: ``(z, success, status text, iterations)``."""
 
 
+@njit
+def _has_equalities(lb: np.ndarray, ub: np.ndarray) -> bool:
+    """Some row has ``lb == ub`` (an equality)."""
+    for i in range(lb.size):
+        if lb[i] == ub[i]:
+            return True
+    return False
+
+
 class DaqpSolver(QpSolver):
-    """DAQP (dual active set, dense).  Exact to round-off."""
+    """DAQP (dual active set, dense).  Exact to round-off.
+
+    The bounds are passed as they are (DAQP takes infinite bounds: the results equal
+    those with the infinities clipped to +-1e20, bit for bit, on the recorded MPC
+    problems); equality rows (``lb == ub``) are marked as such.
+    """
 
     name = "daqp"
 
     def __init__(self) -> None:
         import daqp
 
-        self._daqp = daqp
+        self.daqp = daqp
+        # Looked up once (numba's type dispatch costs microseconds per call).
+        self._has_equalities = specialize(_has_equalities, np.zeros(1), np.zeros(1))
+
+    def daqp_arguments(self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lb: np.ndarray,
+                       ub: np.ndarray) -> tuple:
+        """The arguments ``(H, f, A, bupper, blower, sense)`` this back end passes to
+        ``daqp.solve`` (``sense`` None without equality rows)."""
+        sense = None
+        if self._has_equalities(lb, ub):
+            sense = np.where(lb == ub, 5, 0).astype(np.intc)  # 5: an equality row
+        return H, f, A, ub, lb, sense
 
     def _solve(self, problem: QpProblem) -> tuple[np.ndarray, bool, str, int]:
-        m = problem.num_constraints
-        A = np.ascontiguousarray(problem.A) if m else np.zeros((0, problem.num_vars))
-        lb = np.maximum(problem.lb, -_BIG)
-        ub = np.minimum(problem.ub, _BIG)
-        sense = (lb == ub).astype(np.int32)
-        sense *= 5  # equality rows
-        z, _, flag, info = self._daqp.solve(
-            np.ascontiguousarray(problem.H), np.ascontiguousarray(problem.f), A, ub, lb, sense
-        )
+        return self._solve_arrays(problem.H, problem.f, problem.A, problem.lb, problem.ub)
+
+    def _solve_arrays(self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lb: np.ndarray,
+                      ub: np.ndarray) -> tuple[np.ndarray, bool, str, int]:
+        z, _, flag, info = self.daqp.solve(*self.daqp_arguments(H, f, A, lb, ub))
         ok = flag in (1, 2)  # 1 optimal, 2 soft-optimal
-        return np.asarray(z, dtype=float), ok, f"exitflag {flag}", int(info.get("iterations", 0))
+        return z, ok, f"exitflag {flag}", info["iterations"]  # z: float64, C-contiguous
 
 
 class QuadprogSolver(QpSolver):

@@ -5,12 +5,16 @@ import dataclasses
 import numpy as np
 import pytest
 
+from panther_drake.planning import solvers
 from panther_drake.planning.micp.cspace import CSpaceConfig, joint_torques
-from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
+from panther_drake.planning.micp.r1 import R1PlanConfig, build_program, plan_r1
 from panther_drake.planning.terrains import micp_terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params
 
-SMALL = dict(n_jumps=1, n_nodes=4, bezier_order=3, t_air_step=0.1, objective="goal_l1")
+#: Test size, and the thesis' (4.19) without the flight clearance (tested on its own in
+#: test_micp_flight.py; its binaries take Drake's B&B minutes on these programs).
+SMALL = dict(n_jumps=1, n_nodes=4, bezier_order=3, t_air_step=0.1, objective="goal_l1",
+             flight_samples=0)
 
 
 def _cfg(**kw):
@@ -107,15 +111,28 @@ def test_bad_config():
 
 @pytest.mark.slow
 def test_parkour_full_size():
-    """Fig. 4.5 at full size (24 cells, inscribed 12-gon torque polygons, SCIP; ~2-6 min
-    each on a loaded 2-core machine): two jumps reach the goal using the slope as the
-    stepping stone, one jump is infeasible."""
+    """Fig. 4.5 at full size (24 cells, inscribed 12-gon torque polygons, flight clearance,
+    SCIP; ~3-10 min on a loaded 2-core machine): two jumps reach the goal using the slope
+    as the stepping stone, one jump is infeasible.  The slope is the optimum's only route:
+    a hop on the ground whose leap clears the slope's pillar cannot end at the goal's
+    centre (objective 0.051 m, 0 via the slope), so any optimal plan lands on the slope;
+    without the flight clearance the ground hop flew through the pillar
+    (benchmarks/README.md, ``micp``)."""
     t = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, _ = plan_r1(t, cfg, solver="scip", time_limit=900)
-    assert plan is not None
+    plan, res = plan_r1(t, cfg, solver="scip", time_limit=900)
+    assert plan is not None and res.mip.objective < 1e-6
     _check_plan(plan, t, cfg)
-    assert plan.info["verification"]["foothold_segments"] == ["ground", "slope", "platform"]
+    v = plan.info["verification"]
+    assert v["foothold_segments"] == ["ground", "slope", "platform"]
+    assert v["flight_com_clearance_min"] >= cfg.hip_clearance - 1e-6
+    assert v["flight_foot_clearance_min"] >= -1e-6
+    # The other route, the ground hop: its best plan misses the goal's centre.
+    rp = build_program(t, cfg)
+    ground = [s.name for s in t.segments].index("ground")
+    rp.prog.AddLinearEqualityConstraint(rp.b_fp[0][ground] == 1)
+    hop = solvers.solve_mip(rp.prog, "scip", 900)
+    assert hop.status == "optimal" and hop.best_bound > 0.04
     plan1, res1 = plan_r1(t, cfg.replace(n_jumps=1), solver="scip", time_limit=900)
     assert plan1 is None and res1.status == "infeasible"
 
@@ -123,13 +140,14 @@ def test_parkour_full_size():
 @pytest.mark.slow
 def test_parkour_without_slope_hops_on_the_ground():
     """Fig. 4.5 at full size without the sloped obstacle (~5 min): two jumps still reach the
-    goal, by a countermovement hop on the ground and one long leap, so on this terrain the
-    slope is the optimum's choice, not a necessity (see ``planning.terrains.parkour``)."""
+    goal's centre, by a countermovement hop on the ground and one long leap; it is the
+    slope's pillar in the way of that leap that makes the slope the route on the shipped
+    terrain (test_parkour_full_size)."""
     t = micp_terrain("parkour")
     no_slope = dataclasses.replace(t, segments=[s for s in t.segments if s.name != "slope"])
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, _ = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800)
-    assert plan is not None
+    plan, res = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800)
+    assert plan is not None and res.mip.objective < 1e-6
     _check_plan(plan, no_slope, cfg)
     assert plan.info["verification"]["foothold_segments"] == ["ground", "ground", "platform"]
 

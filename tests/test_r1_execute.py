@@ -33,7 +33,8 @@ def step_plan():
     cfg = R1PlanConfig(n_jumps=1, formulation="hull", n_nodes=4, bezier_order=3,
                        t_air_step=0.1, objective="goal_l1",
                        cspace=CSpaceConfig(n_angle=3, n_radius=1))
-    plan, _ = plan_r1(terrain, cfg, solver="bnb", time_limit=60)
+    # SCIP: Drake's B&B needs minutes with the flight clearance's binaries.
+    plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=120)
     assert plan is not None
     return terrain, plan
 

@@ -31,6 +31,13 @@ relaxation; their plans are then *polished*: with the binaries fixed, the exact 
 equations become nonlinear equalities solved by SNOPT (IPOPT fallback) from the MIP
 solution; if that fails the MIP plan is kept and its continuity error is reported.
 
+Flight clearance (chosen, on by default; :mod:`.flight`): (4.19) keeps the robot out of the
+terrain only in stance ((4.4c)-(4.4d)); at sampled fractions of every flight, and on the
+chords between them, the CoM and the swing foot on the jump controller's path stay above
+the terrain, a disjunction over the free space's columns with one binary per column and
+point.  Without it the optimum may fly through an obstacle (``benchmarks/README.md``,
+``micp``: the parkour's ground hop through the slope's pillar).
+
 Torque ellipses can be replaced by inscribed regular polygons (``torque_polygon``), which is
 conservative and turns the program into a MILP, the form SCIP solves fastest
 (benchmarks/README.md, ``micp``).
@@ -53,6 +60,11 @@ from panther_drake.math.bezier import bernstein_basis, integration_operator
 from panther_drake.planning import solvers
 from panther_drake.planning.micp.cspace import CSpaceConfig, in_cspace, joint_torques
 from panther_drake.planning.micp.ellipsoids import CellEllipsoids, cell_ellipsoids
+from panther_drake.planning.micp.flight import (
+    SWING_RETRACTION,
+    free_columns,
+    swing_offset,
+)
 from panther_drake.planning.plan import A_G, GRAVITY, JumpPlan, StancePhase
 from panther_drake.planning.terrain import Terrain
 from panther_drake.robots.hopper_r1 import HopperR1Params
@@ -104,6 +116,20 @@ class R1PlanConfig:
     #: friction cone) in convex-hull form instead of big-M (the hip clearance on slopes
     #: stays big-M).
     hull_footholds: bool = False
+    #: Flight clearance (chosen, :mod:`.flight`; (4.19) has none, so its flights may pass
+    #: through an obstacle): at this many interior fractions ``s = i / (n + 1)`` of every
+    #: flight the CoM stays ``hip_clearance`` and the swing foot
+    #: (:func:`.flight.swing_offset`) ``foot_clearance`` (m) above the terrain, whose
+    #: pillars are widened by ``flight_widen`` (m), and so do the chords between samples
+    #: (:func:`_flight_clearance`).  0: none, the thesis' program.  With
+    #: ``flight_model="mccormick"`` it holds for the relaxed flight; the polish does not
+    #: re-impose it (:func:`verify_plan` reports the true clearance).
+    flight_samples: int = 9
+    foot_clearance: float = 0.01
+    flight_widen: float = 0.02
+    #: Retraction of the swing foot in the planner's model of the swing (m); the jump
+    #: controller's default is the same :data:`.flight.SWING_RETRACTION`.
+    swing_retraction: float = SWING_RETRACTION
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
 
     def __post_init__(self) -> None:
@@ -132,6 +158,13 @@ class R1PlanConfig:
             raise ValueError(f"t_air_step must be positive, got {self.t_air_step}")
         if self.torque_polygon is not None and self.torque_polygon < 3:
             raise ValueError(f"torque_polygon needs >= 3 sides, got {self.torque_polygon}")
+        if isinstance(self.flight_samples, bool) or int(self.flight_samples) != \
+                self.flight_samples or self.flight_samples < 0:
+            raise ValueError(f"flight_samples must be a non-negative integer, got "
+                             f"{self.flight_samples!r}")
+        if not (self.foot_clearance >= 0 and self.flight_widen >= 0
+                and self.swing_retraction >= 0):
+            raise ValueError("foot_clearance, flight_widen and swing_retraction must be >= 0")
 
     def replace(self, **changes) -> R1PlanConfig:
         return dataclasses.replace(self, **changes)
@@ -161,10 +194,14 @@ class R1Program:
     start: np.ndarray
     start_foot: np.ndarray
     build_time_s: float = 0.0
+    #: Column binaries of the flight clearance, one (samples, 2 points, columns) array per
+    #: flight (empty without flight clearance).
+    b_fl: list[np.ndarray] = field(default_factory=list)
 
     def stats(self) -> dict:
         p = self.prog
-        binaries = sum(int(np.size(b)) for b in self.b_fp + self.b_cs + self.b_mc)
+        binaries = sum(int(np.size(b)) for b in self.b_fp + self.b_cs + self.b_mc
+                       + self.b_fl)
         return {"variables": p.num_vars(), "binaries": binaries,
                 "lorentz_cones": len(p.lorentz_cone_constraints()),
                 "linear_constraints": len(p.linear_constraints())
@@ -268,6 +305,8 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
             prog.NewBinaryVariables(shape[0], name)
 
     alpha_u, q0s, v0s, feet, t_airs, b_fps, b_css, b_mcs, durations = ([] for _ in range(9))
+    b_fls = []
+    columns = free_columns(terrain, cfg.flight_widen) if cfg.flight_samples else []
     lift_q = lift_v = None
     # Big-M constants (chosen from the variable boxes).
     M_seg = 2.0 * (x_hi - x_lo + z_hi - z_lo) + 1.0
@@ -356,11 +395,14 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
                 prog.AddLinearEqualityConstraint(np.sum(b_cs[i]) == 1)  # (4.10)
             _cell_disjunction(prog, cfg, ell, ql, u_nodes[i], b_cs[i], tau, corners, M_tau,
                               polygon, fmax)
-        # Flight from the previous liftoff (4.5).
+        # Flight from the previous liftoff (4.5), clear of the terrain.
         if j > 0:
-            T_air, b_mc = _flight(prog, cfg, lift_q, lift_v, q0, v0, fixed, j - 1)
+            T_air, b_mc, position = _flight(prog, cfg, lift_q, lift_v, q0, v0, fixed, j - 1)
             t_airs.append(T_air)
             b_mcs.append(b_mc)
+            if cfg.flight_samples and position is not None:
+                b_fls.append(_flight_clearance(prog, cfg, columns, (z_lo - 10.0, z_hi + 10.0),
+                                               position, feet[-1] - lift_q, foot - q0, j - 1))
         lift_q, lift_v = aq[-1], av[-1]
         alpha_u.append(au)
         q0s.append(q0)
@@ -382,7 +424,8 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
             _add(prog, goal_c[d] - final[d] - e[d], "<=0")
         prog.AddLinearCost(np.sum(e))
     return R1Program(prog, cfg, terrain, ell, alpha_u, q0s, v0s, feet, t_airs, b_fps, b_css,
-                     b_mcs, durations, start, start_foot, time.perf_counter() - t_start)
+                     b_mcs, durations, start, start_foot, time.perf_counter() - t_start,
+                     b_fls)
 
 
 def _constant(expr) -> float | None:
@@ -492,7 +535,11 @@ def _torque(prog, L, u, tau, scale, polygon, slack) -> None:
 def _flight(prog, cfg: R1PlanConfig, qL, vL, q1, v1, fixed, j):
     """(4.5) from liftoff ``(qL, vL)`` to touchdown ``(q1, v1)``: piecewise McCormick
     envelopes of ``w = v T`` and the piecewise secant of ``T^2`` (Section 4.2.4), on
-    ``n_t_pieces`` pieces of ``T`` chosen by binaries ``B^mc`` (disaggregated form)."""
+    ``n_t_pieces`` pieces of ``T`` chosen by binaries ``B^mc`` (disaggregated form).
+
+    Returns ``(T, B^mc, position)``: ``position(s)`` is the CoM at the fraction ``s`` of
+    the flight, ``qL + s (v T) + a_g s^2 T^2 / 2``, affine in the variables (exact for the
+    discrete model, relaxed with McCormick), None in the polish (nonlinear there)."""
     if "b_mc" in fixed:  # polish: exact kinematics (4.5), T fixed (convex) or free (NLP)
         if "t_air" in fixed:
             T = float(fixed["t_air"][j])
@@ -508,7 +555,7 @@ def _flight(prog, cfg: R1PlanConfig, qL, vL, q1, v1, fixed, j):
             else:
                 prog.AddConstraint(e_q == 0)
                 prog.AddConstraint(e_v == 0)
-        return T, np.zeros(0)
+        return T, np.zeros(0), None
     if cfg.flight_model == "discrete":
         return _flight_discrete(prog, cfg, qL, vL, q1, v1, j)
     P = cfg.n_t_pieces
@@ -525,6 +572,7 @@ def _flight(prog, cfg: R1PlanConfig, qL, vL, q1, v1, fixed, j):
     T2 = sum((taus[p] + taus[p + 1]) * Tp[p] - taus[p] * taus[p + 1] * lam[p]
              for p in range(P))
     ranges = (cfg.vx_range, cfg.vz_range)
+    vT = []
     for d in range(2):
         lo, hi = ranges[d]
         prog.AddLinearConstraint(vL[d] - hi <= 0)
@@ -543,7 +591,72 @@ def _flight(prog, cfg: R1PlanConfig, qL, vL, q1, v1, fixed, j):
             prog.AddLinearConstraint(wp[p] - lo * Tp[p] - c * vp[p] + lo * c * lam[p] <= 0)
         prog.AddLinearEqualityConstraint(q1[d] - qL[d] - np.sum(wp) - 0.5 * A_G[d] * T2 == 0)
         prog.AddLinearEqualityConstraint(v1[d] - vL[d] - A_G[d] * T == 0)
-    return T, lam
+        vT.append(np.sum(wp))
+
+    def position(s):
+        return np.array([qL[d] + s * vT[d] + 0.5 * A_G[d] * s * s * T2 for d in range(2)])
+    return T, lam, position
+
+
+def _flight_clearance(prog, cfg: R1PlanConfig, columns, z_box, position, p_lo, p_td, j
+                      ) -> np.ndarray:
+    """The flight clearance of flight ``j`` (:mod:`.flight`) at ``s_i = i / (n + 1)``,
+    ``i = 0..n+1``, for the CoM ``position(s)`` and the swing foot ``position(s) +
+    swing_offset(p_lo, p_td, s)`` (``p_lo``/``p_td`` the foot's offsets from the CoM at
+    liftoff and touchdown, affine expressions); returns the binaries, shape
+    ``(n + 2, 2, n_columns)``.
+
+    Each point lies in one column of ``columns`` (the convex hull of the column
+    disjunction: disaggregated copies, as the cells (4.19h)-(4.19j); ``z_box`` bounds the
+    copies' heights) and above its lines, by ``hip_clearance`` (CoM) or ``foot_clearance``
+    (foot) at the interior samples and by 0 at liftoff and touchdown, where the stance
+    constraints hold the foot on its segment.  Between samples: both ends of the chord
+    from ``s_i`` to ``s_i+1`` clear the lines of every column the chord spans (big-M on
+    the column binaries), so the chord is above the terrain (each line's half-plane is
+    convex); the CoM's arc lies above its chord (``x`` linear, ``z`` concave in time), and
+    the foot's leaves it by millimetres (the minimum-jerk blend), which
+    ``foot_clearance`` and ``flight_widen`` cover."""
+    n, Nc = cfg.flight_samples + 2, len(columns)
+    b = prog.NewBinaryVariables(n * 2 * Nc, f"B_fl{j}").reshape(n, 2, Nc)
+    z_lo, z_hi = z_box
+    x_abs = max(max(abs(c.x_lo), abs(c.x_hi)) for c in columns)
+    points = []
+    for i in range(n):
+        s = i / (n - 1)
+        com = position(s)
+        foot = com + swing_offset(p_lo, p_td, s, cfg.swing_retraction)[0]
+        inner = 0 < i < n - 1
+        points.append(((com, cfg.hip_clearance if inner else 0.0),
+                       (foot, cfg.foot_clearance if inner else 0.0)))
+        for k, (point, margin) in enumerate(points[-1]):
+            bk = b[i, k]
+            prog.AddLinearEqualityConstraint(np.sum(bk) == 1)
+            xz = prog.NewContinuousVariables(Nc, 2, f"p_fl{j}_{i}_{k}")
+            for d in range(2):
+                prog.AddLinearEqualityConstraint(np.sum(xz[:, d]) - point[d] == 0)
+            for c, col in enumerate(columns):
+                x, z, bc = xz[c, 0], xz[c, 1], bk[c]
+                prog.AddLinearConstraint(col.x_lo * bc - x <= 0)
+                prog.AddLinearConstraint(x - col.x_hi * bc <= 0)
+                prog.AddLinearConstraint(z_lo * bc - z <= 0)
+                prog.AddLinearConstraint(z - z_hi * bc <= 0)
+                for a, c0 in col.lines:
+                    prog.AddLinearConstraint(a * x + (c0 + margin) * bc - z <= 0)
+    # Chords: point i at or left of column c and point i+1 at or right of it (or the other
+    # way round) means the chord spans c; then both clear c's lines.
+    for i in range(n - 1):
+        for k in range(2):
+            left = [np.cumsum(b[i + e, k]) for e in (0, 1)]  # at or left of column c
+            right = [np.cumsum(b[i + e, k][::-1])[::-1] for e in (0, 1)]
+            for c, col in enumerate(columns):
+                for a, c0 in col.lines:
+                    for e in (0, 1):
+                        point, margin = points[i + e][k]
+                        big = abs(a) * x_abs + abs(c0) + margin - z_lo
+                        for spans in (left[0][c] + right[1][c], right[0][c] + left[1][c]):
+                            prog.AddLinearConstraint(
+                                a * point[0] + c0 + margin - point[1] - big * (2 - spans) <= 0)
+    return b
 
 
 def air_times(cfg: R1PlanConfig) -> np.ndarray:
@@ -561,6 +674,7 @@ def _flight_discrete(prog, cfg: R1PlanConfig, qL, vL, q1, v1, j):
     prog.AddLinearEqualityConstraint(np.sum(lam) == 1)
     T = taus @ lam
     ranges = (cfg.vx_range, cfg.vz_range)
+    vT = []
     for d in range(2):
         lo, hi = ranges[d]
         vk = prog.NewContinuousVariables(taus.size, f"v_k{j}_{d}")
@@ -571,7 +685,12 @@ def _flight_discrete(prog, cfg: R1PlanConfig, qL, vL, q1, v1, j):
         prog.AddLinearEqualityConstraint(q1[d] - qL[d] - taus @ vk
                                          - 0.5 * A_G[d] * ((taus**2) @ lam) == 0)
         prog.AddLinearEqualityConstraint(v1[d] - vL[d] - A_G[d] * T == 0)
-    return T, lam
+        vT.append(taus @ vk)
+    T2 = (taus**2) @ lam
+
+    def position(s):
+        return np.array([qL[d] + s * vT[d] + 0.5 * A_G[d] * s * s * T2 for d in range(2)])
+    return T, lam, position
 
 
 def _values(result: solvers.MipResult, arr) -> np.ndarray:
@@ -610,7 +729,9 @@ def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
     At the ``N_t`` nodes and at ``samples_per_stance`` points per stance: joint torques
     ``-J(q)^T u`` with the exact Jacobian from IK (4.11) (max |tau_i| and max 2-norm), the
     friction cone (4.20) of the foothold's segment, the C-space (4.4); footholds on their
-    segments (4.7); flight continuity (4.5); the final CoM in the goal.
+    segments (4.7); flight continuity (4.5); the final CoM in the goal; the smallest
+    height of the CoM and of the swing foot above the terrain in flight
+    (:func:`flight_clearances`, negative: inside the terrain).
     """
     par = config.params
     out = {"continuity_error": plan.continuity_error()}
@@ -639,6 +760,7 @@ def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
             fric.append(float(np.max(np.abs(ut) - seg.mu * un)))
     tn, ta = np.vstack(tau_nodes), np.vstack(tau_all)
     final_q, final_v = plan.stances[-1].liftoff_state(plan.mass)
+    com_clear, foot_clear = flight_clearances(plan, terrain, config.swing_retraction)
     out.update({
         "max_abs_torque_nodes": float(np.max(np.abs(tn))),
         "max_torque_norm_nodes": float(np.max(np.linalg.norm(tn, axis=1))),
@@ -650,11 +772,39 @@ def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
         "final_com": final_q.tolist(),
         "final_velocity": final_v.tolist(),
         "final_in_goal": bool(terrain.in_goal(final_q, tol=1e-5)),
+        "flight_com_clearance_min": com_clear,
+        "flight_foot_clearance_min": foot_clear,
         "footholds": [s.foot.tolist() for s in plan.stances],
         "foothold_segments": [terrain.segments[i].name if (i := terrain.segment_index(
             s.foot[0])) is not None else None for s in plan.stances],
     })
     return out
+
+
+def flight_clearances(plan: JumpPlan, terrain: Terrain, retraction: float = SWING_RETRACTION,
+                      samples: int = 200) -> tuple[float, float]:
+    """Smallest height (m) of the CoM and of the swing foot (:func:`.flight.swing_offset`
+    with ``retraction``) above ``terrain`` (:meth:`~panther_drake.planning.terrain.Terrain.
+    height`; nothing over gaps and outside) over every flight of ``plan``, at ``samples``
+    points per flight (ends excluded, where the foot is on its foothold); ``inf`` for a
+    plan without flights or flights only over gaps.  Negative: inside the terrain."""
+
+    def height_above(P):
+        h = terrain.height(P[:, 0])
+        return np.where(np.isnan(h), np.inf, P[:, 1] - h)
+
+    com_min = foot_min = np.inf
+    for a, b, T in zip(plan.stances[:-1], plan.stances[1:], plan.flight_times(), strict=True):
+        if T <= 0:
+            continue
+        q_lo, v_lo = a.liftoff_state(plan.mass)
+        p_lo, p_td = a.foot - q_lo, b.foot - b.com_touchdown
+        s = np.linspace(0.0, 1.0, samples + 2)[1:-1]
+        com = q_lo + np.outer(s * T, v_lo) + 0.5 * np.outer((s * T) ** 2, A_G)
+        foot = com + np.array([swing_offset(p_lo, p_td, si, retraction)[0] for si in s])
+        com_min = min(com_min, float(height_above(com).min()))
+        foot_min = min(foot_min, float(height_above(foot).min()))
+    return com_min, foot_min
 
 
 def branch_priorities(rp: R1Program, order: tuple[str, ...] = ("b_fp", "b_mc", "b_cs")

@@ -478,3 +478,173 @@ def test_solve_writes_no_state_and_reports_iterations():
         assert after[k][0] is obj, k
         if values is not None:
             np.testing.assert_array_equal(obj, values, err_msg=str(k))
+
+
+# --------------------------------------------------------------------------
+# The packed reference, the step's input checks and its glue
+# --------------------------------------------------------------------------
+def _random_port_reference(N=6, seed=0):
+    """A reference vector packed by the GaitScheduler's own packing, and its fields."""
+    from panther_drake.reference import gait_reference
+
+    rng = np.random.default_rng(seed)
+    X = np.array([state_from(rng.normal(size=3), rng.normal(size=3), exp_so3(rng.normal(size=3)),
+                             rng.normal(size=3)) for _ in range(N + 1)])
+    U, feet = rng.normal(size=(N, 12)), rng.normal(size=(N, 4, 3))
+    schedule = rng.random(4 * N)  # stance where > 0.5
+    vector = gait_reference.pack_reference(X, U, feet.reshape(N, 12))
+    return vector, schedule, X, U, feet
+
+
+def test_reference_is_packed_as_the_gait_schedulers_port():
+    """MpcReference.from_vector reads the GaitScheduler's reference port without a copy, and
+    its fields are those the scheduler packed (vec(R) column-major); the field constructor
+    packs the same vector."""
+    from panther_drake.reference import gait_reference
+
+    N = 6
+    vector, schedule, X, U, feet = _random_port_reference(N)
+    ref = MpcReference.from_vector(vector, schedule)
+    assert np.shares_memory(ref.data, vector) and ref.horizon == N  # no copy
+    np.testing.assert_array_equal(ref.contact, schedule.reshape(N, 4) > 0.5)
+    np.testing.assert_array_equal(ref.p, X[:, 0:3])
+    np.testing.assert_array_equal(ref.v, X[:, 3:6])
+    np.testing.assert_array_equal(ref.w, X[:, 15:18])
+    np.testing.assert_array_equal(ref.R, X[:, 6:15].reshape(N + 1, 3, 3).transpose(0, 2, 1))
+    np.testing.assert_array_equal(ref.u, U)
+    np.testing.assert_array_equal(ref.p_feet, feet)
+    fields = gait_reference.unpack_reference(vector, N)
+    for name, value in fields.items():
+        np.testing.assert_array_equal(getattr(ref, name), value, err_msg=name)
+    packed = MpcReference(**fields, contact=ref.contact)
+    np.testing.assert_array_equal(packed.data, vector)
+    np.testing.assert_array_equal(packed.frames, np.tile(np.eye(3), (N, 4, 1, 1)))
+    ref.p[:, 2] = 0.3  # the fields are views of the packed vector
+    assert np.all(vector[2:18 * (N + 1):18] == 0.3)
+
+
+@pytest.mark.parametrize("field", ["p", "v", "R", "w", "u", "p_feet"])
+def test_non_finite_reference_is_rejected_by_the_step(field):
+    """A NaN or inf anywhere in the reference (checked in the compiled step, not when the
+    reference is made) raises ValueError in solve and build, of the RF- and the EA-MPC."""
+    from panther_drake.control.ea_mpc import EaMpc
+
+    cfg = table_b1("trot")
+    x = _state()
+    for bad in (np.nan, np.inf):
+        ref = _reference()
+        getattr(ref, field)[-1].flat[0] = bad
+        u_op = np.tile([0.0, 0.0, WEIGHT / 4], 4)
+        with pytest.raises(ValueError, match="reference contains NaN or inf"):
+            RfMpc(cfg, PARAMS).solve(x, u_op, ref)
+        with pytest.raises(ValueError, match="reference contains NaN or inf"):
+            RfMpc(cfg, PARAMS).build(x, u_op, ref)
+        with pytest.raises(ValueError, match="reference contains NaN or inf"):
+            EaMpc(cfg, PARAMS).solve(x, u_op, ref)
+
+
+def test_non_finite_forces_and_bad_packed_references_raise():
+    cfg = table_b1("trot")
+    mpc = RfMpc(cfg, PARAMS)
+    ref, x = _reference(), _state()
+    for bad in (np.nan, -np.inf):
+        u_op = ref.u[0].copy()
+        u_op[4] = bad
+        with pytest.raises(ValueError, match="u_op contains NaN or inf"):
+            mpc.solve(x, u_op, ref)
+    vector, schedule, *_ = _random_port_reference(cfg.horizon)
+    with pytest.raises(ValueError, match="horizon"):  # one entry short
+        mpc.solve(x, ref.u[0], MpcReference.from_vector(vector[:-1], schedule))
+    with pytest.raises(ValueError, match="horizon"):  # contacts of another horizon
+        mpc.solve(x, ref.u[0], MpcReference.from_vector(vector, schedule[:-4]))
+    with pytest.raises(ValueError, match="vector"):
+        MpcReference.from_vector(vector.reshape(-1, 2), schedule)
+    with pytest.raises(ValueError, match="frames"):
+        MpcReference.from_vector(vector, schedule, frames=np.zeros((cfg.horizon, 3, 3, 3)))
+
+
+def test_inputs_of_any_layout_give_the_same_step():
+    """The compiled step takes C-contiguous float arrays: strided, integer, nested-list,
+    (4, 3) and read-only inputs are converted (or read in place) and give the step of
+    their contiguous float copies, bit for bit."""
+    cfg = table_b1("trot")
+    mpc = RfMpc(cfg, PARAMS)
+    ref, x = _reference(w=(0.1, -0.2, 0.3)), _state()
+    u_op = np.round(ref.u[0]) + np.tile([1.0, -2.0, 3.0], 4) * np.repeat(ref.contact[0], 3)
+    want = mpc.solve(x, u_op, ref)
+    strided_x = np.repeat(x, 2)[::2]
+    readonly_u = u_op.copy()
+    readonly_u.setflags(write=False)
+    frames = np.broadcast_to(np.eye(3), (cfg.horizon, 4, 3, 3))  # not contiguous
+    odd_ref = MpcReference(p=ref.p, v=ref.v.tolist(), R=ref.R, w=np.asfortranarray(ref.w),
+                           u=ref.u, contact=ref.contact.astype(int), p_feet=ref.p_feet,
+                           frames=frames)
+    for xi, ui, ri in ((strided_x, u_op, ref), (x.tolist(), u_op.astype(int), ref),
+                       (x, u_op.reshape(4, 3), odd_ref), (x, readonly_u, ref)):
+        got = mpc.solve(xi, ui, ri)
+        assert got.success
+        np.testing.assert_array_equal(got.u_plan, want.u_plan)
+        np.testing.assert_array_equal(got.x_pred, want.x_pred)
+        np.testing.assert_array_equal(got.R_pred, want.R_pred)
+
+
+@pytest.mark.parametrize("scheme", ["operating_point", "reference"])
+def test_step_equals_its_stages_on_recorded_trot_problems(scheme):
+    """solve (one compiled call before the QP, one after) gives, bit for bit, the forces
+    and predicted states of its stages called one by one: build, condense, the QP back
+    end on the QpProblem, the forces and states of the CondensedQp."""
+    from panther_drake.benchmarks.mpc import record_trot_problems
+    from panther_drake.control.mpc_qp import condense
+
+    cfg = table_b1("trot", scheme=scheme)
+    mpc = RfMpc(cfg, PARAMS)
+    for x18, u_op, ref in record_trot_problems(cfg.horizon, steps=30)[::3]:
+        sol = mpc.solve(x18, u_op, ref)
+        h, R_lin, u_lin = mpc.build(x18, u_op, ref)
+        cq = condense(h)
+        res = mpc.qp_solver.solve(cq.qp)
+        assert sol.success and res.success and sol.iterations == res.iterations
+        u_plan = u_lin + cq.forces(res.z)
+        u_plan[~np.repeat(ref.contact, 3, axis=1)] = 0.0
+        np.testing.assert_array_equal(sol.u_plan, u_plan)
+        np.testing.assert_array_equal(sol.u, u_plan[0])
+        X = cq.trajectory(res.z)
+        np.testing.assert_array_equal(sol.x_pred, X)
+        np.testing.assert_allclose(sol.R_pred, R_lin + R_lin @ hat(X[:, 6:9]), rtol=0,
+                                   atol=1e-15)  # (3.9), numpy's products: to round-off
+        assert sol.num_vars == cq.qp.num_vars and sol.qp_time > 0.0
+
+
+def test_previous_plan_may_be_an_array():
+    """A failed QP shifts the previous plan, given as the MpcSolution or as its u_plan."""
+    cfg = table_b1("trot")
+    ref, x = _reference(), _state()
+    good = RfMpc(cfg, PARAMS).solve(x, ref.u[0], ref)
+    failing = RfMpc(cfg, PARAMS, solver=_FailingSolver())
+    a = failing.solve(x, ref.u[0], ref, previous=good)
+    b = failing.solve(x, ref.u[0], ref, previous=good.u_plan)
+    assert not a.success and not b.success
+    np.testing.assert_array_equal(a.u_plan, b.u_plan)
+    mask = np.repeat(ref.contact, 3, axis=1)
+    np.testing.assert_array_equal(b.u_plan[:-1], good.u_plan[1:] * mask[:-1])
+
+
+def test_daqp_takes_infinite_bounds_and_equalities():
+    """DAQP on the bare arrays, with one-sided, free and equality rows, agrees with
+    quadprog and with itself on the QpProblem."""
+    rng = np.random.default_rng(3)
+    n, m = 8, 14
+    M = rng.normal(size=(n, n))
+    H, f, A = M @ M.T + np.eye(n), rng.normal(size=n), rng.normal(size=(m, n))
+    lb, ub = -rng.random(m) - 0.1, rng.random(m) + 0.1
+    lb[:4] = -np.inf  # A z <= ub
+    ub[4:6] = np.inf  # A z >= lb
+    lb[6], ub[6] = -np.inf, np.inf  # free
+    lb[7] = ub[7] = 0.05  # equality
+    problem = QpProblem(H, f, A, lb, ub)
+    daqp, ref = make_qp_solver("daqp"), make_qp_solver("quadprog").solve(problem)
+    z, ok, status, iters, seconds = daqp.solve_arrays(H, f, A, lb, ub)
+    assert ok and status == "exitflag 1" and ref.success and seconds > 0.0 and iters >= 1
+    assert abs(A[7] @ z - 0.05) < 1e-12 and np.all(A[:6] @ z <= ub[:6] + 1e-12)
+    np.testing.assert_allclose(z, ref.z, atol=1e-9)
+    np.testing.assert_array_equal(daqp.solve(problem).z, z)

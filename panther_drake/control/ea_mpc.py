@@ -51,6 +51,7 @@ from panther_drake.control.rf_mpc import (
     MpcSolution,
     RfMpcConfig,
     check_forces,
+    check_reference,
     check_state18,
     fallback_solution,
     force_bounds,
@@ -147,8 +148,7 @@ class EaMpc:
         cfg, prm = self.config, self.params
         p, v, R, w_B = check_state18(x18)
         u_op = check_forces(u_op)
-        if ref.horizon != cfg.horizon:
-            raise ValueError(f"reference horizon {ref.horizon} != config horizon {cfg.horizon}")
+        check_reference(ref, cfg.horizon)
         N, dt = cfg.horizon, cfg.dt
         theta = euler_zyx_from_rotation(R)
         w_W = R @ w_B

@@ -19,12 +19,15 @@ Read top to bottom, one MPC step is
 
 The laws are numba kernels (``panther_drake.jit.njit``): array code citing the
 equations, compiled.  :meth:`RfMpc.solve` runs them in two compiled calls, one
-before the QP (:func:`_step_qp`: linearization, cost, bounds, condensing) and one
-after (:func:`_solution`), since every array crossing the Python boundary costs
-about a microsecond; :meth:`RfMpc.build` and
-:func:`~panther_drake.control.mpc_qp.condense` expose the same kernels stage by
-stage.  The MPC holds no state: everything that changes between steps is an
-argument.
+before the QP (:func:`_step_qp`: the input checks, linearization, cost, bounds,
+condensing) and one after (:func:`_solution`), and hands the QP's arrays to the back
+end as they are (:meth:`~panther_drake.control.qp.QpSolver.solve_arrays`): every
+array returned from a compiled call costs most of a microsecond, every Python-side
+check or wrapper more.  The reference is one packed vector (:class:`MpcReference`,
+the layout of the GaitScheduler's ``reference`` port), checked for NaN and inf by the
+compiled step.  :meth:`RfMpc.build` and :func:`~panther_drake.control.mpc_qp.condense`
+expose the same kernels stage by stage.  The MPC holds no state: everything that
+changes between steps is an argument.
 
 Frames and units: world frame W (z up); ``p`` (m) and ``v`` (m/s) CoM
 position and velocity in W; ``R = R_WB``; ``w`` (rad/s) the body angular
@@ -74,9 +77,9 @@ from panther_drake.control.mpc_qp import (
     condense_arrays,
     predict_states,
 )
-from panther_drake.control.qp import QpProblem, QpSolver, make_qp_solver
+from panther_drake.control.qp import QpSolver, make_qp_solver
 from panther_drake.dynamics.srb import SrbParams, net_wrench, rotation_of_state
-from panther_drake.jit import njit, specialize
+from panther_drake.jit import all_finite, njit, specialize
 from panther_drake.math.so3 import (
     cross3,
     hat3,
@@ -95,11 +98,13 @@ __all__ = [
     "RfMpc",
     "RfMpcConfig",
     "check_forces",
+    "check_reference",
     "check_state18",
     "fallback_solution",
     "force_bounds",
     "linearize_srb",
     "psi_prediction_error",
+    "reference_size",
     "table_b1",
 ]
 
@@ -492,41 +497,102 @@ def _force_bounds(contact: np.ndarray, fz_min: float, fz_max: float, absolute: b
 
 
 @njit
-def _step_qp(x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, contact, frames, W, Ru, lti,
-             constrained, mu, fz_min, fz_max, absolute, fz_max_factor, inertia, inertia_inv,
-             mass, a_g, gravity, dt):
-    """One compiled call for the QP of a step: :func:`_horizon_problem`,
-    :func:`_force_bounds` and :func:`~panther_drake.control.mpc_qp.condense_arrays`
-    (every array that crosses the Python boundary costs about a microsecond).
-    Returns ``H, f, A_in, lb, ub`` of (3.43), the prediction ``Mt`` of
-    :func:`~panther_drake.control.mpc_qp._prediction` and the infeasible leg-step of
-    :func:`_force_bounds` (-1 if none)."""
-    A, B, d, x0, E, f, g, u_lin, _ = _horizon_problem(
-        x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, inertia, inertia_inv, mass, a_g, dt)
-    lo, hi, bad = _force_bounds(contact, fz_min, fz_max, absolute, fz_max_factor,
-                                mass * gravity)
-    H, grad, A_in, lb, ub, _, _, Mt = condense_arrays(
-        A, B, d, x0, E, f, W, Ru, g, u_lin, contact, frames, constrained, mu, lo, hi)
-    return H, grad, A_in, lb, ub, Mt, bad
+def _input_error(x: np.ndarray, u_op: np.ndarray, reference: np.ndarray,
+                 contact: np.ndarray, N: int) -> int:
+    """0 if the inputs of a step are good, else the first :data:`_INPUT_ERRORS` code:
+    the state (3.6) (finite, a rotation in ``vec(R)``: :func:`_state18_error`), finite
+    ``u_op``, a packed reference (:class:`MpcReference`) and contacts of horizon ``N``,
+    finite.  (The contact frames' shape was checked with the reference.)"""
+    state = _state18_error(x)
+    if state != 0:
+        return state
+    if not all_finite(u_op):
+        return 3
+    if reference.size != reference_size(N) or contact.shape[0] != N:
+        return 4
+    if not all_finite(reference):
+        return 5
+    return 0
+
+
+#: The messages of the codes of :func:`_input_error` (``{}``: the two horizons).
+_INPUT_ERRORS = {
+    1: "MPC state contains NaN or inf",
+    2: "MPC state: R is not a rotation matrix (R^T R != I to 1e-6 or det<0)",
+    3: "u_op contains NaN or inf",
+    4: "reference horizon {} != config horizon {}",
+    5: "reference contains NaN or inf",
+}
 
 
 @njit
-def _solution(z, contact, Mt, x, u_op, u_d, R_d, lti):
+def _reference_fields(reference: np.ndarray, N: int) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The fields of a packed reference (:class:`MpcReference`) of horizon ``N``:
+    ``p, v`` (N+1, 3), ``R`` (N+1, 3, 3), ``w`` (N+1, 3), ``u`` (N, 12), ``p_feet``
+    (N, 4, 3)."""
+    p, v, w = np.empty((N + 1, 3)), np.empty((N + 1, 3)), np.empty((N + 1, 3))
+    R = np.empty((N + 1, 3, 3))
+    for k in range(N + 1):
+        row = reference[18 * k:18 * k + 18]  # the state (3.6)
+        for i in range(3):
+            p[k, i], v[k, i], w[k, i] = row[i], row[3 + i], row[15 + i]
+            for j in range(3):
+                R[k, i, j] = row[6 + 3 * j + i]  # vec(R) is column-major
+    u = reference[18 * (N + 1):30 * N + 18].copy().reshape((N, 12))
+    p_feet = reference[30 * N + 18:].copy().reshape((N, 4, 3))
+    return p, v, R, w, u, p_feet
+
+
+@njit
+def _step_qp(x, u_op, reference, contact, frames, W, Ru, lti, constrained, mu, fz_min, fz_max,
+             absolute, fz_max_factor, inertia, inertia_inv, mass, a_g, gravity, dt):
+    """One compiled call for the QP of a step: the input checks (:func:`_input_error`),
+    :func:`_horizon_problem`, :func:`_force_bounds` and
+    :func:`~panther_drake.control.mpc_qp.condense_arrays` (every array that crosses the
+    Python boundary costs time).  Returns ``H, f, A_in, lb, ub`` of (3.43), the
+    prediction ``Mt`` of :func:`~panther_drake.control.mpc_qp._prediction` and an error
+    code: 0, an :func:`_input_error` code, or 6 if the force bounds of a stance leg are
+    infeasible (:func:`_force_bounds`); the arrays are empty when it is not 0."""
+    N = W.shape[0]
+    error = _input_error(x, u_op, reference, contact, N)
+    lo, hi = np.empty((0, 4)), np.empty((0, 4))
+    if error == 0:
+        lo, hi, bad = _force_bounds(contact, fz_min, fz_max, absolute, fz_max_factor,
+                                    mass * gravity)
+        error = 6 if bad >= 0 else 0
+    if error != 0:
+        return (np.empty((0, 0)), np.empty(0), np.empty((0, 0)), np.empty(0), np.empty(0),
+                np.empty((0, 0, 12)), error)
+    p_d, v_d, R_d, w_d, u_d, p_feet = _reference_fields(reference, N)
+    A, B, d, x0, E, f, g, u_lin, _ = _horizon_problem(
+        x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, lti, inertia, inertia_inv, mass, a_g, dt)
+    H, grad, A_in, lb, ub, _, _, Mt = condense_arrays(
+        A, B, d, x0, E, f, W, Ru, g, u_lin, contact, frames, constrained, mu, lo, hi)
+    return H, grad, A_in, lb, ub, Mt, 0
+
+
+@njit
+def _solution(z, contact, Mt, x, u_op, reference, lti):
     """The planned forces ``u = u_lin + du`` (N, 12) (``du = z`` on the stance legs,
     step-major; on swing legs ``du = -u_lin``: the force is exactly zero), the predicted
     states ``x_0..x_N`` (N+1, 12) and rotations ``R-bar_k = R_lin,k (I + hat(xi_k))``
     (3.9), not projected onto SO(3).  ``u_lin``, ``R_lin`` are those of the scheme (see
     :func:`_horizon_problem`): ``u_op`` and ``R`` of the state ``x`` if ``lti``, else
-    the reference ``u_d``, ``R_d``."""
-    u_plan = np.zeros_like(u_d)
+    the reference's ``u_d``, ``R_d``."""
+    N = contact.shape[0]
+    if lti:
+        u_lin, R_lin = u_op.reshape((1, 12)), rotation_of_state(x).reshape((1, 3, 3))
+    else:
+        _, _, R_lin, _, u_lin, _ = _reference_fields(reference, N)
+    u_plan = np.zeros((N, 12))
     j = 0
-    for k in range(contact.shape[0]):
+    for k in range(N):
         for leg in range(4):
             if contact[k, leg]:
                 for i in range(3 * leg, 3 * leg + 3):
-                    u_plan[k, i] = (u_op[i] if lti else u_d[k, i]) + z[j]
+                    u_plan[k, i] = u_lin[_at(u_lin, k), i] + z[j]
                     j += 1
-    R_lin = rotation_of_state(x).reshape((1, 3, 3)) if lti else R_d
     X = predict_states(Mt, z)
     R_pred = np.empty((X.shape[0], 3, 3))
     for k in range(X.shape[0]):
@@ -538,61 +604,130 @@ def _solution(z, contact, Mt, x, u_op, u_d, R_d, lti):
 # --------------------------------------------------------------------------
 # Reference and solution containers
 # --------------------------------------------------------------------------
-@dataclass
+@njit
+def reference_size(horizon: int) -> int:
+    """Length of a packed reference (:class:`MpcReference`) of ``horizon`` steps:
+    ``18 (N+1) + 24 N``."""
+    return 18 * (horizon + 1) + 24 * horizon
+
+
 class MpcReference:
     """Reference over the horizon, sampled at ``t + k dt``.
 
-    Attributes:
+    Fields (read as views of :attr:`data`, so writing into them changes the reference):
         p, v: (N+1, 3) desired CoM position (m) and velocity (m/s), W.
         R: (N+1, 3, 3) desired ``R_WB``.
         w: (N+1, 3) desired body angular velocity (rad/s), B.
         u: (N, 12) desired forces (N), W.
-        contact: (N, 4) bool contact schedule (stance = True) of step k.
         p_feet: (N, 4, 3) foot positions (m) during step k (stance feet where
             they stand, future footholds where a leg lands).
-        frames: optional (N, 4, 3, 3) contact frames, rows ``t1, t2, n``
-            (default: world, flat ground).
+        contact: (N, 4) bool contact schedule (stance = True) of step k.
+        frames: (N, 4, 3, 3) contact frames, rows ``t1, t2, n`` (world, flat ground,
+            unless given).
+
+    Stored packed, as the MPC's compiled step reads it: :attr:`data`, the flat vector
+    of ``X_d`` (N+1, 18), the desired states ``[p, v, vec(R) column-major, w]`` (3.6),
+    then ``u`` (N, 12), then ``p_feet`` (N, 12) -- the layout of the GaitScheduler's
+    ``reference`` port (:mod:`panther_drake.reference.gait_reference`), so that
+    :meth:`from_vector` takes a port's value without a copy.  The constructor checks the
+    shapes; the values (NaN, inf) are checked by the MPC at every step.
     """
 
-    p: np.ndarray
-    v: np.ndarray
-    R: np.ndarray
-    w: np.ndarray
-    u: np.ndarray
-    contact: np.ndarray
-    p_feet: np.ndarray
-    frames: np.ndarray | None = None
+    __slots__ = ("_frames", "contact", "data")
 
-    def __post_init__(self) -> None:
-        self.u = np.require(self.u, dtype=float, requirements=("C", "W"))
-        if self.u.ndim != 2 or self.u.shape[1] != 12:
-            raise ValueError(f"reference u must be (N, 12), got {self.u.shape}")
-        n = self.u.shape[0]
-        shapes = {"p": (n + 1, 3), "v": (n + 1, 3), "R": (n + 1, 3, 3), "w": (n + 1, 3),
-                  "contact": (n, 4), "p_feet": (n, 4, 3)}
-        for name, shape in shapes.items():
-            a = np.require(getattr(self, name), dtype=bool if name == "contact" else float,
-                           requirements=("C", "W"))
-            if a.shape != shape:
-                raise ValueError(f"reference {name} must have shape {shape}, got {a.shape}")
-            if name != "contact" and not np.all(np.isfinite(a)):
-                raise ValueError(f"reference {name} contains NaN or inf")
-            setattr(self, name, a)
-        if not np.all(np.isfinite(self.u)):
-            raise ValueError("reference u contains NaN or inf")
-        if self.frames is None:
-            self.frames = np.tile(np.eye(3), (n, 4, 1, 1))
-        else:
-            self.frames = np.require(self.frames, dtype=float, requirements=("C", "W"))
-            if self.frames.shape != (n, 4, 3, 3):
-                raise ValueError(f"reference frames must be ({n}, 4, 3, 3)")
+    def __init__(self, p: np.ndarray, v: np.ndarray, R: np.ndarray, w: np.ndarray,
+                 u: np.ndarray, contact: np.ndarray, p_feet: np.ndarray,
+                 frames: np.ndarray | None = None) -> None:
+        u = np.asarray(u, dtype=float)
+        if u.ndim != 2 or u.shape[1] != 12:
+            raise ValueError(f"reference u must be (N, 12), got {u.shape}")
+        n = u.shape[0]
+        fields = {"p": (p, (n + 1, 3)), "v": (v, (n + 1, 3)), "R": (R, (n + 1, 3, 3)),
+                  "w": (w, (n + 1, 3)), "contact": (contact, (n, 4)),
+                  "p_feet": (p_feet, (n, 4, 3))}
+        for name, (a, shape) in fields.items():
+            if np.shape(a) != shape:
+                raise ValueError(f"reference {name} must have shape {shape}, got "
+                                 f"{np.shape(a)}")
+        self.data = np.empty(reference_size(n))
+        self.contact = np.ascontiguousarray(contact, dtype=bool)
+        self._frames = None if frames is None else _checked_frames(frames, n)
+        self.p[:], self.v[:], self.R[:], self.w[:] = p, v, R, w
+        self.u[:], self.p_feet[:] = u, p_feet
+
+    @classmethod
+    def from_vector(cls, reference: np.ndarray, contact: np.ndarray,
+                    frames: np.ndarray | None = None) -> MpcReference:
+        """The reference held by a packed vector (:attr:`data`'s layout), without a copy
+        when it is a C-contiguous float vector; ``contact`` (N, 4) bool, or the flat
+        ``4 N`` flags of the GaitScheduler's ``contact_schedule`` (stance where > 0.5).
+        Checked by the MPC when it solves."""
+        self = cls.__new__(cls)
+        self.data = np.ascontiguousarray(reference, dtype=float)
+        if self.data.ndim != 1:
+            raise ValueError(f"a packed reference is a vector, got shape {self.data.shape}")
+        c = np.asarray(contact)
+        if c.dtype != np.bool_:
+            c = c > 0.5
+        self.contact = np.ascontiguousarray(c.reshape(-1, 4))
+        self._frames = None
+        if frames is not None:
+            self._frames = _checked_frames(frames, self.contact.shape[0])
+        return self
 
     @property
     def horizon(self) -> int:
-        return int(self.u.shape[0])
+        return int(self.contact.shape[0])
+
+    @property
+    def X(self) -> np.ndarray:
+        """(N+1, 18) the desired states (3.6)."""
+        N = self.horizon
+        return self.data[:18 * (N + 1)].reshape(N + 1, 18)
+
+    @property
+    def p(self) -> np.ndarray:
+        return self.X[:, 0:3]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.X[:, 3:6]
+
+    @property
+    def R(self) -> np.ndarray:
+        return self.X[:, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)  # vec is column-major
+
+    @property
+    def w(self) -> np.ndarray:
+        return self.X[:, 15:18]
+
+    @property
+    def u(self) -> np.ndarray:
+        N = self.horizon
+        return self.data[18 * (N + 1):30 * N + 18].reshape(N, 12)
+
+    @property
+    def p_feet(self) -> np.ndarray:
+        N = self.horizon
+        return self.data[30 * N + 18:].reshape(N, 4, 3)
+
+    @property
+    def frames(self) -> np.ndarray:
+        """(N, 4, 3, 3) the contact frames (identities for the world frame)."""
+        if self._frames is not None:
+            return self._frames
+        return np.tile(np.eye(3), (self.horizon, 4, 1, 1))
 
 
-@dataclass
+def _checked_frames(frames: np.ndarray, N: int) -> np.ndarray:
+    """``frames`` as a C-contiguous (N, 4, 3, 3) float array; ValueError if it is not one."""
+    frames = np.ascontiguousarray(frames, dtype=float)
+    if frames.shape != (N, 4, 3, 3):
+        raise ValueError(f"reference frames must be ({N}, 4, 3, 3), got {frames.shape}")
+    return frames
+
+
+@dataclass(slots=True)
 class MpcSolution:
     """Result of one MPC step.
 
@@ -642,16 +777,32 @@ def _state18_error(x: np.ndarray) -> int:
     return 0 if err <= 1e-6 and det > 0 else 2
 
 
-def _checked_state(x18: np.ndarray) -> np.ndarray:
-    """The SRB state (3.6) as a new (18,) float array; ValueError if it is not one."""
-    x = np.array(x18, dtype=float)
+def _state_array(x18: np.ndarray) -> np.ndarray:
+    """``x18`` as a C-contiguous (18,) float array (no copy if it is one); ValueError if
+    it has another shape."""
+    x = np.ascontiguousarray(x18, dtype=float)
     if x.shape != (18,):
         raise ValueError(f"MPC state must be the SRB 18-vector (3.6), got shape {x.shape}")
+    return x
+
+
+def _forces_array(u: np.ndarray, name: str = "u_op") -> np.ndarray:
+    """``u`` as a C-contiguous (12,) float array (no copy if it is one); ValueError if it
+    does not hold 12 numbers."""
+    u = np.ascontiguousarray(u, dtype=float)
+    if u.shape != (12,):
+        if u.size != 12:
+            raise ValueError(f"{name} must hold 12 forces (4 legs x 3), got {u.size}")
+        u = u.reshape(12)
+    return u
+
+
+def _checked_state(x18: np.ndarray) -> np.ndarray:
+    """The SRB state (3.6) as a new (18,) float array; ValueError if it is not one."""
+    x = _state_array(x18).copy()
     error = _state18_error(x)
-    if error == 1:
-        raise ValueError("MPC state contains NaN or inf")
-    if error == 2:
-        raise ValueError("MPC state: R is not a rotation matrix (R^T R != I to 1e-6 or det<0)")
+    if error:
+        raise ValueError(_INPUT_ERRORS[error])
     return x
 
 
@@ -662,14 +813,21 @@ def check_state18(x18: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
 
 
 def check_forces(u: np.ndarray, name: str = "u_op") -> np.ndarray:
-    """``u`` as a (12,) float array; ValueError if it is not 12 finite forces."""
-    u = np.array(u, dtype=float).reshape(-1)  # a copy: C-contiguous and writable
-    if u.shape != (12,):
-        raise ValueError(f"{name} must hold 12 forces (4 legs x 3), got {u.size}")
+    """``u`` as a new (12,) float array; ValueError if it is not 12 finite forces."""
+    u = _forces_array(u, name).copy()
     # A sum is non-finite iff an entry is (or it overflows: then look closer).
     if not math.isfinite(sum(u.tolist())) and not np.all(np.isfinite(u)):
         raise ValueError(f"{name} contains NaN or inf")
     return u
+
+
+def check_reference(ref: MpcReference, horizon: int) -> None:
+    """ValueError if ``ref`` is not a finite reference of ``horizon`` steps (the checks
+    of :func:`_input_error`)."""
+    if ref.data.size != reference_size(horizon) or ref.horizon != horizon:
+        raise ValueError(_INPUT_ERRORS[4].format(ref.horizon, horizon))
+    if not np.all(np.isfinite(ref.data)):
+        raise ValueError(_INPUT_ERRORS[5])
 
 
 def force_bounds(cfg: RfMpcConfig, contact: np.ndarray, weight: float) -> tuple[np.ndarray,
@@ -690,12 +848,15 @@ def force_bounds(cfg: RfMpcConfig, contact: np.ndarray, weight: float) -> tuple[
 
 
 def fallback_solution(
-    previous: MpcSolution | None, ref: MpcReference, status: str, solver: str, nx: int = 12
+    previous: MpcSolution | np.ndarray | None, ref: MpcReference, status: str, solver: str,
+    nx: int = 12,
 ) -> MpcSolution:
-    """The previous plan shifted by one step (or the reference forces), swing legs zeroed."""
+    """The previous plan (an :class:`MpcSolution` or its ``u_plan`` (N, 12)) shifted by
+    one step, or the reference forces without one; swing legs zeroed."""
     N = ref.horizon
-    if previous is not None and previous.u_plan.shape == (N, 12):
-        plan = np.vstack([previous.u_plan[1:], previous.u_plan[-1:]])
+    previous = getattr(previous, "u_plan", previous)
+    if previous is not None and np.shape(previous) == (N, 12):
+        plan = np.vstack([previous[1:], previous[-1:]])
     else:
         plan = ref.u.copy()
     plan = plan * np.repeat(ref.contact, 3, axis=1)
@@ -705,17 +866,9 @@ def fallback_solution(
     )
 
 
-
 # --------------------------------------------------------------------------
 # The MPC
 # --------------------------------------------------------------------------
-def _zero_reference(N: int) -> MpcReference:
-    """A reference of horizon N with every value zero (for the argument types only)."""
-    return MpcReference(p=np.zeros((N + 1, 3)), v=np.zeros((N + 1, 3)),
-                        R=np.zeros((N + 1, 3, 3)), w=np.zeros((N + 1, 3)), u=np.zeros((N, 12)),
-                        contact=np.zeros((N, 4), bool), p_feet=np.zeros((N, 4, 3)))
-
-
 class RfMpc:
     """The RF-MPC of Section 3.2.  Holds only its configuration, the SRB model, the
     cost weights fixed by the configuration and the QP back end; everything that
@@ -748,22 +901,34 @@ class RfMpc:
         W[-1] = gam[N] * cfg.q_final
         self._W = W
         self._Ru = np.outer(gam[:N], np.tile(np.asarray(cfg.r, dtype=float), 4))
+        # The world frames of a reference without contact frames (never written).
+        self._world_frames = np.tile(np.eye(3), (N, 4, 1, 1))
+        # The arguments of _step_qp after the step's own (x, u_op, reference, contact,
+        # frames), fixed by the configuration and the model.
+        absolute = cfg.fz_max is not None
+        self._lti = cfg.scheme == "operating_point"
+        self._fixed = (self._W, self._Ru, self._lti, cfg.mu is not None,
+                       0.0 if cfg.mu is None else float(cfg.mu), float(cfg.fz_min),
+                       float(cfg.fz_max) if absolute else 0.0, absolute,
+                       float(cfg.fz_max_factor), params.inertia_B, params.inertia_B_inv,
+                       params.mass, params.a_g, params.gravity, float(cfg.dt))
         # The two compiled calls of solve, looked up once for the types of the arguments
-        # solve passes (validated: float64 or bool, C-contiguous, writable); numba's type
-        # dispatch costs microseconds per call.
-        x, u, ref = np.zeros(18), np.zeros(12), _zero_reference(N)
-        self._step_qp = specialize(_step_qp, *self._step_args(x, u, ref))
-        self._solution = specialize(_solution, np.zeros(0), ref.contact,
-                                    np.zeros((N + 1, 1, 12)), x, u, ref.u, ref.R, True)
+        # solve passes (C-contiguous float64 or bool arrays); numba's type dispatch costs
+        # microseconds per call.
+        x, u = np.zeros(18), np.zeros(12)
+        reference, contact = np.zeros(reference_size(N)), np.zeros((N, 4), bool)
+        self._step_qp = specialize(_step_qp, x, u, reference, contact, self._world_frames,
+                                   *self._fixed)
+        self._solution = specialize(_solution, np.zeros(0), contact,
+                                    np.zeros((N + 1, 1, 12)), x, u, reference, True)
 
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple[
             HorizonProblem, np.ndarray, np.ndarray]:
         """The horizon problem (3.41) for this state; returns it with the
         tangent-space rotations ``R_lin`` (N+1, 3, 3) and forces ``u_lin`` (N, 12).
 
-        The inputs are validated here (the API boundary); ``ref`` was validated
-        when it was constructed.  ``W`` and ``Ru`` of the result are the MPC's own
-        arrays (do not modify them).
+        The inputs are checked as by :meth:`solve`.  ``W`` and ``Ru`` of the result are
+        the MPC's own arrays (do not modify them).
         """
         h, R_lin = self._build(x18, u_op, ref)
         return h, np.broadcast_to(R_lin, (ref.horizon + 1, 3, 3)), h.u_lin
@@ -772,67 +937,61 @@ class RfMpc:
             HorizonProblem, np.ndarray]:
         """:meth:`build`, with ``R_lin`` as (1, 3, 3) in scheme 2 (it broadcasts)."""
         cfg, prm = self.config, self.params
-        x, u_op = self._checked(x18, u_op, ref)
+        x, u_op, frames = self._inputs(x18, u_op, ref)
+        self._check(_input_error(x, u_op, ref.data, ref.contact, cfg.horizon), ref)
+        p_d, v_d, R_d, w_d, u_d, p_feet = _reference_fields(ref.data, cfg.horizon)
         A, B, d, x0, E, f, g, u_lin, R_lin = _horizon_problem(
-            x, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet,
-            cfg.scheme == "operating_point", prm.inertia_B, prm.inertia_B_inv, prm.mass,
-            prm.a_g, cfg.dt)
+            x, u_op, p_d, v_d, R_d, w_d, u_d, p_feet, self._lti, prm.inertia_B,
+            prm.inertia_B_inv, prm.mass, prm.a_g, cfg.dt)
         fz_min, fz_max = force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # (3.40)
         h = HorizonProblem(A=A, B=B, d=d, x0=x0, E=E, f=f, W=self._W, Ru=self._Ru, g=g,
-                           u_lin=u_lin, contact=ref.contact, frames=ref.frames,
-                           mu=cfg.mu, fz_min=fz_min, fz_max=fz_max)
+                           u_lin=u_lin, contact=ref.contact, frames=frames, mu=cfg.mu,
+                           fz_min=fz_min, fz_max=fz_max)
         return h, R_lin
 
-    def _checked(self, x18: np.ndarray, u_op: np.ndarray,
-                 ref: MpcReference) -> tuple[np.ndarray, np.ndarray]:
-        """The validated state (3.6) and ``u_op``; ValueError if bad.  ``ref`` was
-        validated when it was constructed."""
-        x, u_op = _checked_state(x18), check_forces(u_op)
-        if ref.horizon != self.config.horizon:
-            raise ValueError(f"reference horizon {ref.horizon} != config horizon "
-                             f"{self.config.horizon}")
-        return x, u_op
+    def _inputs(self, x18: np.ndarray, u_op: np.ndarray,
+                ref: MpcReference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The state, ``u_op`` and the contact frames as the compiled step takes them
+        (C-contiguous float arrays; their values are checked there)."""
+        frames = self._world_frames if ref._frames is None else ref._frames
+        return _state_array(x18), _forces_array(u_op), frames
 
-    def _step_args(self, x: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> tuple:
-        """The arguments of :func:`_step_qp` for the validated state ``x`` and ``u_op``."""
-        cfg, prm = self.config, self.params
-        absolute = cfg.fz_max is not None
-        return (x, u_op, ref.p, ref.v, ref.R, ref.w, ref.u, ref.p_feet, ref.contact,
-                ref.frames, self._W, self._Ru, cfg.scheme == "operating_point",
-                cfg.mu is not None, 0.0 if cfg.mu is None else float(cfg.mu),
-                float(cfg.fz_min), float(cfg.fz_max) if absolute else 0.0, absolute,
-                float(cfg.fz_max_factor), prm.inertia_B, prm.inertia_B_inv, prm.mass,
-                prm.a_g, prm.gravity, float(cfg.dt))
+    def _check(self, error: int, ref: MpcReference) -> None:
+        """ValueError with the reason of a nonzero :func:`_step_qp` error code."""
+        if error == 6:
+            cfg, prm = self.config, self.params
+            force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # raises, with the reason
+        if error:
+            raise ValueError(_INPUT_ERRORS[error].format(ref.horizon, self.config.horizon))
 
     def solve(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference,
-              previous: MpcSolution | None = None) -> MpcSolution:
+              previous: MpcSolution | np.ndarray | None = None) -> MpcSolution:
         """One MPC step: linearize, assemble, solve (3.41); apply ``u_lin,0 + du_0``.
 
         The same kernels as :meth:`build` and
-        :func:`~panther_drake.control.mpc_qp.condense`, in one compiled call.  Raises
-        ValueError on bad input (shapes, NaN, non-orthonormal ``R``, infeasible force
-        bounds); never on a QP failure (see :func:`fallback_solution`).
+        :func:`~panther_drake.control.mpc_qp.condense`, in one compiled call before the
+        QP and one after.  ``previous`` (the last :class:`MpcSolution` or its ``u_plan``)
+        is used only when the QP fails.  Raises ValueError on bad input (shapes, NaN or
+        inf, non-orthonormal ``R``, infeasible force bounds); never on a QP failure (see
+        :func:`fallback_solution`).
         """
         t0 = time.perf_counter()
-        cfg, prm = self.config, self.params
-        x, u_op = self._checked(x18, u_op, ref)
-        H, grad, A_in, lb, ub, Mt, bad = self._step_qp(*self._step_args(x, u_op, ref))
-        if bad >= 0:
-            force_bounds(cfg, ref.contact, prm.mass * prm.gravity)  # raises, with the reason
-        res = self.qp_solver.solve(QpProblem(H, grad, A_in, lb, ub))
-        if not res.success:
-            sol = fallback_solution(previous, ref, f"qp failed: {res.status}", res.solver)
-            sol.qp_time, sol.iterations = res.solve_time, res.iterations
+        x, u, frames = self._inputs(x18, u_op, ref)
+        H, grad, A_in, lb, ub, Mt, error = self._step_qp(x, u, ref.data, ref.contact, frames,
+                                                         *self._fixed)
+        if error:
+            self._check(error, ref)
+        z, ok, status, iters, qp_time = self.qp_solver.solve_arrays(H, grad, A_in, lb, ub)
+        if not ok:
+            sol = fallback_solution(previous, ref, f"qp failed: {status}", self.qp_solver.name)
+            sol.qp_time, sol.iterations = qp_time, iters
             sol.step_time = time.perf_counter() - t0
             return sol
-        z = np.require(res.z, dtype=float, requirements=("C", "W"))
-        u_plan, X, R_pred = self._solution(z, ref.contact, Mt, x, u_op, ref.u, ref.R,
-                                           cfg.scheme == "operating_point")
+        u_plan, X, R_pred = self._solution(z, ref.contact, Mt, x, u, ref.data, self._lti)
         return MpcSolution(
             u=u_plan[0].copy(), u_plan=u_plan, x_pred=X, R_pred=R_pred, success=True,
-            status=res.status, solver=res.solver, qp_time=res.solve_time,
-            step_time=time.perf_counter() - t0, num_vars=grad.shape[0],
-            iterations=res.iterations,
+            status=status, solver=self.qp_solver.name, qp_time=qp_time,
+            step_time=time.perf_counter() - t0, num_vars=grad.shape[0], iterations=iters,
         )
 
 

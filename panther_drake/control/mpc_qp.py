@@ -40,6 +40,7 @@ import numpy as np
 
 from panther_drake.control.qp import QpProblem
 from panther_drake.jit import njit
+from panther_drake.math.so3 import mv
 
 __all__ = ["CondensedQp", "HorizonProblem", "condense"]
 
@@ -127,13 +128,15 @@ def scatter_forces(du_fixed: np.ndarray, mask: np.ndarray, z: np.ndarray) -> np.
 
 @njit
 def predict_states(Mt: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """``x_k = s_k + G_k z = [1, z] @ Mt[k]`` for every k: (N+1, 12)."""
-    z1 = np.empty(1 + z.size)
-    z1[0] = 1.0
-    z1[1:] = z
+    """``x_k = s_k + G_k z = [1, z] @ Mt[k]`` for every k: (N+1, 12) (loops: the
+    products are too small for a call into BLAS)."""
     X = np.empty((Mt.shape[0], NX))
     for k in range(Mt.shape[0]):
-        X[k] = z1 @ Mt[k]
+        X[k] = Mt[k, 0]
+        for a in range(z.size):
+            za = z[a]
+            for r in range(NX):
+                X[k, r] += za * Mt[k, 1 + a, r]
     return X
 
 
@@ -176,7 +179,7 @@ def _prediction(A: np.ndarray, B: np.ndarray, d: np.ndarray, x0: np.ndarray,
     for k in range(N):
         m = 1 + cols[k]
         np.dot(Mt[k, :m], A[k].T, Mt[k + 1, :m])
-        Mt[k + 1, 0] += B[k] @ du_fixed[k] + d[k]
+        Mt[k + 1, 0] += mv(B[k], du_fixed[k]) + d[k]
         j = m
         for i in range(NU):
             if mask[k * NU + i]:
@@ -196,6 +199,11 @@ def _is_identity(M: np.ndarray) -> bool:
     return True
 
 
+#: Steps per Gram product of :func:`_hessian_gradient` (chosen by timing: fewer steps
+#: per product skip more zeros, but each product is then a smaller call into BLAS).
+GRAM_STEPS = 3
+
+
 @njit
 def _hessian_gradient(Mt: np.ndarray, E: np.ndarray, f: np.ndarray, W: np.ndarray,
                       Ru: np.ndarray, g: np.ndarray, mask: np.ndarray,
@@ -205,28 +213,40 @@ def _hessian_gradient(Mt: np.ndarray, E: np.ndarray, f: np.ndarray, W: np.ndarra
 
     With ``x_k = s_k + G_k z`` the state cost is ``sum_k |r_k + L_k z|^2`` with the
     weighted residuals ``[r_k | L_k] = sqrt(2 W_k) (E_k M_k - [f_k | 0])`` (the 2 of
-    ``1/2 z^T H z``).  Stacked over the steps, ``H = L^T L + 2 Ru`` (one Gram product)
-    and ``f = L^T r - 2 Ru g``.  ``L_k`` has ``cols[k]`` nonzero columns (the forces of the
-    steps before k).  The lower triangle is mirrored: ``H`` is symmetric to the bit.
+    ``1/2 z^T H z``), so ``H = sum_k L_k^T L_k + 2 Ru`` and ``f = sum_k L_k^T r_k -
+    2 Ru g``.  ``L_k`` has ``cols[k]`` nonzero columns (the forces of the steps before
+    k), so the sum is taken as Gram products of :data:`GRAM_STEPS` consecutive steps
+    ``a < k <= b`` stacked, each over the ``cols[b]`` forces they depend on.  The lower
+    triangle is mirrored: ``H`` is symmetric to the bit.
     """
     N, nz = E.shape[0], Mt.shape[1] - 1
-    Lt = np.zeros((1 + nz, N * NX))  # [r | L]^T, step k in columns 12 (k - 1) ..
-    for k in range(1, N + 1):
-        m = 1 + cols[k]
-        # E_k = I (no desired rotation): no product.
-        EMt = Mt[k, :m] if _is_identity(E[k - 1]) else Mt[k, :m] @ E[k - 1].T
-        w = np.sqrt(2.0 * W[k - 1])
-        for j in range(NX):
-            col = NX * (k - 1) + j
-            Lt[0, col] = w[j] * (EMt[0, j] - f[k - 1, j])
-            for a in range(1, m):
-                Lt[a, col] = w[j] * EMt[a, j]
-    L_T = Lt[1:]
-    H = L_T @ L_T.T
-    grad = L_T @ Lt[0]
-    for a in range(nz):
-        for b in range(a + 1, nz):
-            H[a, b] = H[b, a]
+    H = np.zeros((nz, nz))
+    grad = np.zeros(nz)
+    for a in range(0, N, GRAM_STEPS):
+        b = min(a + GRAM_STEPS, N)
+        n = cols[b]
+        Lt = np.zeros((1 + n, NX * (b - a)))  # [r | L]^T of x_{a+1}..x_b, in columns
+        for k in range(a + 1, b + 1):
+            m = 1 + cols[k]
+            # E_k = I (no desired rotation): no product.
+            EMt = Mt[k, :m] if _is_identity(E[k - 1]) else Mt[k, :m] @ E[k - 1].T
+            w = np.sqrt(2.0 * W[k - 1])
+            c = NX * (k - 1 - a)
+            for j in range(NX):
+                Lt[0, c + j] = w[j] * (EMt[0, j] - f[k - 1, j])
+            for i in range(1, m):
+                for j in range(NX):
+                    Lt[i, c + j] = w[j] * EMt[i, j]
+        L_T = Lt[1:]
+        Hg = L_T @ L_T.T
+        fg = L_T @ Lt[0]
+        for i in range(n):
+            grad[i] += fg[i]
+            for j in range(i + 1):
+                H[i, j] += Hg[i, j]
+    for i in range(nz):
+        for j in range(i + 1, nz):
+            H[i, j] = H[j, i]
     j = 0
     for i in range(mask.size):
         if mask[i]:

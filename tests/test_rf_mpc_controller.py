@@ -9,6 +9,7 @@ import pytest
 from pydrake.common.yaml import yaml_load_typed
 
 from panther_drake.control.qp import QpSolver
+from panther_drake.control.rf_mpc import MpcReference
 from panther_drake.math.so3 import vec
 from panther_drake.reference import gait_reference
 from panther_drake.robots.loading import panther_model
@@ -118,6 +119,45 @@ def test_swing_legs_get_no_force_and_nan_keeps_previous():
         system.GetOutputPort("stance_forces").Eval(context).reshape(4, 3), forces)
     status = system.status_dict(context)
     assert status["fallbacks"] == 1.0 and status["success"] == 0.0 and status["solves"] == 2
+
+
+def test_update_hands_the_ports_to_the_core():
+    """One update latches the core's step on the ports' values as they are (the reference
+    vector, the flat contact schedule, u_op from the state), bit for bit, and keeps its
+    plan."""
+    system = RfMpcController(ROBOT)
+    x18, _, reference = standing_inputs()
+    schedule = np.tile([1.0, 0.0, 0.0, 1.0], N)
+    schedule[4 * 3:] = np.tile([0.0, 1.0, 1.0, 0.0], N - 3)
+    u_op = np.tile([0.0, 0.0, MG / 4.0], 4) * np.repeat([1.2, 0.9, 0.8, 1.1], 3)
+    context = updated(system, x18, schedule, reference, u_op)
+    sol = system.mpc.solve(x18, u_op, MpcReference.from_vector(reference, schedule))
+    assert sol.success
+    np.testing.assert_array_equal(system.GetOutputPort("stance_forces").Eval(context), sol.u)
+    plan = context.get_discrete_state(1).get_value()
+    np.testing.assert_array_equal(plan[:-1], sol.u_plan.ravel())
+    assert plan[-1] == 1.0
+    assert system.status_dict(context)["iterations"] == sol.iterations
+
+
+@pytest.mark.parametrize("where", ["state", "forces", "feet"])
+def test_non_finite_reference_counts_a_fallback(where):
+    """The core rejects a NaN or inf in the reference port (desired states, forces or
+    footholds): the forces stay latched and a fallback is counted."""
+    system = RfMpcController(ROBOT)
+    x18, schedule, reference = standing_inputs()
+    context = updated(system, x18, schedule, reference)
+    forces = system.GetOutputPort("stance_forces").Eval(context).copy()
+    nx = 18 * (N + 1)
+    bad = reference.copy()
+    bad[{"state": nx - 3, "forces": nx + 5, "feet": bad.size - 1}[where]] = np.inf
+    system.GetInputPort("reference").FixValue(context, bad)
+    step(system, context)
+    np.testing.assert_array_equal(system.GetOutputPort("stance_forces").Eval(context), forces)
+    status = system.status_dict(context)
+    assert status["fallbacks"] == 1.0 and status["success"] == 0.0 and status["solves"] == 2
+    np.testing.assert_array_equal(system.GetOutputPort("reference_state").Eval(context),
+                                  bad[:18])
 
 
 class FailingSolver(QpSolver):

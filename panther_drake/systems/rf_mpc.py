@@ -3,7 +3,9 @@
 The core :class:`panther_drake.control.rf_mpc.RfMpc` does the work; this system
 only keeps what changes between MPC steps in its discrete state (the previous solution
 ``u_op`` of Fig. 3.7, the latched stance forces, the previous plan and the status) and
-turns the GaitScheduler's ports into an :class:`~panther_drake.control.rf_mpc.MpcReference`.
+hands the GaitScheduler's ports to the core as they are: the ``reference`` vector is the
+packed layout of :class:`~panther_drake.control.rf_mpc.MpcReference`, which the core
+checks (NaN, inf) at every step.
 """
 
 
@@ -13,11 +15,9 @@ import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from panther_drake.control.qp import QpSolver, make_qp_solver
-from panther_drake.control.rf_mpc import MpcReference, MpcSolution, RfMpc, RfMpcConfig
+from panther_drake.control.rf_mpc import MpcReference, RfMpc, RfMpcConfig, reference_size
 from panther_drake.dynamics.srb import SrbParams
-from panther_drake.reference import gait_reference
 from panther_drake.robots.quadruped import QuadrupedModel
-from panther_drake.systems.gait import mpc_reference_fields
 
 #: Layout of the ``status`` output port.
 STATUS_FIELDS: tuple[str, ...] = ("solve_time", "success", "fallbacks", "iterations",
@@ -149,8 +149,7 @@ class RfMpcController(LeafSystem):
         self._n = n
         self._body = self.DeclareVectorInputPort("body_state", 18)
         self._schedule = self.DeclareVectorInputPort("contact_schedule", 4 * n)
-        self._reference = self.DeclareVectorInputPort("reference",
-                                                      gait_reference.reference_size(n))
+        self._reference = self.DeclareVectorInputPort("reference", reference_size(n))
         weight = np.tile([0.0, 0.0, self._params.mass * self._params.gravity / 4.0], 4)
         self._forces = self.DeclareDiscreteState(weight)
         self._plan = self.DeclareDiscreteState(np.zeros(12 * n + 1))
@@ -173,39 +172,29 @@ class RfMpcController(LeafSystem):
     def horizon(self) -> int:
         return self._n
 
-    def _previous(self, context: Context) -> MpcSolution | None:
-        """The previous plan from the state (``None`` before the first solve)."""
-        plan = context.get_discrete_state(self._plan).get_value()
-        if plan[-1] < 0.5:
-            return None
-        N = self._n
-        return MpcSolution(u=plan[:12].copy(), u_plan=plan[:-1].reshape(N, 12).copy(),
-                           x_pred=np.zeros((N + 1, 12)), R_pred=np.zeros((N + 1, 3, 3)),
-                           success=True, status="previous", solver=self._solver.name)
-
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        u_op = context.get_discrete_state(self._forces).get_value().copy()
-        status = context.get_discrete_state(self._status).get_value().copy()
-        status[4] += 1.0
+        # discrete_state starts as a copy of the state: what is not set here keeps its value.
+        state = context.get_discrete_state()
+        status = discrete_state.get_mutable_value(self._status)
+        status[4] += 1.0  # solves
+        reference = self._reference.Eval(context)
+        discrete_state.set_value(self._reference_state, reference[:18])
+        plan = state.get_value(self._plan)  # the previous plan U and its valid flag
         try:
-            x18 = np.asarray(self._body.Eval(context), dtype=float)
-            reference = self._reference.Eval(context)
-            discrete_state.set_value(self._reference_state, reference[:18])
-            fields = mpc_reference_fields(reference, self._schedule.Eval(context), self._n)
-            ref = MpcReference(**fields)
-            sol = self._mpc.solve(x18, u_op, ref, self._previous(context))
+            ref = MpcReference.from_vector(reference, self._schedule.Eval(context))
+            sol = self._mpc.solve(self._body.Eval(context), state.get_value(self._forces), ref,
+                                  plan[:-1].reshape(self._n, 12) if plan[-1] >= 0.5 else None)
         except ValueError:  # NaN/inf or malformed inputs: keep the previous forces
-            status[0:4] = [0.0, 0.0, status[2] + 1.0, 0.0]
-            discrete_state.set_value(self._status, status)
+            status[0:4] = (0.0, 0.0, status[2] + 1.0, 0.0)
             return
-        iters = float(getattr(sol, "iterations", 0))
         status[0] = sol.step_time
         status[1] = 1.0 if sol.success else 0.0
         status[2] += 0.0 if sol.success else 1.0
-        status[3] = iters
+        status[3] = sol.iterations
         discrete_state.set_value(self._forces, sol.u)
-        discrete_state.set_value(self._plan, np.r_[sol.u_plan.ravel(), 1.0])
-        discrete_state.set_value(self._status, status)
+        new_plan = discrete_state.get_mutable_value(self._plan)
+        new_plan[:-1] = sol.u_plan.reshape(-1)
+        new_plan[-1] = 1.0
 
     def status_dict(self, context: Context) -> dict[str, float]:
         """The ``status`` port of ``context`` as a dict of :data:`STATUS_FIELDS`."""

@@ -10,21 +10,27 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from panther_drake.control.r1_jump import (
+    FLIGHT,
+    STANCE,
+    R1JumpControllerConfig,
+    R1JumpLaw,
+    stance_torque,
+    swing_target,
+)
 from panther_drake.planning.micp.cspace import CSpaceConfig
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
 from panther_drake.planning.plan import A_G, JumpPlan
 from panther_drake.planning.terrains import micp_terrain
 from panther_drake.robots import hopper_r1, loading
-from panther_drake.robots.hopper_r1 import HopperR1Params, foot_position
-from panther_drake.sim.r1_execute import execute_plan, plan_pose, record_plan_motion
-from panther_drake.systems.r1_jump import (
-    R1JumpControllerConfig,
-    r1_constants,
-    r1_dynamics,
-    stance_torque,
-    swing_target,
+from panther_drake.robots.hopper_r1 import (
+    HopperR1Params,
+    foot_position,
+    inertial_constants,
+    rigid_body_terms,
     system_com,
 )
+from panther_drake.sim.r1_execute import execute_plan, plan_pose, record_plan_motion
 
 
 @pytest.fixture(scope="module")
@@ -121,6 +127,39 @@ def test_swing_target_retracts_from_liftoff_to_touchdown(step_plan):
     assert mid[1] == pytest.approx((p_lo[1] + p_td[1]) / 2 + clearance)
 
 
+def _law(plan, terrain, **config):
+    p = HopperR1Params(total_mass=plan.mass)
+    segs = [terrain.segments[terrain.segment_index(s.foot[0])] for s in plan.stances]
+    cfg = R1JumpControllerConfig(com_offset=p.foot_radius, **config)
+    return R1JumpLaw.make(plan, p, [s.normal for s in segs], [s.mu for s in segs], cfg), p
+
+
+def test_jump_law_phases(step_plan):
+    """R1JumpLaw.update: the stance ends after its planned duration; in flight the knee's
+    momentum residual (2.18) starts the next stance only after min_flight_fraction of the
+    planned flight, and logs the touchdown time."""
+    terrain, plan = step_plan
+    law, p = _law(plan, terrain)
+    s0 = plan.stances[0]
+    qj = hopper_r1.inverse_kinematics(s0.foot - s0.com_touchdown, p)
+    x = np.array([*s0.com_touchdown, *qj, 0.0, 0.0, 0.0, 0.0])
+    xs = law.initial_state()
+    assert xs[1] == STANCE and np.isnan(xs[9])
+    xs = law.update(s0.duration - 1e-3, xs, x)
+    assert xs[1] == STANCE
+    t_lo = s0.duration
+    xs = law.update(t_lo, xs, x)
+    assert xs[0] == 0 and xs[1] == FLIGHT and xs[2] == t_lo
+    kick = x.copy()
+    kick[7] = 10.0  # a sudden knee rate no torque explains: residual K_I I dq >> r_th
+    T = plan.flight_times()[0]
+    early = law.update(t_lo + 0.5 * law.config.min_flight_fraction * T, xs, kick)
+    assert early[1] == FLIGHT
+    t_td = t_lo + law.config.min_flight_fraction * T + 1e-3
+    late = law.update(t_td, xs, kick)
+    assert late[0] == 1 and late[1] == STANCE and late[9] == pytest.approx(t_td)
+
+
 def _r1_plant(params):
     plant = MultibodyPlant(0.0)
     model = loading.load_hopper_r1(plant, params)
@@ -160,14 +199,14 @@ def _states(n, seed=0):
 @pytest.mark.parametrize("params", [HopperR1Params(), HopperR1Params.chapter5()],
                          ids=["chapter4", "chapter5"])
 def test_closed_form_dynamics_match_multibody_plant(params):
-    """r1_dynamics and system_com (the controller's model of R1) against MultibodyPlant on
+    """rigid_body_terms and system_com (the controller's model of R1) against MultibodyPlant on
     the URDF of the same parameters: mass matrix with reflected rotor inertia, Coriolis
     and gravity forces, foot and CoM Jacobians and bias accelerations."""
     plant, ctx, model, idx = _r1_plant(params)
-    k = r1_constants(params)
+    k = inertial_constants(params)
     for x in _states(20):
         ref = _plant_terms(plant, ctx, model, idx, x)
-        ours = r1_dynamics(x[2:4].copy(), x[6:8].copy(), k)
+        ours = rigid_body_terms(x[2:4].copy(), x[6:8].copy(), k)
         for name, a, b in zip(("M", "c", "g", "Jf", "bf", "Jc", "bc"), ours, ref[:7], strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
         com, vcom = system_com(x, params)
@@ -181,7 +220,7 @@ def test_stance_torque_gives_the_commanded_com_acceleration():
     the commanded acceleration, and f is m (a - a_g): the GRF the controller commands."""
     params = HopperR1Params()
     plant, ctx, model, idx = _r1_plant(params)
-    k = r1_constants(params)
+    k = inertial_constants(params)
     rng = np.random.default_rng(1)
     B = np.zeros((4, 2))
     B[2, 0] = B[3, 1] = 1.0
@@ -202,7 +241,7 @@ def test_stance_torque_gives_the_commanded_com_acceleration():
 def test_stance_torque_declines_the_straight_leg():
     """At the straight-leg singularity the foot and CoM Jacobians are dependent: no inverse
     dynamics (the controller falls back to -J^T u)."""
-    k = r1_constants(HopperR1Params())
+    k = inertial_constants(HopperR1Params())
     assert stance_torque(np.array([0.0, 0.28, 0.3, 0.0, 0, 0, 0, 0]), np.zeros(2), k) is None
     assert stance_torque(np.array([0.0, 0.2, 0.3, -1.0, 0, 0, 0, 0]), np.zeros(2), k) is not None
 

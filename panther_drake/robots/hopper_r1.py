@@ -16,6 +16,13 @@ not modelled.
 
 Leg angles follow :mod:`panther_drake.robots.leg`: both joints rotate about
 +y, zero is the leg straight down, the knee bends backward (``q_knee < 0``).
+R1's state is ``x = [x, z, q_hip, q_knee, vx, vz, v_hip, v_knee]`` (m, rad, m/s, rad/s).
+
+Besides the parameters and the URDF, the module holds R1's kinematics (hip, knee and
+foot, IK) and its rigid-body dynamics in closed form (:func:`rigid_body_terms`, the
+Lagrangian of the two-link leg on the translating base, compiled; :func:`system_com`),
+which the jump controller evaluates at 1 kHz instead of a MultibodyPlant; the tests check
+them against MultibodyPlant on the URDF of the same parameters.
 
 :class:`HopperR1Params` is the single source of every number in
 ``models/hopper_r1.urdf``.  Thesis values are cited; values the
@@ -29,8 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from panther_drake.jit import njit
 from panther_drake.robots import leg
 from panther_drake.robots.actuator import GEAR_RATIO, J_OUT
+from panther_drake.robots.quadruped import GRAVITY
 from panther_drake.robots.urdf import ContactMaterial, UrdfWriter, box_inertia, rod_inertia_z
 
 #: Names of R1's joints in the URDF, in the order of its generalized positions.
@@ -45,7 +54,9 @@ DEFAULT_FOOT_CONTACT = ContactMaterial(
     stiffness=1.0e4,  # chosen, N/m
     dissipation=5.0,  # chosen, s/m (Hunt-Crossley, TAMSI and lagged solvers)
     relaxation_time=0.01,  # chosen, s (SAP solver)
-    mu_static=1.0,  # chosen: the mu = 1 of the author's planners (DESIGN.md)
+    # chosen: Drake combines it with a surface's mu_s into 2 mu_s / (1 + mu_s), so the
+    # contact grips at least as well as the surface's mu_s the planners assume.
+    mu_static=1.0,
     mu_dynamic=1.0,  # chosen
 )
 
@@ -304,3 +315,90 @@ def inverse_kinematics(p_foot_rel_hip: np.ndarray,
     """
     p = params or HopperR1Params()
     return leg.inverse_kinematics(p_foot_rel_hip, p.thigh_length, p.shank_length)
+
+
+# --- dynamics ----------------------------------------------------------------------
+def system_com(x: np.ndarray, params: HopperR1Params) -> tuple[np.ndarray, np.ndarray]:
+    """Whole-robot CoM position and velocity (world ``[x, z]``, m and m/s) from R1's state
+    ``[x, z, q_hip, q_knee, vx, vz, v_hip, v_knee]``: body at the hip, thigh and shank at
+    their midpoints (as in the URDF), massless foot.  The planners' point mass (Table 4.1)
+    is this CoM."""
+    p = params
+    q, v = np.asarray(x[:4], dtype=float), np.asarray(x[4:8], dtype=float)
+    knee = knee_position(q[2:], p)
+    foot = foot_position(q[2:], p)
+    c_th, c_sh = p.thigh_mass / p.total_mass, p.shank_mass / p.total_mass
+    offset = c_th * knee / 2 + c_sh * (knee + foot) / 2
+    Jk = np.array([[-p.thigh_length * np.cos(q[2]), 0.0],
+                   [p.thigh_length * np.sin(q[2]), 0.0]])
+    Jf = foot_jacobian(q[2:], p)
+    v_off = (c_th * Jk / 2 + c_sh * (Jk + Jf) / 2) @ v[2:]
+    return q[:2] + offset, v[:2] + v_off
+
+
+def inertial_constants(params: HopperR1Params) -> np.ndarray:
+    """The inertial constants of :func:`rigid_body_terms`, from the same parameters and
+    formulas the URDF is written from: ``[m_base, m_thigh, m_shank (kg), l_thigh,
+    l_shank (m), I_thigh, I_shank (kg m^2, about y through the link's CoM), I_r,hip,
+    I_r,knee (kg m^2, reflected rotor inertia GR^2 J_rotor, Table 2.2)]``."""
+    p = params
+    return np.array([
+        p.body_mass, p.thigh_mass, p.shank_mass, p.thigh_length, p.shank_length,
+        rod_inertia_z(p.thigh_mass, p.thigh_length, p.thigh_radius)[1, 1],
+        rod_inertia_z(p.shank_mass, p.shank_length, p.shank_radius)[1, 1],
+        p.reflected_inertia("hip"), p.reflected_inertia("knee")])
+
+
+@njit
+def rigid_body_terms(q_joint: np.ndarray, v_joint: np.ndarray, k: np.ndarray):
+    """R1's rigid-body terms at joint angles ``q_joint = [q_hip, q_knee]`` (rad) and rates
+    ``v_joint`` (rad/s), in generalized velocities ``v = [vx, vz, v_hip, v_knee]``; ``k``
+    from :func:`inertial_constants`.  (They do not depend on the base position.)
+
+    Returns ``(M, c, g, Jf, bf, Jc, bc)``: the mass matrix ``M`` (4, 4) and the Coriolis
+    and centripetal forces ``c = C(q, v) v`` (4,) and generalized gravity forces ``g`` (4,)
+    of ``M vdot + c = g + B tau + Jf^T f``; the foot's world Jacobian ``Jf`` (2, 4) and
+    bias acceleration ``bf = Jf_dot v`` (2,); the same for the whole-robot CoM, ``Jc``,
+    ``bc``.
+
+    Derivation: with ``e(a) = [-sin a, -cos a]`` (a link pointing down at angle ``a``,
+    :mod:`panther_drake.robots.leg`), the thigh's CoM is at ``hip + l1 e(q1) / 2``, the
+    shank's at ``hip + l1 e(q1) + l2 e(q1 + q2) / 2``; each link ``i`` contributes
+    ``m_i J_i^T J_i`` (CoM Jacobian ``J_i``) plus ``I_i`` on its angular rate (``q1``,
+    ``q1 + q2``; planar rotation about y, a principal axis, so no gyroscopic term) to
+    ``M``, ``m_i J_i^T J_i_dot v`` to ``c`` and ``m_i J_i^T a_g`` to ``g``; the reflected
+    rotor inertias add to the joints' diagonal entries, as MultibodyPlant does.
+    """
+    m_b, m1, m2, l1, l2, i1, i2, ir1, ir2 = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], \
+        k[8]
+    q1, q12 = q_joint[0], q_joint[0] + q_joint[1]
+    w1, w12 = v_joint[0], v_joint[0] + v_joint[1]
+    s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q12), np.cos(q12)
+    # CoM Jacobians (columns vx, vz, v_hip, v_knee) and J_dot v of base, thigh, shank.
+    Jb = np.zeros((2, 4))
+    Jb[0, 0] = Jb[1, 1] = 1.0
+    J1 = Jb.copy()
+    J1[0, 2], J1[1, 2] = -0.5 * l1 * c1, 0.5 * l1 * s1
+    J2 = Jb.copy()
+    J2[0, 2], J2[1, 2] = -l1 * c1 - 0.5 * l2 * c12, l1 * s1 + 0.5 * l2 * s12
+    J2[0, 3], J2[1, 3] = -0.5 * l2 * c12, 0.5 * l2 * s12
+    a1 = np.array([0.5 * l1 * s1 * w1 * w1, 0.5 * l1 * c1 * w1 * w1])
+    a2 = np.array([l1 * s1 * w1 * w1 + 0.5 * l2 * s12 * w12 * w12,
+                   l1 * c1 * w1 * w1 + 0.5 * l2 * c12 * w12 * w12])
+    M = m_b * (Jb.T @ Jb) + m1 * (J1.T @ J1) + m2 * (J2.T @ J2)
+    M[2, 2] += i1 + i2 + ir1
+    M[2, 3] += i2
+    M[3, 2] += i2
+    M[3, 3] += i2 + ir2
+    c = m1 * (J1.T @ a1) + m2 * (J2.T @ a2)
+    g = (m_b * Jb.T + m1 * J1.T + m2 * J2.T) @ np.array([0.0, -GRAVITY])
+    # The foot: hip + l1 e(q1) + l2 e(q1 + q2) (the foot sphere's centre).
+    Jf = Jb.copy()
+    Jf[0, 2], Jf[1, 2] = -l1 * c1 - l2 * c12, l1 * s1 + l2 * s12
+    Jf[0, 3], Jf[1, 3] = -l2 * c12, l2 * s12
+    bf = np.array([l1 * s1 * w1 * w1 + l2 * s12 * w12 * w12,
+                   l1 * c1 * w1 * w1 + l2 * c12 * w12 * w12])
+    m = m_b + m1 + m2
+    Jc = (m_b * Jb + m1 * J1 + m2 * J2) / m
+    bc = (m1 * a1 + m2 * a2) / m
+    return M, c, g, Jf, bf, Jc, bc

@@ -16,18 +16,14 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from panther_drake.control.r1_jump import R1JumpControllerConfig, swing_target
 from panther_drake.planning.plan import JumpPlan
 from panther_drake.planning.terrain import Terrain
 from panther_drake.robots import hopper_r1, loading
-from panther_drake.robots.hopper_r1 import HopperR1Params
+from panther_drake.robots.hopper_r1 import HopperR1Params, system_com
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PlantConfig
-from panther_drake.systems.r1_jump import (
-    R1JumpController,
-    R1JumpControllerConfig,
-    swing_target,
-    system_com,
-)
+from panther_drake.systems.r1_jump import R1JumpController
 from panther_drake.viz.planning_meshcat import draw_terrain, save_recording, terrain_camera
 
 
@@ -168,7 +164,7 @@ def plan_pose(plan: JumpPlan, t: float, params: HopperR1Params,
     the plan's point mass, Table 4.1) and ``[q_hip, q_knee]`` (rad) by IK.
 
     In stance the foot stays on the planned foothold; in flight it follows the
-    controller's retracting minimum-jerk swing (:func:`~panther_drake.systems.r1_jump.
+    controller's retracting minimum-jerk swing (:func:`~panther_drake.control.r1_jump.
     swing_target`; ``swing_clearance`` in m, None: the controller's default).
     The foot sphere's centre is ``foot_radius`` above the surface, like the simulation.
     """

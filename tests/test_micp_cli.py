@@ -13,14 +13,15 @@ def test_plan_r1_small_step_up(tmp_path, capsys):
     png, js, html = tmp_path / "plan.png", tmp_path / "plan.json", tmp_path / "plan.html"
     rc = main(["plan", "r1", "--terrain", "step_up", "--jumps", "1", "--small",
                "--solver", "bnb", "--polygon", "0", "--formulation", "bigm",
-               "--time-limit", "60", "--plot", str(png), "--metrics", str(js),
-               "--record", str(html)])
+               "--flight-samples", "0", "--time-limit", "60", "--plot", str(png),
+               "--metrics", str(js), "--record", str(html)])
     assert rc == 0
     out = capsys.readouterr().out
     assert "optimal" in out and "in goal: True" in out
     assert png.stat().st_size > 10_000
     metrics = json.loads(js.read_text())
     assert metrics["plan"]["solver"]["solver"] == "bnb"
+    assert metrics["plan"]["program"]["binaries"] == 57  # the thesis' program, no clearance
     assert metrics["plan"]["verification"]["max_abs_torque_nodes"] <= 10.0
     # --record without --execute: a Meshcat playback of the planned motion.
     assert html.stat().st_size > 100_000 and "recording:" in out
@@ -38,6 +39,7 @@ def test_plan_r1_infeasible_is_reported(capsys):
     (["--terrain", "moon"], "unknown terrain"),
     (["--jumps", "0"], "must be positive"),
     (["--polygon", "2"], "--polygon"),
+    (["--flight-samples", "-1"], "--flight-samples"),
     (["--solver", "cplex"], "invalid choice"),
 ])
 def test_bad_input_one_line(args, fragment, capsys):

@@ -37,6 +37,10 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--prioritize", action="store_true",
                    help="SCIP branches on footholds, then flight times, then cells (faster; "
                         "may pick another plan of equal objective)")
+    p.add_argument("--flight-samples", type=int, default=None, metavar="N",
+                   help="flight clearance: CoM and swing foot above the terrain at N "
+                        "samples per flight and between them (default 9); 0: none, the "
+                        "thesis' (4.19)")
     p.add_argument("--small", action="store_true",
                    help="test-size program: 6 cells, 4 nodes, Bezier order 3, T_air grid 0.1 s")
     p.add_argument("--plot", metavar="FILE.png", help="terrain, CoM path, GRFs, torques")
@@ -66,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
         cs = dataclasses.replace(cs, n_angle=3, n_radius=1)
     if args.nodes:
         extra["n_nodes"] = args.nodes
+    if args.flight_samples is not None:
+        if args.flight_samples < 0:
+            raise ValueError(f"--flight-samples must be >= 0, got {args.flight_samples}")
+        extra["flight_samples"] = args.flight_samples
     cfg = R1PlanConfig(n_jumps=args.jumps, formulation=args.formulation, cspace=cs,
                        objective="goal_l1", torque_polygon=args.polygon or None, **extra)
     plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,

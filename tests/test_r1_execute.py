@@ -134,6 +134,28 @@ def _law(plan, terrain, **config):
     return R1JumpLaw.make(plan, p, [s.normal for s in segs], [s.mu for s in segs], cfg), p
 
 
+def test_swing_reference_meets_the_planned_foothold(step_plan):
+    """In the world frame (default) the swing foot's target at the planned touchdown is the
+    planned foothold (sphere centre foot_radius above it) whatever the CoM's error; relative
+    to the actual CoM it carries that error into the touchdown."""
+    terrain, plan = step_plan
+    law, p = _law(plan, terrain)
+    law_rel, _ = _law(plan, terrain, swing_in_world=False)
+    b = plan.stances[1]
+    T = plan.flight_times()[0]
+    qj = hopper_r1.inverse_kinematics(b.foot - b.com_touchdown, p)
+    err = np.array([0.02, -0.015])  # the robot 2 cm ahead of and 1.5 cm below the plan
+    x = np.array([*(b.com_touchdown + err), *qj, *b.vel_touchdown, 0.0, 0.0])
+    foothold = b.foot + np.array([0.0, p.foot_radius])
+    for tf in (T, T + 0.01):
+        p_des, _ = law.swing_reference(tf, 0, x)
+        np.testing.assert_allclose(x[:2] + p_des, foothold, atol=1e-12)
+    p_rel, _ = law_rel.swing_reference(T, 0, x)
+    com = system_com(x, p)[0]
+    np.testing.assert_allclose(x[:2] + p_rel, com + b.foot - b.com_touchdown, atol=1e-12)
+    assert np.linalg.norm(x[:2] + p_rel - foothold) > 0.02
+
+
 def test_jump_law_phases(step_plan):
     """R1JumpLaw.update: the stance ends after its planned duration; in flight the knee's
     momentum residual (2.18) starts the next stance only after min_flight_fraction of the
@@ -260,13 +282,15 @@ def test_execute_rejects_bad_plans(step_plan):
 
 @pytest.mark.slow
 def test_parkour_executes_to_goal():
-    """Fig. 4.5/4.6 at full size (24 cells, two jumps via the slope; SCIP ~2-6 min): the
-    executed CoM follows the plan (measured 3.0 cm RMS, 6.3 cm max) and the robot ends in
-    the goal on the 0.66 m platform, every stance started by the contact observer."""
+    """Fig. 4.5/4.6 at full size (24 cells, flight clearance, two jumps via the slope; SCIP
+    ~3-10 min): the executed CoM follows the plan (measured 1.75 cm RMS, 4.8 cm max with
+    SCIP 10.0's plan) and the robot ends in the goal on the 0.66 m platform, every stance
+    started by the contact observer near its planned time."""
     terrain = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
     plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=1200)
     assert plan is not None
+    assert plan.info["verification"]["foothold_segments"] == ["ground", "slope", "platform"]
     m = execute_plan(plan, terrain)
     print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque",
                              "touchdown_times", "planned_touchdown_times")})

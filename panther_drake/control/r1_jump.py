@@ -27,7 +27,9 @@ near the straight-leg singularity.  Flight: ``tau = J^T (Kp_f (p_des(s) - p_HF) 
 :func:`~panther_drake.planning.micp.flight.swing_offset` from the planned liftoff to the
 planned touchdown foot offset (chosen over a PD on the touchdown offset alone, which swings
 the foot forward while it still touches the ground; the MICP keeps this path clear of the
-terrain), relative to the actual CoM.
+terrain), added to the planned CoM: the foot follows the planned path in the world and
+meets the planned foothold at the planned time (chosen; relative to the actual CoM a
+1 cm low CoM made a slow landing 15 ms early, and the error grew over the next leap).
 Torques are clipped at the actuator limit.  ``benchmarks/README.md`` (``micp``) gives
 what these choices measured.
 
@@ -82,6 +84,12 @@ class R1JumpControllerConfig:
     #: the plan's point mass (Table 4.1) is that CoM, whose flights stay ballistic although
     #: the legs and rotors exchange momentum with the body at liftoff.
     track_system_com: bool = True
+    #: The swing foot tracks the planned foot path in the world (the planned CoM plus
+    #: :func:`swing_target`), so that it meets the planned foothold at the planned
+    #: touchdown time whatever the CoM's error; False: the offset from the actual CoM,
+    #: which carries the CoM's error into the touchdown (``benchmarks/README.md``,
+    #: ``micp``, gives both).
+    swing_in_world: bool = True
     #: Stance torques by R1's inverse dynamics (legs' mass and reflected rotor inertia,
     #: foot held fixed, :func:`stance_torque`) so that the GRF equals the commanded one;
     #: False: the massless-leg map ``tau = -J^T u`` of the thesis.
@@ -235,16 +243,28 @@ class R1JumpLaw:
                         ) -> tuple[np.ndarray, np.ndarray]:
         """The swing foot's target relative to the hip (m) and its rate (m/s)
         ``t_flight`` s into flight ``j`` at plant state ``x``: :func:`swing_target` added to
-        the actual CoM (or hip, without ``track_system_com``)."""
+        the planned CoM (``swing_in_world``; after the planned flight time the touchdown
+        foothold, still) or to the actual CoM (or hip, without ``track_system_com``);
+        within 99 % of the leg's reach."""
         p, cfg, plan = self.params, self.config, self.plan
         q, v = x[:4], x[4:]
         p_des, v_des = swing_target(plan, j, t_flight, cfg.swing_clearance)
-        if cfg.track_system_com:
+        if cfg.swing_in_world:
+            T = self.flights[j] if j < self.n_stances - 1 else 0.0
+            com, vcom = plan.com_state(plan.stances[j].t_liftoff + min(t_flight, T))
+            com = com + np.array([0.0, cfg.com_offset])
+            if t_flight >= T:
+                vcom = np.zeros(2)
+        elif cfg.track_system_com:
             # The plan's foot offsets are from the CoM; the hip is ~8 mm above it.
             com, vcom = system_com(x, p)
         else:
             com, vcom = q[:2], v[:2]
-        return p_des + com - q[:2], v_des + vcom - v[:2]
+        p_des, v_des = p_des + com - q[:2], v_des + vcom - v[:2]
+        reach = np.linalg.norm(p_des)
+        if reach > 0.99 * p.reach:
+            p_des = p_des * (0.99 * p.reach / reach)
+        return p_des, v_des
 
     def update(self, t: float, xs: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The discrete state after the update at time ``t`` (s) from state ``xs``

@@ -12,9 +12,16 @@ beside it.
 
 For the default back end a second pass times the stages of the step separately
 (CPU medians): linearize + assemble (:meth:`RfMpc.build`), condense
-(:func:`~panther_drake.control.mpc_qp.condense`), the QP solve, and the whole step;
-``step_over_qp`` is the ratio of the medians of the whole step and of the QP solve
-alone, both measured in that pass (the figure of merit of the step's overhead).
+(:func:`~panther_drake.control.mpc_qp.condense`), the QP solve
+(:meth:`~panther_drake.control.qp.QpSolver.solve` of the condensed problem), DAQP's own
+``daqp.solve`` on the arrays the back end hands it (prepared beforehand; the second solve
+of the problem, its data in cache), and the whole step; ``step_over_qp`` and
+``step_over_daqp`` are the ratios of the medians of the whole step and of those two, all
+measured in that pass (the figures of merit of the step's overhead).
+
+The robot is Panther's model (:func:`~panther_drake.robots.loading.panther_model`): its
+single rigid body (:meth:`~panther_drake.dynamics.srb.SrbParams.from_model`) and nominal
+CoM height (:func:`~panther_drake.studies.common.nominal_com`).
 
 ``compile`` times the first MPC step and the first SRB integrator step of a fresh
 process, once with an empty numba cache (everything compiles, as after deleting the
@@ -122,10 +129,12 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
 
 
 def _stage_times(N: int, problems: list, runs: int) -> dict:
-    """CPU medians (ms) of the stages of the default step, in their usual order, and
-    the ratio of the whole step to the QP solve."""
+    """CPU medians (ms) of the stages of the default step, in their usual order, DAQP's
+    own solve, and the ratios of the whole step to the QP solve and to DAQP's."""
     mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.from_model(panther_model()))
-    stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "total": []}
+    daqp_solve, daqp_arguments = mpc.qp_solver.daqp.solve, mpc.qp_solver.daqp_arguments
+    stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "daqp": [],
+                                      "total": []}
     clock = time.process_time
     for _ in range(runs):
         for x, u_op, ref in problems:
@@ -136,14 +145,21 @@ def _stage_times(N: int, problems: list, runs: int) -> dict:
             c2 = clock()
             mpc.qp_solver.solve(cq.qp)
             c3 = clock()
+            q = cq.qp
+            args = daqp_arguments(q.H, q.f, q.A, q.lb, q.ub)
+            c4 = clock()
+            daqp_solve(*args)
+            c5 = clock()
             mpc.solve(x, u_op, ref)  # the whole step once more
             stages["build"].append(c1 - c0)
             stages["condense"].append(c2 - c1)
             stages["qp"].append(c3 - c2)
-            stages["total"].append(clock() - c3)
+            stages["daqp"].append(c5 - c4)
+            stages["total"].append(clock() - c5)
     med = {k: float(np.median(v) * 1e3) for k, v in stages.items()}
     med["rest"] = med["total"] - med["build"] - med["condense"] - med["qp"]
     med["step_over_qp"] = med["total"] / med["qp"]
+    med["step_over_daqp"] = med["total"] / med["daqp"]
     return med
 
 

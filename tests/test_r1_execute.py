@@ -10,21 +10,27 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from panther_drake.control.r1_jump import (
+    FLIGHT,
+    STANCE,
+    R1JumpControllerConfig,
+    R1JumpLaw,
+    stance_torque,
+    swing_target,
+)
 from panther_drake.planning.micp.cspace import CSpaceConfig
 from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
 from panther_drake.planning.plan import A_G, JumpPlan
 from panther_drake.planning.terrains import micp_terrain
 from panther_drake.robots import hopper_r1, loading
-from panther_drake.robots.hopper_r1 import HopperR1Params, foot_position
-from panther_drake.sim.r1_execute import execute_plan, plan_pose, record_plan_motion
-from panther_drake.systems.r1_jump import (
-    R1JumpControllerConfig,
-    r1_constants,
-    r1_dynamics,
-    stance_torque,
-    swing_target,
+from panther_drake.robots.hopper_r1 import (
+    HopperR1Params,
+    foot_position,
+    inertial_constants,
+    rigid_body_terms,
     system_com,
 )
+from panther_drake.sim.r1_execute import execute_plan, plan_pose, record_plan_motion
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +39,8 @@ def step_plan():
     cfg = R1PlanConfig(n_jumps=1, formulation="hull", n_nodes=4, bezier_order=3,
                        t_air_step=0.1, objective="goal_l1",
                        cspace=CSpaceConfig(n_angle=3, n_radius=1))
-    plan, _ = plan_r1(terrain, cfg, solver="bnb", time_limit=60)
+    # SCIP: Drake's B&B needs minutes with the flight clearance's binaries.
+    plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=120)
     assert plan is not None
     return terrain, plan
 
@@ -120,6 +127,61 @@ def test_swing_target_retracts_from_liftoff_to_touchdown(step_plan):
     assert mid[1] == pytest.approx((p_lo[1] + p_td[1]) / 2 + clearance)
 
 
+def _law(plan, terrain, **config):
+    p = HopperR1Params(total_mass=plan.mass)
+    segs = [terrain.segments[terrain.segment_index(s.foot[0])] for s in plan.stances]
+    cfg = R1JumpControllerConfig(com_offset=p.foot_radius, **config)
+    return R1JumpLaw.make(plan, p, [s.normal for s in segs], [s.mu for s in segs], cfg), p
+
+
+def test_swing_reference_meets_the_planned_foothold(step_plan):
+    """In the world frame (default) the swing foot's target at the planned touchdown is the
+    planned foothold (sphere centre foot_radius above it) whatever the CoM's error; relative
+    to the actual CoM it carries that error into the touchdown."""
+    terrain, plan = step_plan
+    law, p = _law(plan, terrain)
+    law_rel, _ = _law(plan, terrain, swing_in_world=False)
+    b = plan.stances[1]
+    T = plan.flight_times()[0]
+    qj = hopper_r1.inverse_kinematics(b.foot - b.com_touchdown, p)
+    err = np.array([0.02, -0.015])  # the robot 2 cm ahead of and 1.5 cm below the plan
+    x = np.array([*(b.com_touchdown + err), *qj, *b.vel_touchdown, 0.0, 0.0])
+    foothold = b.foot + np.array([0.0, p.foot_radius])
+    for tf in (T, T + 0.01):
+        p_des, _ = law.swing_reference(tf, 0, x)
+        np.testing.assert_allclose(x[:2] + p_des, foothold, atol=1e-12)
+    p_rel, _ = law_rel.swing_reference(T, 0, x)
+    com = system_com(x, p)[0]
+    np.testing.assert_allclose(x[:2] + p_rel, com + b.foot - b.com_touchdown, atol=1e-12)
+    assert np.linalg.norm(x[:2] + p_rel - foothold) > 0.02
+
+
+def test_jump_law_phases(step_plan):
+    """R1JumpLaw.update: the stance ends after its planned duration; in flight the knee's
+    momentum residual (2.18) starts the next stance only after min_flight_fraction of the
+    planned flight, and logs the touchdown time."""
+    terrain, plan = step_plan
+    law, p = _law(plan, terrain)
+    s0 = plan.stances[0]
+    qj = hopper_r1.inverse_kinematics(s0.foot - s0.com_touchdown, p)
+    x = np.array([*s0.com_touchdown, *qj, 0.0, 0.0, 0.0, 0.0])
+    xs = law.initial_state()
+    assert xs[1] == STANCE and np.isnan(xs[9])
+    xs = law.update(s0.duration - 1e-3, xs, x)
+    assert xs[1] == STANCE
+    t_lo = s0.duration
+    xs = law.update(t_lo, xs, x)
+    assert xs[0] == 0 and xs[1] == FLIGHT and xs[2] == t_lo
+    kick = x.copy()
+    kick[7] = 10.0  # a sudden knee rate no torque explains: residual K_I I dq >> r_th
+    T = plan.flight_times()[0]
+    early = law.update(t_lo + 0.5 * law.config.min_flight_fraction * T, xs, kick)
+    assert early[1] == FLIGHT
+    t_td = t_lo + law.config.min_flight_fraction * T + 1e-3
+    late = law.update(t_td, xs, kick)
+    assert late[0] == 1 and late[1] == STANCE and late[9] == pytest.approx(t_td)
+
+
 def _r1_plant(params):
     plant = MultibodyPlant(0.0)
     model = loading.load_hopper_r1(plant, params)
@@ -159,14 +221,14 @@ def _states(n, seed=0):
 @pytest.mark.parametrize("params", [HopperR1Params(), HopperR1Params.chapter5()],
                          ids=["chapter4", "chapter5"])
 def test_closed_form_dynamics_match_multibody_plant(params):
-    """r1_dynamics and system_com (the controller's model of R1) against MultibodyPlant on
+    """rigid_body_terms and system_com (the controller's model of R1) against MultibodyPlant on
     the URDF of the same parameters: mass matrix with reflected rotor inertia, Coriolis
     and gravity forces, foot and CoM Jacobians and bias accelerations."""
     plant, ctx, model, idx = _r1_plant(params)
-    k = r1_constants(params)
+    k = inertial_constants(params)
     for x in _states(20):
         ref = _plant_terms(plant, ctx, model, idx, x)
-        ours = r1_dynamics(x[2:4].copy(), x[6:8].copy(), k)
+        ours = rigid_body_terms(x[2:4].copy(), x[6:8].copy(), k)
         for name, a, b in zip(("M", "c", "g", "Jf", "bf", "Jc", "bc"), ours, ref[:7], strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
         com, vcom = system_com(x, params)
@@ -180,7 +242,7 @@ def test_stance_torque_gives_the_commanded_com_acceleration():
     the commanded acceleration, and f is m (a - a_g): the GRF the controller commands."""
     params = HopperR1Params()
     plant, ctx, model, idx = _r1_plant(params)
-    k = r1_constants(params)
+    k = inertial_constants(params)
     rng = np.random.default_rng(1)
     B = np.zeros((4, 2))
     B[2, 0] = B[3, 1] = 1.0
@@ -201,7 +263,7 @@ def test_stance_torque_gives_the_commanded_com_acceleration():
 def test_stance_torque_declines_the_straight_leg():
     """At the straight-leg singularity the foot and CoM Jacobians are dependent: no inverse
     dynamics (the controller falls back to -J^T u)."""
-    k = r1_constants(HopperR1Params())
+    k = inertial_constants(HopperR1Params())
     assert stance_torque(np.array([0.0, 0.28, 0.3, 0.0, 0, 0, 0, 0]), np.zeros(2), k) is None
     assert stance_torque(np.array([0.0, 0.2, 0.3, -1.0, 0, 0, 0, 0]), np.zeros(2), k) is not None
 
@@ -220,13 +282,15 @@ def test_execute_rejects_bad_plans(step_plan):
 
 @pytest.mark.slow
 def test_parkour_executes_to_goal():
-    """Fig. 4.5/4.6 at full size (24 cells, two jumps via the slope; SCIP ~2-6 min): the
-    executed CoM follows the plan (measured 3.0 cm RMS, 6.3 cm max) and the robot ends in
-    the goal on the 0.66 m platform, every stance started by the contact observer."""
+    """Fig. 4.5/4.6 at full size (24 cells, flight clearance, two jumps via the slope; SCIP
+    ~3-10 min): the executed CoM follows the plan (measured 1.75 cm RMS, 4.8 cm max with
+    SCIP 10.0's plan) and the robot ends in the goal on the 0.66 m platform, every stance
+    started by the contact observer near its planned time."""
     terrain = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
     plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=1200)
     assert plan is not None
+    assert plan.info["verification"]["foothold_segments"] == ["ground", "slope", "platform"]
     m = execute_plan(plan, terrain)
     print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque",
                              "touchdown_times", "planned_touchdown_times")})

@@ -110,7 +110,7 @@ def _to_times(quick: bool) -> dict:
             from panther_drake.reference.twist_jump import optimize_twist_jump
             from panther_drake.sim.maneuvers import twist_jump_setup_for
 
-            params = SrbParams(mass=model.mass, inertia_B=model.srb_inertia_B)
+            params = SrbParams.from_model(model)
             t0 = time.perf_counter()
             jump = optimize_twist_jump(twist_jump_setup_for(model, 45.0), params,
                                        cache_dir=cache)

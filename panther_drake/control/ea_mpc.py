@@ -51,6 +51,7 @@ from panther_drake.control.rf_mpc import (
     MpcSolution,
     RfMpcConfig,
     check_forces,
+    check_reference,
     check_state18,
     fallback_solution,
     force_bounds,
@@ -136,19 +137,18 @@ class EaMpc:
     Euler-rate linearization (see the module docstring).
     """
 
-    def __init__(self, config: RfMpcConfig | None = None, params: SrbParams | None = None,
-                 solver: QpSolver | None = None, rate_jacobian: bool = True) -> None:
-        self.config = config or RfMpcConfig()
-        self.params = params or SrbParams.panther()
-        self.qp_solver = solver or make_qp_solver(self.config.solver)
+    def __init__(self, config: RfMpcConfig, params: SrbParams, solver: QpSolver | None = None,
+                 rate_jacobian: bool = True) -> None:
+        self.config = config
+        self.params = params
+        self.qp_solver = solver or make_qp_solver(config.solver)
         self.rate_jacobian = bool(rate_jacobian)
 
     def build(self, x18: np.ndarray, u_op: np.ndarray, ref: MpcReference) -> HorizonProblem:
         cfg, prm = self.config, self.params
         p, v, R, w_B = check_state18(x18)
         u_op = check_forces(u_op)
-        if ref.horizon != cfg.horizon:
-            raise ValueError(f"reference horizon {ref.horizon} != config horizon {cfg.horizon}")
+        check_reference(ref, cfg.horizon)
         N, dt = cfg.horizon, cfg.dt
         theta = euler_zyx_from_rotation(R)
         w_W = R @ w_B

@@ -520,9 +520,7 @@ def twist_jump_plan(robot: QuadrupedModel, scenario):
     from panther_drake.reference.twist_jump import optimize_twist_jump
 
     setup = twist_jump_setup_for(robot, scenario.reference_slope_deg)
-    plan = optimize_twist_jump(setup, SrbParams(mass=robot.mass,
-                                                inertia_B=robot.srb_inertia_B),
-                               solver=scenario.solver)
+    plan = optimize_twist_jump(setup, SrbParams.from_model(robot), solver=scenario.solver)
     if not plan.success:
         raise TrajectoryOptimizationError(
             f"twist-jump TO ({scenario.solver}) did not converge: {plan.status} (slope "

@@ -92,3 +92,18 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     assert "%|" not in piped.stderr and "simulating" not in piped.stderr
     forced = panther(*args, cwd=tmp_path, env=_env(PANTHER_PROGRESS="1"))
     assert "%|" in forced.stderr
+
+
+def test_bench_sim_quick_profiles_the_stack(tmp_path):
+    """``bench sim --quick``: the trot-walk stack's CPU per step over the plant's, and the
+    per-system breakdown that explains it, from a short run that did not fall."""
+    out = panther("bench", "sim", "--quick", "--duration", "0.3", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    sim = json.loads(out.stdout)["sim"]
+    assert sim["scenario"] == "trot-walk" and not sim["metrics_first_run"]["fell"]
+    assert sim["plant_step_cpu_median_ms"] > 0
+    # The stack's step includes the plant's (the speed itself is benchmarked, not tested).
+    assert sim["stack_over_plant_step"] > 1.0
+    breakdown = sim["breakdown_ms_per_sim_s"]
+    assert "RfMpc.solve (MPC core)" in breakdown
+    assert breakdown["RfMpc.solve (MPC core)"]["calls_per_sim_s"] == pytest.approx(250.0)

@@ -44,6 +44,14 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         raise CliError(f"{self.prog}: error: {message}")
 
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]):
+        # argparse drops a lone "--" given as an option's value (``--duration=--``) and
+        # returns [] without calling the option's type; name the option instead.
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected a value, "
+                       "got '--'")
+        return super()._get_values(action, arg_strings)
+
 
 def add_output_options(parser: argparse.ArgumentParser, metrics: bool = True) -> None:
     """``--metrics FILE.json`` (if ``metrics``), ``--json`` and ``--quiet``."""

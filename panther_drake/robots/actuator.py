@@ -303,6 +303,20 @@ class GearTeethBounds:
             )
         return s, p1, p2, outer
 
+    def ratio_range(self) -> tuple[float, float]:
+        """The smallest and largest gear ratio (2.6) that admissible teeth make.
+
+        ``GR = (N_s + N_p1)(N_p1 + N_p2) / (N_s N_p2)`` grows with ``N_p1`` and falls with
+        ``N_s`` and ``N_p2``; every admissible triple is evaluated, so the ``N_s + 2 N_p1``
+        limit is respected exactly.
+        """
+        (s_lo, s_hi), (a_lo, a_hi), (b_lo, b_hi), outer = self.teeth_ranges()
+        ns, n1, n2 = np.meshgrid(np.arange(s_lo, s_hi + 1), np.arange(a_lo, a_hi + 1),
+                                 np.arange(b_lo, b_hi + 1), indexing="ij")
+        feasible = (ns + 2 * n1) <= outer
+        gr = ((ns + n1) * (n1 + n2) / (ns * n2))[feasible]
+        return float(gr.min()), float(gr.max())
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-serializable view (m)."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -667,8 +681,16 @@ def gearbox_report(
     Contains the gear ratio (2.6) from Table 2.2's radii and from the teeth, ``J_in`` (2.12)
     and ``J_out`` per module against Table 2.2 with relative errors, and the integer program
     (2.8) solved by SCIP against brute-force enumeration (teeth, ratio, error, wall times).
+
+    Raises:
+        ValueError: for a ratio outside :meth:`GearTeethBounds.ratio_range` (the integer
+            program would return the nearest end of the range).
     """
     bounds = thesis_bounds() if bounds is None else bounds
+    lo, hi = bounds.ratio_range()
+    if not lo <= _check_ratio(ratio_desired) <= hi:
+        raise ValueError(f"desired gear ratio {ratio_desired:g} is outside the range the "
+                         f"teeth bounds can make, {lo:.4g} to {hi:.4g} (2.6)")
     n_s, n_p1, n_p2, n_r = params.teeth()
     inertia: dict[str, dict[str, float]] = {}
     for key in MODULES:

@@ -268,8 +268,8 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
     Raises:
         ScenarioError: bad scenario values, or ``teleop`` without ``meshcat``.
     """
-    scenario = (scenario or LocomotionScenario()).validate()
     robot = robot or panther_model()
+    scenario = (scenario or LocomotionScenario()).validate().check_robot(robot)
     builder = DiagramBuilder()
     plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
     plant_util.add_environment(plant, scenario.plant, [])

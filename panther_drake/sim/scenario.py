@@ -68,6 +68,38 @@ def _vector(s, name: str, value, size: int) -> None:
         _fail(s.name, f"{name} must be {size} finite numbers, got {value!r}")
 
 
+#: The fastest planar command (m/s) a locomotion scenario accepts: the thesis' fastest
+#: controlled gait, the bound to 2.5 m/s (Fig. 3.4).
+MAX_SPEED = 2.5
+#: The fastest yaw-rate command (rad/s) a locomotion scenario accepts (chosen; the thesis
+#: gives no turning rate: four times ``trot-walk-turn``'s 0.5 rad/s).
+MAX_YAW_RATE = 2.0
+
+
+def _log_period(s) -> None:
+    _positive(s, "log_period", s.log_period)
+    if s.log_period >= s.duration:
+        _fail(s.name, f"log_period {s.log_period:g} s is not below the run's duration, "
+                      f"{s.duration:g} s (the logs would hold one sample)")
+
+
+def _pushes_inside(s) -> None:
+    for i, push in enumerate(s.pushes):
+        if push.start_time + push.duration > s.duration:
+            _fail(s.name, f"pushes[{i}] ({push.start_time:g} s for {push.duration:g} s) "
+                          f"ends after the {s.duration:g} s run")
+
+
+def height_range(robot) -> tuple[float, float]:
+    """The base heights (m) a stance can hold: the hip above the foot's centre between a
+    quarter and 95 % of the leg's length (thigh + shank; fully stretched is singular),
+    plus the foot's radius and the hips' height in the base frame."""
+    leg = float(np.min(robot.thigh_lengths + robot.shank_lengths))
+    hip_z = float(np.min(robot.hip_positions_B[:, 2]))
+    low, high = 0.25 * leg, 0.95 * leg
+    return (-hip_z + low + robot.foot_radius, -hip_z + high + robot.foot_radius)
+
+
 @dataclass
 class PlantConfig:
     """How the MultibodyPlant is built.
@@ -155,7 +187,7 @@ class StandScenario:
 
     def validate(self) -> "StandScenario":
         _positive(self, "duration", self.duration)
-        _positive(self, "log_period", self.log_period)
+        _log_period(self)
         _positive(self, "crouch_leg_length", self.crouch_leg_length)
         _nonnegative(self, "drop_height", self.drop_height)
         if self.stand_height is not None:
@@ -196,7 +228,7 @@ class PlanarScenario:
         if self.mass is not None:
             _positive(self, "mass", self.mass)
         _positive(self, "duration", self.duration)
-        _positive(self, "log_period", self.log_period)
+        _log_period(self)
         _positive(self, "crouch_leg_length", self.crouch_leg_length)
         _positive(self, "stand_height", self.stand_height)
         _nonnegative(self, "drop_height", self.drop_height)
@@ -238,6 +270,13 @@ class VelocityCommandConfig:
 
     def validate(self, s) -> None:
         _vector(s, "command.velocity", self.velocity, 3)
+        speed = float(np.hypot(self.velocity[0], self.velocity[1]))
+        if speed > MAX_SPEED:
+            _fail(s.name, f"command.velocity: a planar speed of {speed:g} m/s is beyond the "
+                          f"{MAX_SPEED:g} m/s the controllers are made for")
+        if abs(self.velocity[2]) > MAX_YAW_RATE:
+            _fail(s.name, f"command.velocity: a yaw rate of {self.velocity[2]:g} rad/s is "
+                          f"beyond +-{MAX_YAW_RATE:g} rad/s")
         _positive(s, "command.acceleration", self.acceleration)
         _nonnegative(s, "command.start_time", self.start_time)
         if self.height is not None:
@@ -345,7 +384,7 @@ class LocomotionScenario:
         self.command.validate(self)
         _nonnegative(self, "gait_start", self.gait_start)
         _nonnegative(self, "metrics_delay", self.metrics_delay)
-        _positive(self, "log_period", self.log_period)
+        _log_period(self)
         self.plant.validate(self)
         _vector(self, "initial_xy", self.initial_xy, 2)
         if not (_finite(self.mass_error) and -0.5 < self.mass_error < 1.0):
@@ -361,8 +400,28 @@ class LocomotionScenario:
                 check_bound(self.gait_params())
         except ValueError as e:
             _fail(self.name, str(e))
+        _pushes_inside(self)
         if self.platform.enabled and self.plant.ground:
             _fail(self.name, "the platform brings its own floor: set plant.ground to false")
+        return self
+
+    def check_robot(self, robot) -> "LocomotionScenario":
+        """Checks what depends on the robot (a :class:`QuadrupedModel`): the commanded
+        height (with every pose waypoint's offset) inside :func:`height_range`, every push
+        applied on the body's box."""
+        low, high = height_range(robot)
+        height = robot.nominal_height if self.command.height is None else self.command.height
+        offsets = [row[1] for row in self.command.pose_waypoints] or [0.0]
+        for h in (height + min(offsets), height + max(offsets)):
+            if not low <= h <= high:
+                _fail(self.name, f"command.height: a base height of {h:g} m is outside "
+                                 f"{robot.name}'s reach, {low:.3g} to {high:.3g} m")
+        half = np.asarray(robot.body_size, dtype=float) / 2
+        for i, push in enumerate(self.pushes):
+            if np.any(np.abs(push.point) > half + 1e-9):
+                _fail(self.name, f"pushes[{i}].point {list(push.point)} m is off "
+                                 f"{robot.name}'s body (a box of half-sizes "
+                                 f"{[round(float(h), 4) for h in half]} m)")
         return self
 
 
@@ -376,7 +435,7 @@ def _validate_common(s, systems) -> None:
     """The checks every maneuver scenario shares."""
     _positive(s, "duration", s.duration)
     _nonnegative(s, "t_start", s.t_start)
-    _positive(s, "log_period", s.log_period)
+    _log_period(s)
     s.plant.validate(s)
     try:
         s.stack.validate()
@@ -677,9 +736,9 @@ T = TypeVar("T")
 
 
 def load_scenario(schema: type[T], filename: str | Path | None = None,
-                  defaults: T | None = None) -> T:
+                  defaults: T | None = None, validate: bool = True) -> T:
     """Loads a scenario of type ``schema`` from YAML (keys override ``defaults``) and
-    validates it.
+    validates it (unless ``validate`` is false: the caller changes it further first).
 
     Raises:
         ScenarioError: the file is missing, is not valid YAML for the schema (an unknown
@@ -697,7 +756,7 @@ def load_scenario(schema: type[T], filename: str | Path | None = None,
         except Exception as e:  # Drake raises RuntimeError with the offending key
             first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
             raise ScenarioError(f"{path}: {first}") from e
-    return scenario.validate()
+    return scenario.validate() if validate else scenario
 
 
 # ---------------------------------------------------------------------------------------
@@ -870,13 +929,13 @@ def named_scenario(name: str, config: str | Path | None = None,
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
     defaults = SCENARIOS[name]()
-    scenario = load_scenario(type(defaults), config, defaults=defaults)
-    if duration is not None:
-        scenario = dataclasses.replace(scenario, duration=duration).validate()
+    scenario = load_scenario(type(defaults), config, defaults=defaults, validate=False)
     fields = {k: v for k, v in fields.items() if v is not None}
     for key in fields:
         if key not in {f.name for f in dataclasses.fields(scenario)}:
             raise ScenarioError(f"scenario {name!r} has no {key.replace('_', '-')}")
-    if fields:
-        scenario = dataclasses.replace(scenario, **fields).validate()
-    return scenario
+    if duration is not None:
+        fields["duration"] = duration
+    # One validation of the result: a push in the YAML is checked against the run's
+    # duration as given on the command line.
+    return dataclasses.replace(scenario, **fields).validate()

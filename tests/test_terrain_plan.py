@@ -142,3 +142,24 @@ def test_plan_continuity_and_phases():
     assert plan.continuity_error() == pytest.approx(0.05)
     with pytest.raises(ValueError):
         StancePhase(0.0, -0.1, [0, 0], np.zeros((3, 2)), [0, 0], [0, 0])
+
+
+def test_the_readme_terrain_example_loads_and_is_planned(tmp_path):
+    """The terrain YAML the README documents is a valid terrain that the hybrid planner
+    solves (its plan verified against the robot's limits and ending in the goal)."""
+    from pathlib import Path
+
+    from panther_drake.planning.hybrid.planner import plan_hybrid, verify_plan
+    from panther_drake.robots.hopper_r1 import HopperR1Params
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = readme.split("<!-- terrain-example -->", 1)[1]
+    text = block.split("```yaml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "terrain.yaml"
+    path.write_text(text)
+    terrain = load_terrain(path)
+    assert terrain.name == "step_after_gap" and terrain.segment_index(0.35) is None  # the gap
+    result = plan_hybrid(terrain, seed=1)
+    assert result.success, result.message
+    verified = verify_plan(result.plan, terrain, HopperR1Params())
+    assert verified["ok"] and verified["ends_in_goal"]

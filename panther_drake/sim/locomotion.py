@@ -58,6 +58,7 @@ from panther_drake.systems.rf_mpc import RfMpcController
 from panther_drake.systems.sensors import SensorModel
 from panther_drake.systems.state_estimator import GroundTruthState, StateEstimator
 from panther_drake.systems.swing import SwingLegController
+from panther_drake.viz.meshcat_scene import path_camera
 
 #: The ports an MPC system must have to be wired by :func:`add_control_stack` (those of
 #: :class:`~panther_drake.systems.rf_mpc.RfMpcController`).
@@ -186,6 +187,31 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                         friction, truth, body_state)
 
 
+#: Speeds above the command the reach allows for (a fraction of the commanded speed).
+REACH_SPEED_MARGIN = 0.2  # chosen
+
+
+def reachable_distance(scenario: LocomotionScenario, robot: QuadrupedModel,
+                       teleop: bool = False) -> float:
+    """How far from the origin (m) the base can get in ``scenario``: its start's distance,
+    plus the commanded planar speed (with teleop: the largest a person can command,
+    :class:`~panther_drake.systems.teleop.TeleopConfig`), :data:`REACH_SPEED_MARGIN` above
+    it, over the time after the command starts, plus for each push the speed its impulse
+    gives the robot's mass, for one second."""
+    if teleop:
+        from panther_drake.systems.teleop import TeleopConfig
+
+        speed, start = float(np.hypot(*TeleopConfig().max_command[:2])), 0.0
+    else:
+        speed = float(np.hypot(*scenario.command.velocity[:2]))
+        start = scenario.command.start_time
+    reach = float(np.hypot(*scenario.initial_xy))
+    reach += (1.0 + REACH_SPEED_MARGIN) * speed * max(scenario.duration - start, 0.0)
+    for push in scenario.pushes:
+        reach += float(np.linalg.norm(push.force[:2])) * push.duration / robot.mass * 1.0
+    return reach
+
+
 def command_trajectory(config: VelocityCommandConfig, height: float,
                        duration: float) -> PiecewisePolynomial:
     """The command (7) ``[s(t) v_x, s(t) v_y, s(t) yaw_rate, height + dh(t), roll(t),
@@ -251,7 +277,7 @@ class LocomotionDiagram:
 def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
                             meshcat: Meshcat | None = None,
                             robot: QuadrupedModel | None = None,
-                            teleop: bool = False) -> LocomotionDiagram:
+                            teleop: bool = False, follow: bool = False) -> LocomotionDiagram:
     """Builds the robot (default Panther) with the control stack and the RF-MPC.
 
     Args:
@@ -264,6 +290,11 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
         teleop: the velocity command comes from a person through ``meshcat`` (gamepad,
             keys or sliders, :class:`panther_drake.systems.teleop.TeleopCommand`) instead
             of the scenario's ramp.
+        follow: Meshcat's camera follows the body
+            (:class:`panther_drake.systems.camera.CameraFollower`; for a live view);
+            otherwise it is set once, on the whole commanded path.
+
+    The ground is drawn (and collides) out to :func:`reachable_distance` from the origin.
 
     Raises:
         ScenarioError: bad scenario values, or ``teleop`` without ``meshcat``.
@@ -272,7 +303,8 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
     robot = robot or panther_model()
     builder = DiagramBuilder()
     plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
-    plant_util.add_environment(plant, scenario.plant, [])
+    reach = reachable_distance(scenario, robot, teleop)
+    plant_util.add_environment(plant, scenario.plant, [], reach)
     platform = add_platform(plant, scenario.platform) if scenario.platform.enabled else None
     instance = load_quadruped(plant, robot.description)
     plant.Finalize()
@@ -323,15 +355,21 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
         loggers["platform"] = log(builder, plant.get_state_output_port(platform.model),
                                   period, "platform_log")
     if meshcat is not None:
-        # A fixed camera that sees the whole commanded path: from the side of its middle,
-        # back far enough for its length.
+        # Until the run's path is known (a recording frames it after the run), a camera
+        # that sees the whole commanded straight path: from the side of its middle.
+        start = np.array([*scenario.initial_xy, 0.15])
         v = np.asarray(scenario.command.velocity[:2], dtype=float)
         travel = v * max(scenario.duration - scenario.command.start_time, 0.0)
-        middle = np.array([travel[0] / 2, travel[1] / 2, 0.15])
-        distance = max(1.2, 0.8 * float(np.linalg.norm(travel)))
-        plant_util.add_meshcat(builder, plant, scene_graph, meshcat,
-                               camera=middle + np.array([0.4, -1.0, 0.4]) * distance,
-                               target=middle)
+        camera, target = path_camera(np.array([start, start + np.append(travel, 0.0)]))
+        plant_util.add_meshcat(builder, plant, scene_graph, meshcat, camera=camera,
+                               target=target)
+        if follow or teleop:
+            from panther_drake.systems.camera import CameraFollower
+
+            base = plant.GetBodyByName(robot.description.base_link, instance)
+            follower = builder.AddNamedSystem("camera_follower", CameraFollower(
+                meshcat, base.index(), 0.75 * height))
+            builder.Connect(plant.get_body_poses_output_port(), follower.get_input_port())
         from panther_drake.systems.ghost import ReferenceGhost
 
         ghost = builder.AddNamedSystem("reference_ghost", ReferenceGhost(

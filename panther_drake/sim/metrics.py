@@ -158,6 +158,41 @@ def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.nd
     }
 
 
+def command_changes(times: np.ndarray, command: np.ndarray, resolution: float = 0.01
+                    ) -> list[list[float]]:
+    """The velocity commands of a run as rows ``[t (s), v_x (m/s), v_y (m/s), yaw_rate
+    (rad/s)]``: the first sample, every sample where some entry moved by more than
+    ``resolution`` from the last row kept, and the last sample.  A ramp is kept at that
+    resolution; a steady command is one row."""
+    t = np.asarray(times, dtype=float)
+    c = np.asarray(command, dtype=float)[: len(t), :3]
+    t = t[: len(c)]
+    if t.size == 0:
+        return []
+    rows = [0]
+    for k in range(1, len(t)):
+        if np.max(np.abs(c[k] - c[rows[-1]])) > resolution:
+            rows.append(k)
+    if rows[-1] != len(t) - 1:
+        rows.append(len(t) - 1)
+    return [[float(t[k]), *map(float, c[k])] for k in rows]
+
+
+def teleop_command_metrics(times: np.ndarray, command: np.ndarray) -> dict:
+    """What a teleoperated run was asked to do, from its logged command (T, 7):
+    ``teleop_commands`` (:func:`command_changes`), the largest ``|v_x|, |v_y|, |yaw
+    rate|`` commanded (``teleop_max_abs_command``), the time-averaged command
+    (``teleop_mean_command``) and the last one (``teleop_final_command``)."""
+    c = np.asarray(command, dtype=float)[:, :3]
+    if c.size == 0:
+        return {"teleop_commands": [], "teleop_max_abs_command": None,
+                "teleop_mean_command": None, "teleop_final_command": None}
+    return {"teleop_commands": command_changes(times, command),
+            "teleop_max_abs_command": np.max(np.abs(c), axis=0).tolist(),
+            "teleop_mean_command": np.mean(c, axis=0).tolist(),
+            "teleop_final_command": c[-1].tolist()}
+
+
 def mpc_metrics(status: np.ndarray) -> dict:
     """MPC solve-time statistics from the logged ``status`` port (T, 5) of
     :class:`panther_drake.systems.rf_mpc.RfMpcController` (one sample per

@@ -46,9 +46,12 @@ def add_plant(builder: DiagramBuilder, config: PlantConfig) -> tuple[MultibodyPl
 
 
 def add_environment(plant: MultibodyPlant, config: PlantConfig,
-                    terrain: Sequence[TerrainBox]) -> None:
+                    terrain: Sequence[TerrainBox], reach: float = 0.0) -> None:
+    """The flat ground (if ``config.ground``), drawn out to ``reach`` (m) from the origin
+    and beyond (:func:`panther_drake.sim.terrain.ground_size`), and the ``terrain``
+    boxes."""
     if config.ground:
-        add_ground(plant, config.ground_mu)
+        add_ground(plant, config.ground_mu, reach)
     add_terrain_boxes(plant, list(terrain))
 
 

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -24,6 +24,7 @@ from panther_drake.robots.hopper_r1 import HopperR1Params, system_com
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import PlantConfig
 from panther_drake.systems.r1_jump import R1JumpController
+from panther_drake.viz.meshcat_scene import quiet_meshcat
 from panther_drake.viz.planning_meshcat import draw_terrain, save_recording, terrain_camera
 
 
@@ -64,7 +65,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
         normals.append(terrain.segments[i].normal)
         mus.append(terrain.segments[i].mu)
     if record is not None and meshcat is None:
-        meshcat = Meshcat()
+        meshcat = quiet_meshcat()
     cfg = controller or R1JumpControllerConfig(com_offset=p.foot_radius)
 
     builder = DiagramBuilder()
@@ -203,7 +204,7 @@ def record_plan_motion(plan: JumpPlan, terrain: Terrain, record: str | Path,
     if abs(p.total_mass - plan.mass) > 1e-9:
         raise ValueError(f"record_plan_motion: params mass {p.total_mass} differs from the "
                          f"plan's {plan.mass} kg")
-    meshcat = meshcat or Meshcat()
+    meshcat = meshcat or quiet_meshcat()
 
     builder = DiagramBuilder()
     plant, scene_graph, model = _r1_on_terrain(builder, terrain, p)

@@ -27,11 +27,14 @@ from panther_drake.sim.scenario import (
     named_scenario,
 )
 from panther_drake.sim.stand import StandDiagram, make_stand_diagram
+from panther_drake.viz.meshcat_scene import frame_path, quiet_meshcat
 
 
 def make_meshcat() -> Meshcat:
-    """A Meshcat server on a free local port (works headless; no browser needed)."""
-    return Meshcat()
+    """A Meshcat server on a free local port (works headless; no browser needed), made
+    without Drake's "listening for connections" line: who serves it live says where
+    (``panther sim --meshcat`` prints the address)."""
+    return quiet_meshcat()
 
 
 def write_recording(meshcat: Meshcat, path: str | Path) -> Path:
@@ -43,28 +46,46 @@ def write_recording(meshcat: Meshcat, path: str | Path) -> Path:
 
 
 def simulate(handles, meshcat: Meshcat | None = None, record: str | Path | None = None,
-             realtime_rate: float = 0.0) -> float:
+             realtime_rate: float = 0.0, path=None) -> float:
     """Runs a built diagram (``handles`` with ``diagram``, ``scenario.duration`` and
     ``set_initial_state``) from a fresh context; returns the wall time (s) of
     ``AdvanceTo`` (with a progress bar in simulated time, :mod:`panther_drake.progress`).
-    ``handles.last_context`` is the simulator's root context afterwards."""
+    ``handles.last_context`` is the simulator's root context afterwards.
+
+    A recording (``meshcat`` and ``record``) opens at the start: after the run the scene is
+    drawn again at time 0 before the HTML is written.  ``path``, if given, is called with
+    ``handles`` after the run and returns points (N, 3) (the base's path) that the
+    recording's camera frames whole (:func:`panther_drake.viz.meshcat_scene.frame_path`).
+    """
     simulator = Simulator(handles.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
     handles.set_initial_state(context)
     recording = meshcat is not None and record is not None
+    initial = context.Clone() if recording else None
     if recording:
         meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
     simulator.Initialize()
     start = time.perf_counter()
     advance(simulator, handles.scenario.duration)
     wall = time.perf_counter() - start
+    handles.last_context = context
     if recording:
         meshcat.StopRecording()
         meshcat.PublishRecording()
+        # The scene outside the animation shows the start, not the end, of the run.
+        handles.diagram.ForcedPublish(initial)
+        if path is not None:
+            frame_path(meshcat, path(handles))
         write_recording(meshcat, record)
-    handles.last_context = context
     return wall
+
+
+def base_path(handles) -> np.ndarray:
+    """The robot's base positions (T, 3) (m, W) over a finished locomotion or maneuver run
+    (from its ``state`` logger)."""
+    _, states = _log(handles.loggers["state"], handles.last_context)
+    return true_body_states(handles, states)[:, :3]
 
 
 def _log(logger, context) -> tuple[np.ndarray, np.ndarray]:
@@ -159,18 +180,27 @@ def simulate_locomotion(scenario: LocomotionScenario | None = None,
                         teleop: bool = False) -> tuple[dict, LocomotionDiagram]:
     """Builds and runs the robot on the full control stack with the RF-MPC; returns
     ``(metrics, handles)`` (see :func:`simulate_stand` for the arguments; ``handles.logs``:
-    :func:`locomotion_logs`).  With ``teleop`` the command comes from ``meshcat``."""
+    :func:`locomotion_logs`).  With ``teleop`` the command comes from ``meshcat``.
+
+    A ``meshcat`` passed in is taken to be watched live: its camera follows the body.  The
+    recording's camera frames the whole path.  With ``teleop`` the metrics hold the
+    commands received (``command_velocity`` is None; ``teleop_commands``,
+    :func:`panther_drake.sim.metrics.command_changes`)."""
+    live = meshcat is not None
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop)
-    wall = simulate(handles, meshcat, record, realtime_rate)
+    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop, follow=live)
+    wall = simulate(handles, meshcat, record, realtime_rate, path=base_path)
     logs = handles.logs = locomotion_logs(handles)
     times = logs["t"]
     sc = handles.scenario
     gait = sc.gait_params()
     out = {"scenario": sc.name, "robot": handles.robot.name, "gait": sc.gait,
-           "command_velocity": list(sc.command.velocity), "ground_truth": sc.ground_truth,
-           "mpc_rate_hz": sc.mpc.rate}
+           "command_source": "teleop" if teleop else "scenario",
+           "command_velocity": None if teleop else list(sc.command.velocity),
+           "ground_truth": sc.ground_truth, "mpc_rate_hz": sc.mpc.rate}
+    if teleop:
+        out.update(metrics_mod.teleop_command_metrics(times, logs["command"]))
     out.update(metrics_mod.timing_metrics(sc.duration, wall))
     out.update(metrics_mod.locomotion_metrics(
         times, logs["true_body"], logs["estimate"], logs["command"], handles.nominal_height,

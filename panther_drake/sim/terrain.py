@@ -12,9 +12,12 @@ from panther_drake.planning.terrain import TerrainBox
 #: Terrain is stiff next to the feet (combined in series with the foot's stiffness).
 TERRAIN_STIFFNESS = 1e7  # N/m, chosen
 TERRAIN_RELAXATION_TIME = 0.01  # s, chosen (SAP dissipation)
-GROUND_SIZE = 40.0  # m
+GROUND_SIZE = 40.0  # m, the smallest collision ground
 GROUND_THICKNESS = 1.0  # m
-GROUND_VISUAL_SIZE = 6.0  # m
+GROUND_VISUAL_SIZE = 6.0  # m, the smallest drawn ground
+#: What the drawn ground adds around the farthest point the base can reach (m): the legs,
+#: the feet's stride and a margin for speeds above the command.
+GROUND_MARGIN = 1.5  # m, chosen
 TERRAIN_COLOR = np.array([0.55, 0.6, 0.55, 1.0])
 
 
@@ -29,18 +32,32 @@ def terrain_properties(mu: float) -> ProximityProperties:
     return props
 
 
-def add_ground(plant: MultibodyPlant, mu: float = 0.8) -> None:
-    """Adds the flat ground z = 0 (collision half-space and a large visual box)."""
+def ground_size(reach: float = 0.0) -> float:
+    """The side (m) of the square ground, centred on the origin, drawn under a robot whose
+    base stays within ``reach`` (m) of the origin: ``2 (reach + GROUND_MARGIN)``, at least
+    :data:`GROUND_VISUAL_SIZE`."""
+    reach = float(reach)
+    if not np.isfinite(reach) or reach < 0:
+        raise ValueError(f"reach must be a finite distance >= 0, got {reach}")
+    return max(GROUND_VISUAL_SIZE, 2.0 * (reach + GROUND_MARGIN))
+
+
+def add_ground(plant: MultibodyPlant, mu: float = 0.8, reach: float = 0.0) -> None:
+    """Adds the flat ground z = 0: a collision box and a visual box (``ground_visual``)
+    of side :func:`ground_size` (``reach``: how far from the origin the base can go, m);
+    the collision box is at least :data:`GROUND_SIZE`."""
     # A thick box rather than a HalfSpace: same point contact, and Drake warns
     # that half spaces are unsupported for deformable contact.
     world = plant.world_body()
+    visual = ground_size(reach)
+    side = max(GROUND_SIZE, visual)
     X_WG = RigidTransform([0.0, 0.0, -GROUND_THICKNESS / 2])
-    shape = Box(GROUND_SIZE, GROUND_SIZE, GROUND_THICKNESS)
+    shape = Box(side, side, GROUND_THICKNESS)
     plant.RegisterCollisionGeometry(world, X_WG, shape, "ground", terrain_properties(mu))
     # The visual top sits 1 mm low so that it does not z-fight Meshcat's grid.
     plant.RegisterVisualGeometry(
         world, RigidTransform([0.0, 0.0, -0.001 - GROUND_THICKNESS / 2]),
-        Box(GROUND_VISUAL_SIZE, GROUND_VISUAL_SIZE, GROUND_THICKNESS), "ground_visual",
+        Box(visual, visual, GROUND_THICKNESS), "ground_visual",
         np.array([0.8, 0.8, 0.78, 1.0]))
 
 

@@ -49,6 +49,7 @@ class ReferenceGhost(LeafSystem):
             meshcat.SetTransform(path, RigidTransform(RollPitchYaw(*rpy), offset))
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
         self.DeclareInitializationPublishEvent(self._publish)
+        self.DeclareForcedPublishEvent(self._publish)
 
     def _publish(self, context: Context) -> EventStatus:
         try:

@@ -20,6 +20,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from panther_drake.planning.plan import JumpPlan
 from panther_drake.planning.terrain import Terrain
+from panther_drake.viz.meshcat_scene import quiet_meshcat
 
 __all__ = ["draw_terrain", "record_com_plan", "save_recording", "terrain_camera"]
 
@@ -76,7 +77,7 @@ def record_com_plan(plan: JumpPlan, terrain: Terrain, filename: str | Path,
     """Writes a Meshcat HTML file animating the planned CoM (x-z plane at y = 0) over the
     terrain, with the CoM path as a line and the footholds as spheres; no robot and no
     simulation (``sim.r1_execute.record_plan_motion`` poses R1's legs too)."""
-    meshcat = meshcat or Meshcat()
+    meshcat = meshcat or quiet_meshcat()
     draw_terrain(meshcat, terrain)
     s = plan.sample(dt=1.0 / fps)
     P = s["com"]

@@ -468,6 +468,47 @@ def foot_centers(handles, states: np.ndarray) -> np.ndarray:
     return out
 
 
+def _num(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def locomotion_title(name: str, scenario: LocomotionScenario, teleop: bool = False) -> str:
+    """The figure title of a locomotion run: the command and what sets the scenario apart
+    (gait, mass error, pushes, pose waypoints, ground truth, the balance platform), so that
+    two runs' figures say how they differ."""
+    sc = scenario
+    if teleop:
+        command = "command: teleop"
+    else:
+        vx, vy, wz = sc.command.velocity
+        command = (f"command v = ({_num(vx)}, {_num(vy)}) m/s, yaw rate {_num(wz)} rad/s "
+                   f"from {_num(sc.command.start_time)} s")
+    parts = [f"gait {sc.gait}", command,
+             f"mass error {sc.mass_error * 100:+.0f} %"]
+    if sc.pushes:
+        pushes = ", ".join(f"{_num(float(np.linalg.norm(p.force)))} N "
+                           f"[{', '.join(_num(f) for f in p.force)}] at "
+                           f"{_num(p.start_time)} s for {_num(p.duration)} s"
+                           for p in sc.pushes)
+        parts.append(f"pushes: {pushes}")
+    else:
+        parts.append("no pushes")
+    if sc.command.pose_waypoints:
+        parts.append(f"{len(sc.command.pose_waypoints)} pose waypoints")
+    if sc.platform.enabled:
+        parts.append("tilting platform")
+    if sc.ground_truth:
+        parts.append("ground-truth state")
+    lines, line = [], f"panther sim {name}: "
+    for part in parts:  # wrapped for the figure's width
+        if len(line) + len(part) > 95 and line.strip():
+            lines.append(line.rstrip("; "))
+            line = ""
+        line += part + "; "
+    lines.append(line.rstrip("; "))
+    return "\n".join(lines)
+
+
 #: Simulated time of a teleoperated run without ``duration`` (s).
 TELEOP_DURATION = 300.0
 
@@ -543,5 +584,7 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
     if plot is not None:
         from panther_drake.viz.locomotion_plots import plot_locomotion
 
-        plot_locomotion(handles.logs, plot, title=f"panther sim {name}")
+        title = (locomotion_title(name, scenario, teleop) if locomotion
+                 else f"panther sim {name}")
+        plot_locomotion(handles.logs, plot, title=title)
     return metrics

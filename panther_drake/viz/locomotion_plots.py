@@ -2,9 +2,10 @@
 
 Panels (top to bottom): planar velocity in the heading frame (commanded, true, estimated),
 vertical CoM velocity (true, estimated), CoM height (the scheduler's reference, or the
-command when no reference was logged; true), roll / pitch (true and reference) and yaw
-deviation (true, with the commanded offset), and the vertical GRFs the MPC commands for the
-four legs, each leg's scheduled stance shaded and its true contact drawn as a bar.
+command when no reference was logged; true), roll and pitch (true and reference), yaw and
+yaw rate (true, estimated, commanded), and the vertical GRFs the MPC commands for the four
+legs, each leg's scheduled stance shaded and its true contact drawn as a bar.  Legends sit
+right of the panels, off the data.
 """
 
 from __future__ import annotations
@@ -42,10 +43,36 @@ def _shade(ax, t: np.ndarray, flags: np.ndarray, color: str, alpha: float, y0: f
         ax.axvspan(t[a], t[b - 1] + dt, ymin=y0, ymax=y1, color=color, alpha=alpha, lw=0)
 
 
+def _yaw_rate(body: np.ndarray) -> np.ndarray:
+    """World yaw rate ``(R w_B)_z`` (rad/s); vec(R) is column-major, so ``R[2, :]`` is
+    entries 2, 5, 8."""
+    return np.einsum("nj,nj->n", body[:, [8, 11, 14]], body[:, 15:18])
+
+
+def commanded_yaw(t: np.ndarray, command: np.ndarray, yaw0: float) -> np.ndarray:
+    """The yaw (rad) the command asks for: ``yaw0`` plus the commanded yaw rate integrated
+    (trapezoids) plus the commanded yaw offset (command entries 2 and 6)."""
+    rate = np.asarray(command, dtype=float)[:, 2]
+    integral = np.r_[0.0, np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t))]
+    return yaw0 + integral + np.asarray(command, dtype=float)[:, 6]
+
+
+def _legend(ax, ncol: int = 1) -> None:
+    """The legend beside the panel, right of the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=7, ncol=ncol,
+              borderaxespad=0.0, frameon=False)
+
+
 def plot_locomotion(logs: dict, path: str | Path, title: str = "",
                     window: tuple[float, float] | None = None) -> Path:
     """Writes the figure of a run's ``logs`` (see
-    :func:`panther_drake.sim.run.simulate_locomotion`) as a PNG at ``path``.
+    :func:`panther_drake.sim.run.simulate_locomotion`) at ``path`` (PNG, SVG or PDF by
+    its suffix, :func:`panther_drake.outputs.save_figure`).
+
+    Panels: planar velocity in the heading frame, v_z, height, roll and pitch, yaw and yaw
+    rate (true, estimated, commanded: the yaw is the commanded rate integrated from the
+    start's yaw plus the commanded offset), the MPC's vertical GRFs and, per leg, the
+    scheduled stance and the true contact.  Legends sit right of the panels.
 
     Args:
         window: plot only this time span (s); the whole run when None.
@@ -75,26 +102,28 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
         # Samples before the first MPC update are zeros (no rotation): left out.
         keep = (t_ref >= t[0]) & (t_ref <= t[-1]) & np.any(ref[:, 6:15] != 0.0, axis=1)
         ref, t_ref = ref[keep], t_ref[keep]
-    yaw_true = _yaw(true)
+    yaw_true = np.unwrap(_yaw(true))
+    yaw_est = yaw_true[0] + np.unwrap(_yaw(est) - yaw_true[0])
     v_true = _heading_velocity(true, yaw_true)
     v_est = _heading_velocity(est, yaw_true)
     roll, pitch = roll_pitch(true)
 
-    fig, axes = plt.subplots(5 + len(LEGS), 1, figsize=(10, 15), sharex=True,
-                             gridspec_kw={"height_ratios": [2, 2, 1.5, 1.5, 2] + [1] * 4})
+    ratios = [2, 1.5, 1.5, 1.5, 1.5, 1.5, 2] + [0.8] * len(LEGS)
+    fig, axes = plt.subplots(len(ratios), 1, figsize=(11, 17), sharex=True,
+                             gridspec_kw={"height_ratios": ratios}, layout="constrained")
     ax = axes[0]
     for j, (label, color) in enumerate((("x", "tab:blue"), ("y", "tab:orange"))):
         ax.plot(t, cmd[:, j], "--", color=color, lw=1.2, label=f"v_{label} commanded")
         ax.plot(t, v_true[:, j], color=color, lw=1.0, label=f"v_{label} true")
         ax.plot(t, v_est[:, j], ":", color=color, lw=1.0, label=f"v_{label} estimated")
     ax.set_ylabel("planar velocity\n(heading, m/s)")
-    ax.legend(loc="upper left", fontsize=7, ncol=3)
+    _legend(ax)
 
     ax = axes[1]
     ax.plot(t, true[:, 5], color="tab:green", lw=1.0, label="v_z true")
     ax.plot(t, est[:, 5], ":", color="k", lw=1.0, label="v_z estimated")
     ax.set_ylabel("v_z (m/s)")
-    ax.legend(loc="upper left", fontsize=7, ncol=2)
+    _legend(ax)
 
     ax = axes[2]
     if ref is not None:
@@ -103,41 +132,62 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
         ax.plot(t, cmd[:, 3], "--", color="tab:purple", lw=1.2, label="height commanded")
     ax.plot(t, true[:, 2], color="tab:purple", lw=1.0, label="height true")
     ax.set_ylabel("p_z (m)")
-    ax.legend(loc="upper left", fontsize=7, ncol=2)
+    _legend(ax)
 
     ax = axes[3]
-    ax.plot(t, roll, color="tab:blue", lw=1.0, label="roll")
-    ax.plot(t, pitch, color="tab:red", lw=1.0, label="pitch")
+    ax.plot(t, roll, color="tab:blue", lw=1.0, label="roll true")
+    ax.plot(t, pitch, color="tab:red", lw=1.0, label="pitch true")
     if ref is not None:
         roll_ref, pitch_ref = roll_pitch(ref)
         ax.plot(t_ref, roll_ref, "--", color="tab:blue", lw=1.0, label="roll reference")
         ax.plot(t_ref, pitch_ref, "--", color="tab:red", lw=1.0, label="pitch reference")
     else:
+        ax.plot(t, cmd[:, 4], "--", color="tab:blue", lw=1.0, label="roll commanded")
         ax.plot(t, cmd[:, 5], "--", color="tab:red", lw=1.0, label="pitch commanded")
-    if np.any(cmd[:, 6] != 0.0):
-        ax.plot(t, np.angle(np.exp(1j * (yaw_true - yaw_true[0]))), color="tab:green",
-                lw=1.0, label="yaw - initial yaw")
-        ax.plot(t, cmd[:, 6], "--", color="tab:green", lw=1.0, label="yaw offset commanded")
-    ax.set_ylabel("orientation\n(rad)")
-    ax.legend(loc="upper left", fontsize=7, ncol=4)
+    ax.set_ylabel("roll, pitch\n(rad)")
+    _legend(ax)
 
     ax = axes[4]
+    ax.plot(t, commanded_yaw(t, cmd, yaw_true[0]), "--", color="tab:green", lw=1.2,
+            label="yaw commanded")
+    ax.plot(t, yaw_true, color="tab:green", lw=1.0, label="yaw true")
+    ax.plot(t, yaw_est, ":", color="k", lw=1.0, label="yaw estimated")
+    ax.set_ylabel("yaw\n(rad)")
+    _legend(ax)
+
+    ax = axes[5]
+    ax.plot(t, cmd[:, 2], "--", color="tab:olive", lw=1.2, label="yaw rate commanded")
+    ax.plot(t, _yaw_rate(true), color="tab:olive", lw=1.0, label="yaw rate true")
+    ax.plot(t, _yaw_rate(est), ":", color="k", lw=1.0, label="yaw rate estimated")
+    ax.set_ylabel("yaw rate\n(rad/s)")
+    _legend(ax)
+
+    ax = axes[6]
     for i, leg in enumerate(LEGS):
         ax.plot(t, forces[:, 3 * i + 2], lw=0.9, label=f"{leg} u_z")
     ax.set_ylabel("vertical GRF\n(MPC, N)")
-    ax.legend(loc="upper left", fontsize=7, ncol=4)
+    _legend(ax)
 
     for i, leg in enumerate(LEGS):
-        ax = axes[5 + i]
+        ax = axes[7 + i]
         _shade(ax, t, sched[:, i] > 0.5, "tab:gray", 0.25)
         if contact is not None:
             _shade(ax, t, contact[:, i], "tab:green", 0.8, 0.0, 0.12)
         ax.plot(t, forces[:, 3 * i + 2], color="k", lw=0.9)
-        ax.set_ylabel(f"{leg} u_z (N)")
-    axes[-1].set_xlabel("time (s)  [gray: scheduled stance, green bar: true contact]")
+        ax.set_ylabel(f"{leg} u_z\n(N)")
+    from matplotlib.patches import Patch
+
+    axes[7].legend(handles=[Patch(color="tab:gray", alpha=0.25, label="scheduled stance"),
+                            Patch(color="tab:green", alpha=0.8, label="true contact"),
+                            plt.Line2D([], [], color="k", lw=0.9, label="u_z (MPC)")],
+                   loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=7,
+                   borderaxespad=0.0, frameon=False)
+    axes[-1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    fig.align_ylabels(axes)
     if title:
-        fig.suptitle(title)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=10)
     return save_figure(fig, path, dpi=90)
 
 

@@ -77,29 +77,27 @@ def run(fast: bool = False, model: QuadrupedModel | None = None) -> tuple[dict, 
 
 
 def plot(log: SrbLog, path: str | Path) -> Path:
-    """Fig. 3.3: (a) CoM velocity, (b) orientation log map, (c) vertical GRFs."""
+    """Fig. 3.3: (a) CoM velocity, (b) orientation log map, (c) vertical GRFs; the legends
+    right of the panels, off the data."""
     plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(8.5, 8), sharex=True, layout="constrained")
     for j, c in enumerate("xyz"):
         axes[0].plot(log.t, log.x[:, 3 + j], label=f"$v_{c}$")
-    axes[0].plot(log.t, log.v_d[:, 0], "k--", lw=1, label="$v_{x,d}$")
+    axes[0].plot(log.t, log.v_d[:, 0], "k--", lw=1, label="$v_{x,d}$ (commanded)")
     axes[0].set_ylabel("CoM velocity (m/s)")
-    axes[0].legend(ncol=4, fontsize=8)
     eR = np.array([np.asarray(v) for v in log.orientation_error()])
     R_log = eR  # R_d = I for trotting: the log map of R itself
     for j, c in enumerate("xyz"):
         axes[1].plot(log.t, R_log[:, j], label=rf"$\log(R)^\vee_{c}$")
-    axes[1].axhline(0.02, color="grey", ls=":", lw=0.8)
+    axes[1].axhline(0.02, color="grey", ls=":", lw=0.8, label=r"$\pm$0.02 rad")
     axes[1].axhline(-0.02, color="grey", ls=":", lw=0.8)
     axes[1].set_ylabel("orientation (rad)")
-    axes[1].legend(ncol=3, fontsize=8)
     for i, name in enumerate(LEG_NAMES):
         axes[2].plot(log.t, log.u[:, 3 * i + 2], lw=1, label=name)
     axes[2].set_ylabel("vertical GRF (N)")
     axes[2].set_xlabel("time (s)")
-    axes[2].legend(ncol=4, fontsize=8)
     for a in axes:
         a.grid(True, alpha=0.3)
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     axes[0].set_title("Walking trot, RF-MPC on the SRB model (Fig. 3.3)")
-    fig.tight_layout()
     return save_figure(fig, path)

@@ -42,34 +42,45 @@ def _pyplot():
 
 def plot_terrain(ax, terrain: Terrain, color: str = "0.35") -> None:
     """Draws ``terrain`` on ``ax`` (x-z plane, m, equal axes): segments, the ground below
-    them (0.2 m deep), the goal (purple) and forbidden regions (red, hatched)."""
+    them (0.2 m deep), the goal (purple) and forbidden regions (red, hatched), each kind
+    labelled once for the legend."""
     z_floor = min(min(s.z_lo, s.z_hi) for s in terrain.segments) - 0.2
-    for s in terrain.segments:
+    for k, s in enumerate(terrain.segments):
         ax.fill([s.x_lo, s.x_hi, s.x_hi, s.x_lo], [s.z_lo, s.z_hi, z_floor, z_floor],
-                color="0.85", zorder=0)
-        ax.plot([s.x_lo, s.x_hi], [s.z_lo, s.z_hi], color=color, lw=2, zorder=1)
+                color="0.85", zorder=0, label="ground" if k == 0 else None)
+        ax.plot([s.x_lo, s.x_hi], [s.z_lo, s.z_hi], color=color, lw=2, zorder=1,
+                label="terrain segment (footholds allowed)" if k == 0 else None)
     if terrain.goal is not None:
         V = terrain.goal.array()
         ax.fill(V[:, 0], V[:, 1], color="tab:purple", alpha=0.3, label="goal", zorder=1)
-    for region in terrain.forbidden:
+    for k, region in enumerate(terrain.forbidden):
         V = region.array()
-        ax.fill(V[:, 0], V[:, 1], color="tab:red", alpha=0.3, hatch="//", zorder=1)
+        ax.fill(V[:, 0], V[:, 1], color="tab:red", alpha=0.3, hatch="//", zorder=1,
+                label="forbidden region" if k == 0 else None)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (m)")
 
 
+def _legend_outside(ax, fontsize: int = 7) -> None:
+    """The legend right of the axes, off the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=fontsize,
+              borderaxespad=0.0)
+
+
 def plot_micp_plan(plan: JumpPlan, terrain: Terrain, config, filename: str | Path,
                    executed: dict | None = None) -> Path:
-    """Writes a 3-panel PNG of an R1 plan and returns its path: terrain, planned CoM and
+    """Writes a 3-panel figure of an R1 plan and returns its path: terrain, planned CoM and
     footholds (numbered); GRF ``[Fx, Fz]`` (N) in stance; hip and knee torques
     ``-J(q)^T u`` (N m, (4.11)) densely and at the ``config.n_nodes`` nodes, against
     ``+-torque_limit``.  ``config`` is the plan's ``R1PlanConfig``; ``executed`` (from
     ``sim.r1_execute.execute_plan``) adds the simulated whole-robot CoM, less the foot
-    radius by which the simulation lifts it."""
+    radius by which the simulation lifts it.  Every drawn element is in a legend, right of
+    its panel."""
     plt = _pyplot()
     par = config.params
-    fig, axes = plt.subplots(3, 1, figsize=(9, 10), gridspec_kw={"height_ratios": [2, 1, 1]})
+    fig, axes = plt.subplots(3, 1, figsize=(11, 10), gridspec_kw={"height_ratios": [2, 1, 1]},
+                             layout="constrained")
     ax = axes[0]
     plot_terrain(ax, terrain)
     S = plan.sample(2e-3)
@@ -78,20 +89,20 @@ def plot_micp_plan(plan: JumpPlan, terrain: Terrain, config, filename: str | Pat
         c = executed["com"] - np.array([0.0, par.foot_radius])
         ax.plot(c[:, 0], c[:, 1], "r--", label="simulated CoM")
     for j, s in enumerate(plan.stances):
-        ax.plot(*s.foot, "ko")
+        ax.plot(*s.foot, "ko", label="foothold (stance number)" if j == 0 else None)
         ax.annotate(f"{j}", s.foot, textcoords="offset points", xytext=(4, -12))
     # Frame the terrain and the plan (a fallen simulation would otherwise squash the view).
     x_lo, x_hi = terrain.x_range
     z_lo = min(min(s.z_lo, s.z_hi) for s in terrain.segments) - 0.2
     ax.set_xlim(min(x_lo, S["com"][:, 0].min()) - 0.05, max(x_hi, S["com"][:, 0].max()) + 0.05)
     ax.set_ylim(z_lo, S["com"][:, 1].max() + 0.15)
-    ax.legend(loc="upper left")
+    _legend_outside(ax, 8)
     ax.set_title(f"{terrain.name}: {len(plan.stances) - 1} jump(s)")
     t = S["t"]
     axes[1].plot(t, np.where(S["stance"], S["grf"][:, 0], np.nan), label="Fx")
     axes[1].plot(t, np.where(S["stance"], S["grf"][:, 1], np.nan), label="Fz")
-    axes[1].set_ylabel("GRF (N)")
-    axes[1].legend()
+    axes[1].set_ylabel("GRF in stance (N)")
+    _legend_outside(axes[1], 8)
     for s in plan.stances:
         tl = np.linspace(0.0, s.duration, 60)
         q, _ = s.state(tl, plan.mass)
@@ -103,35 +114,45 @@ def plot_micp_plan(plan: JumpPlan, terrain: Terrain, config, filename: str | Pat
         taun = joint_torques(qn - s.foot, s.grf(tn), par)
         axes[2].plot(s.t_touchdown + tn, taun, "k.", ms=4)
     for sign in (1, -1):
-        axes[2].axhline(sign * par.torque_limit, color="r", ls=":")
+        axes[2].axhline(sign * par.torque_limit, color="r", ls=":",
+                        label="torque limit" if sign > 0 else None)
     axes[2].plot([], [], "C0", label="hip")
     axes[2].plot([], [], "C1", label="knee")
-    axes[2].plot([], [], "k.", label="nodes")
+    axes[2].plot([], [], "k.", label="at the MICP's nodes")
     axes[2].set_ylabel("torque (N m)")
     axes[2].set_xlabel("t (s)")
-    axes[2].legend()
-    fig.tight_layout()
+    _legend_outside(axes[2], 8)
     return save_figure(fig, filename, dpi=90)
+
+
+#: The ``gid`` of each planned flight's line in :func:`plot_hybrid_result` (one per jump).
+FLIGHT_GID = "planned_flight"
 
 
 def plot_hybrid_result(result: HybridResult, terrain: Terrain,
                        filename: str | Path | None = None, ax=None,
                        arrow_scale: float = 0.06):
-    """Terrain, tree (grey), RRT path (dashed), shortcut path, stances with touchdown (blue)
-    and liftoff (red) velocities (arrows ``arrow_scale`` s long: m per m/s), planned
-    flights (black).  Draws on ``ax``, or on a new figure written to ``filename``.
-    Returns the axes."""
+    """Terrain, the RRT's tree (its explored flights, grey), the RRT path (dashed), the
+    shortcut path, and the plan: each stance's CoM path (purple) over its foothold (black
+    triangle) with its touchdown (blue) and liftoff (red) velocities (arrows
+    ``arrow_scale`` s long: m per m/s), and one flight (black, numbered) per jump.  Every
+    drawn element is in the legend, right of the axes.  Draws on ``ax``, or on a new figure
+    written to ``filename``.  Returns the axes."""
     own = ax is None
     if own:
-        fig = _pyplot().figure(figsize=(10, 4.5))
+        fig = _pyplot().figure(figsize=(13, 4.8), layout="constrained")
         ax = fig.add_subplot(111)
     plot_terrain(ax, terrain)
     tree = result.tree
+    explored = 0
     for i in range(1, tree.n):
         pts = tree.flights[i]
         if pts is not None:
             ax.plot(pts[:, 0], pts[:, 1], color="0.75", lw=0.5,
-                    alpha=1.0 if tree.alive[i] else 0.3, zorder=2)
+                    alpha=1.0 if tree.alive[i] else 0.3, zorder=2,
+                    label="RRT tree: explored flights (faint: pruned)" if explored == 0
+                    else None)
+            explored += 1
     if result.path:
         P = np.array([n.p for n in result.path])
         ax.plot(P[:, 0], P[:, 1], "o--", color="tab:orange", ms=3, lw=0.8, zorder=3,
@@ -140,11 +161,13 @@ def plot_hybrid_result(result: HybridResult, terrain: Terrain,
     plan = result.plan
     if plan is not None:
         m = plan.mass
+        jumps = len(plan.stances) - 1
         for k, s in enumerate(plan.stances):
             ts = np.linspace(0, s.duration, 40)
             P, _ = s.state(ts, m)
-            ax.plot(P[:, 0], P[:, 1], color="tab:purple", lw=2, zorder=4)
-            ax.plot(*s.foot, "k^", ms=5, zorder=5)
+            ax.plot(P[:, 0], P[:, 1], color="tab:purple", lw=2, zorder=4,
+                    label="stance: CoM path (TO)" if k == 0 else None)
+            ax.plot(*s.foot, "k^", ms=5, zorder=5, label="foothold" if k == 0 else None)
             p_lo, v_lo = s.liftoff_state(m)
             if k > 0:
                 ax.arrow(*s.com_touchdown, *(arrow_scale * s.vel_touchdown), color="tab:blue",
@@ -155,8 +178,12 @@ def plot_hybrid_result(result: HybridResult, terrain: Terrain,
                 T = plan.stances[k + 1].t_touchdown - s.t_liftoff
                 tf = np.linspace(0, T, 50)
                 F = p_lo + np.outer(tf, v_lo) + 0.5 * np.outer(tf * tf, A_G)  # (4.5)
-                ax.plot(F[:, 0], F[:, 1], "k-", lw=1.2, zorder=4)
-        ax.plot([], [], "k-", label=f"plan ({len(plan.stances) - 1} jumps)")
+                ax.plot(F[:, 0], F[:, 1], "k-", lw=1.2, zorder=4, gid=FLIGHT_GID,
+                        label=f"planned flight ({jumps} jumps, numbered)" if k == 0
+                        else None)
+                top = int(np.argmax(F[:, 1]))
+                ax.annotate(f"{k + 1}", F[top], textcoords="offset points", xytext=(0, 4),
+                            ha="center", fontsize=8, zorder=7)
         ax.plot([], [], color="tab:blue", label="touchdown velocity")
         ax.plot([], [], color="tab:red", label="liftoff velocity")
     elif result.path_shortcut:
@@ -165,11 +192,11 @@ def plot_hybrid_result(result: HybridResult, terrain: Terrain,
     t = result.timings
     ax.set_title(f"{terrain.name}: {'solved' if result.success else result.message}, "
                  f"{t.get('total', 0):.2f} s (RRT {t.get('rrt', 0):.2f}, shortcut "
-                 f"{t.get('shortcut', 0):.3f}, TO {t.get('to', 0):.2f}), tree {tree.n}, "
-                 f"TO2 {result.to2_uses}", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+                 f"{t.get('shortcut', 0):.3f}, trajectory optimization {t.get('to', 0):.2f}); "
+                 f"tree {tree.n} nodes; two-stance TO^2 used {result.to2_uses} time(s)",
+                 fontsize=9)
+    _legend_outside(ax)
     if own and filename is not None:
-        ax.figure.tight_layout()
         save_figure(ax.figure, filename, dpi=120)
     return ax
 
@@ -263,6 +290,5 @@ def plot_sweeps(sweeps: dict, path: str) -> str:
             ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
     return path

@@ -10,6 +10,9 @@ studies of :mod:`panther_drake.studies`, the terrains of
 
 from __future__ import annotations
 
+#: The figure formats ``--plot FILE`` writes (by the file's suffix, or ``--plot-format``).
+FIGURE_FORMATS: tuple[str, ...] = ("png", "svg", "pdf")
+
 #: ``panther sim NAME``: name -> one-line description.
 SCENARIOS: dict[str, str] = {
     "stand": "Panther drops from 5 cm in a crouch, stands up to its nominal height and "

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from panther_drake.catalog import FIGURE_FORMATS
+
 
 def json_ready(obj):
     """``obj`` with numpy scalars/arrays turned into plain Python, NaN/inf into None."""
@@ -34,12 +36,39 @@ def write_metrics(metrics: dict, path: str | Path) -> Path:
     return path
 
 
+def figure_format(path: str | Path) -> str:
+    """The format of a figure file by its suffix: one of
+    :data:`panther_drake.catalog.FIGURE_FORMATS`.
+
+    Raises:
+        ValueError: another suffix, or none.
+    """
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in FIGURE_FORMATS:
+        raise ValueError(f"unknown figure format {('.' + suffix) if suffix else '(no suffix)'} "
+                         f"of {str(path)!r}: the file must end in "
+                         f"{', '.join('.' + f for f in FIGURE_FORMATS)}")
+    return suffix
+
+
 def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
-    """Saves a matplotlib figure as PNG (creating folders), closes it, returns the path."""
+    """Saves a matplotlib figure (creating folders) as PNG, SVG or PDF by the suffix of
+    ``path`` (:func:`figure_format`), closes it, returns the path.
+
+    Raises:
+        ValueError: an unknown suffix (nothing is written; the figure is closed).
+    """
     import matplotlib.pyplot as plt
 
     path = Path(path)
+    try:
+        fmt = figure_format(path)
+    except ValueError:
+        plt.close(fig)
+        raise
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
+    # A fixed date in SVG and PDF metadata, so that the same figure gives the same bytes.
+    metadata = {"Date": None} if fmt in ("svg", "pdf") else None
+    fig.savefig(path, dpi=dpi, format=fmt, metadata=metadata)
     plt.close(fig)
     return path

@@ -55,6 +55,47 @@ def add_output_options(parser: argparse.ArgumentParser, metrics: bool = True) ->
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
+def add_plot_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--plot FILE`` (the figure ``what``, PNG, SVG or PDF by the file's suffix) and
+    ``--plot-format png|svg|pdf``; :func:`plot_path` checks them."""
+    from panther_drake.catalog import FIGURE_FORMATS
+
+    parser.add_argument("--plot", metavar="FILE",
+                        help=f"write a figure: {what} (PNG, SVG or PDF by the file's suffix)")
+    parser.add_argument("--plot-format", choices=FIGURE_FORMATS,
+                        help="the figure's format when the --plot file's suffix does not "
+                             "say it (the suffix is then added)")
+
+
+def plot_path(args: argparse.Namespace) -> str | None:
+    """The figure file of ``--plot``/``--plot-format``, checked before any work is done:
+    the file's suffix names the format, or ``--plot-format`` does (and is appended when
+    the suffix is not a figure format).
+
+    Raises:
+        CliError: an unknown suffix without ``--plot-format``, a suffix that contradicts
+            it, or ``--plot-format`` without ``--plot``.
+    """
+    from panther_drake.catalog import FIGURE_FORMATS
+
+    plot, fmt = getattr(args, "plot", None), getattr(args, "plot_format", None)
+    if not plot:
+        if fmt:
+            raise CliError("--plot-format needs --plot FILE")
+        return None
+    suffix = Path(plot).suffix.lower().lstrip(".")
+    if fmt is None:
+        if suffix not in FIGURE_FORMATS:
+            raise CliError(f"--plot {plot}: unknown figure format "
+                           f"{('.' + suffix) if suffix else '(no suffix)'}; end the file in "
+                           f"{', '.join('.' + f for f in FIGURE_FORMATS)} or give "
+                           "--plot-format")
+        return plot
+    if suffix in FIGURE_FORMATS and suffix != fmt:
+        raise CliError(f"--plot {plot} ends in .{suffix}, but --plot-format is {fmt}")
+    return plot if suffix == fmt else f"{plot}.{fmt}"
+
+
 def table(rows: Iterable[tuple[str, object] | tuple[str, object, str]]) -> list[str]:
     """Aligned ``name  value unit`` lines (floats to 4 significant digits)."""
     rows = [tuple(r) + ("",) * (3 - len(r)) for r in rows]

@@ -15,7 +15,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, positive_float, report
+from panther_drake.cli.common import (
+    add_output_options,
+    add_plot_option,
+    plot_path,
+    positive_float,
+    report,
+)
 from panther_drake.cli.plan import terrain_type
 
 
@@ -27,7 +33,7 @@ def add_parser(plan_subparsers) -> None:
                     help=f"one of {', '.join(catalog.HYBRID_TERRAINS)}, experiment (Fig. 5.1), "
                          "benchmark:h=H,w=W (Fig. 5.7(a), m), or a YAML file")
     hy.add_argument("--seed", type=int, default=0, help="RRT seed (default 0)")
-    hy.add_argument("--plot", metavar="FILE.png", help="plot terrain, tree, path and stances")
+    add_plot_option(hy, "terrain, tree, path, stances and flights")
     hy.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
     hy.add_argument("--execute", action="store_true",
                     help="execute the plan on R1's Drake plant (sim.r1_execute)")
@@ -47,7 +53,7 @@ def add_parser(plan_subparsers) -> None:
     re.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://h:8786")
     re.add_argument("--out", metavar="FILE.npz", help="output map (default: the shipped map)")
     re.add_argument("--checkpoint", metavar="DIR", help="resumable checkpoint directory")
-    re.add_argument("--plot", metavar="FILE.png", help="draw the map (Fig. 5.3)")
+    add_plot_option(re, "the map (Fig. 5.3)")
     re.add_argument("--probe-edges", action="store_true",
                     help="TO^1 on and one step beyond the map's liftoff grid: does it truncate?")
     re.add_argument("--probe-momentum", action="store_true",
@@ -63,6 +69,7 @@ def add_parser(plan_subparsers) -> None:
 
 
 def _cmd_hybrid(args) -> int:
+    args.plot = plot_path(args)
     from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
     from panther_drake.planning.hybrid.quasi_static import QuasiStaticConfig, plan_quasi_static
     from panther_drake.planning.hybrid.reachability import ReachabilityMap, load_default_map
@@ -117,6 +124,7 @@ def _cmd_hybrid(args) -> int:
 
 
 def _cmd_reachability(args) -> int:
+    args.plot = plot_path(args)
     from panther_drake.planning.hybrid.reachability import (
         DEFAULT_MAP_PATH,
         ReachabilityMap,

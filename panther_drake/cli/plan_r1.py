@@ -12,7 +12,14 @@ import argparse
 import dataclasses
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, positive_float, positive_int, report
+from panther_drake.cli.common import (
+    add_output_options,
+    add_plot_option,
+    plot_path,
+    positive_float,
+    positive_int,
+    report,
+)
 from panther_drake.cli.plan import terrain_type
 
 
@@ -43,7 +50,7 @@ def add_parser(plan_subparsers) -> None:
                         "thesis' (4.19)")
     p.add_argument("--small", action="store_true",
                    help="test-size program: 6 cells, 4 nodes, Bezier order 3, T_air grid 0.1 s")
-    p.add_argument("--plot", metavar="FILE.png", help="terrain, CoM path, GRFs, torques")
+    add_plot_option(p, "terrain, CoM path, GRFs, torques")
     p.add_argument("--record", metavar="FILE.html",
                    help="Meshcat HTML recording: of the simulation with --execute, else of "
                         "the planned motion (kinematic playback)")
@@ -53,6 +60,7 @@ def add_parser(plan_subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    args.plot = plot_path(args)
     from panther_drake.planning.micp.cspace import CSpaceConfig
     from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
     from panther_drake.planning.terrains import micp_terrain

@@ -7,7 +7,15 @@ import sys
 from pathlib import Path
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, choice, positive_float, report, table
+from panther_drake.cli.common import (
+    add_output_options,
+    add_plot_option,
+    choice,
+    plot_path,
+    positive_float,
+    report,
+    table,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -17,8 +25,7 @@ def add_parser(subparsers) -> None:
     sim.add_argument("--duration", type=positive_float,
                      help="simulated time in seconds (default: the scenario's)")
     sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
-    sim.add_argument("--plot", metavar="FILE.png",
-                     help="write a figure of the run's signals (locomotion scenarios)")
+    add_plot_option(sim, "the run's signals (locomotion and maneuver scenarios)")
     sim.add_argument("--meshcat", action="store_true",
                      help="serve the scene live in Meshcat and run in real time")
     sim.add_argument("--teleop", action="store_true",
@@ -97,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from panther_drake.cli.common import CliError
 
     locomotion = args.scenario in catalog.LOCOMOTION_SCENARIOS
+    args.plot = plot_path(args)
     if args.plot and not (locomotion or args.scenario in catalog.MANEUVER_SCENARIOS):
         raise CliError(f"--plot is only available for the locomotion and maneuver "
                        f"scenarios, not {args.scenario!r}")

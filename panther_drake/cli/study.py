@@ -1,4 +1,4 @@
-"""``panther study NAME [--plot FILE.png] [--metrics FILE.json] [--fast] [--runs N]``."""
+"""``panther study NAME [--plot FILE.png|svg|pdf] [--metrics FILE.json] [--fast] [--runs N]``."""
 
 from __future__ import annotations
 
@@ -6,7 +6,15 @@ import argparse
 import os
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, choice, positive_int, report, table
+from panther_drake.cli.common import (
+    add_output_options,
+    add_plot_option,
+    choice,
+    plot_path,
+    positive_int,
+    report,
+    table,
+)
 
 __all__ = ["add_parser"]
 
@@ -18,7 +26,7 @@ def add_parser(subparsers) -> None:
                               description=f"Studies: {lines}.")
     p.add_argument("name", type=choice("study", tuple(catalog.STUDIES)),
                    help=f"one of: {', '.join(catalog.STUDIES)}")
-    p.add_argument("--plot", metavar="FILE.png", help="write the figure")
+    add_plot_option(p, "the study's figure")
     p.add_argument("--fast", action="store_true",
                    help="shortened settings (also with PANTHER_FAST=1)")
     p.add_argument("--runs", type=_runs,
@@ -51,6 +59,7 @@ def _runs(text: str) -> int:
 def _cmd_study(args: argparse.Namespace) -> int:
     from panther_drake.cli.common import CliError
 
+    args.plot = plot_path(args)
     if args.runs is not None and args.name not in ("backflip-trials",):
         raise CliError(f"--runs is only for backflip-trials, not {args.name!r}")
     from panther_drake.studies import run_study

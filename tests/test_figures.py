@@ -105,6 +105,17 @@ def test_locomotion_figure_has_yaw_and_yaw_rate_against_their_commands(captured)
     assert assert_legends_clear_of_data(fig) >= 7
 
 
+def test_balance_figure_legends_beside_the_data(captured):
+    from panther_drake.viz.locomotion_plots import plot_locomotion
+
+    logs = turning_logs()
+    n = len(logs["t"])
+    logs["platform"] = np.c_[0.2 * np.sin(logs["t"]), 0.1 * np.cos(logs["t"]), np.zeros((n, 2))]
+    logs["platform_angular_velocity"] = np.zeros((n, 3))
+    plot_locomotion(logs, "balance.png")  # the balance scenario's figure (Fig. 3.10)
+    assert assert_legends_clear_of_data(captured[-1]) == 6
+
+
 def test_locomotion_title_names_what_sets_the_run_apart():
     walk = locomotion_title("trot-walk", SCENARIOS["trot-walk"]())
     turn = locomotion_title("trot-walk-turn", SCENARIOS["trot-walk-turn"]())

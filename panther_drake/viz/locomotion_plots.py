@@ -150,15 +150,15 @@ def plot_locomotion(logs: dict, path: str | Path, title: str = "",
     ax = axes[4]
     ax.plot(t, commanded_yaw(t, cmd, yaw_true[0]), "--", color="tab:green", lw=1.2,
             label="yaw commanded")
-    ax.plot(t, yaw_true, color="tab:green", lw=1.0, label="yaw true")
-    ax.plot(t, yaw_est, ":", color="k", lw=1.0, label="yaw estimated")
+    ax.plot(t, yaw_est, ":", color="0.35", lw=0.8, label="yaw estimated")
+    ax.plot(t, yaw_true, color="tab:green", lw=1.2, label="yaw true")
     ax.set_ylabel("yaw\n(rad)")
     _legend(ax)
 
     ax = axes[5]
     ax.plot(t, cmd[:, 2], "--", color="tab:olive", lw=1.2, label="yaw rate commanded")
-    ax.plot(t, _yaw_rate(true), color="tab:olive", lw=1.0, label="yaw rate true")
-    ax.plot(t, _yaw_rate(est), ":", color="k", lw=1.0, label="yaw rate estimated")
+    ax.plot(t, _yaw_rate(est), ":", color="0.35", lw=0.8, label="yaw rate estimated")
+    ax.plot(t, _yaw_rate(true), color="tab:olive", lw=1.2, label="yaw rate true")
     ax.set_ylabel("yaw rate\n(rad/s)")
     _legend(ax)
 
@@ -195,11 +195,13 @@ def plot_balance(logs: dict, path: str | Path, title: str = "",
                  window: tuple[float, float] | None = None) -> Path:
     """The signals of Fig. 3.10 for a ``balance`` run's ``logs`` (with ``"platform"``,
     and ``"platform_angular_velocity"``, see
-    :func:`panther_drake.sim.balance.balance_logs_and_metrics`), as a PNG at ``path``.
+    :func:`panther_drake.sim.balance.balance_logs_and_metrics`), at ``path`` (PNG, SVG or
+    PDF by its suffix).
 
     Panels: (b) roll and pitch (rad) of the platform {P} (blue) and the body {B} (red,
     true; dotted: estimated); (c) angular velocity x and y of each in its own frame
-    (rad/s); then the CoM height (m) and the MPC's vertical GRFs (N).
+    (rad/s); then the CoM height (m) and the MPC's vertical GRFs (N).  Legends sit right
+    of the panels.
     """
     import matplotlib
 
@@ -218,8 +220,9 @@ def plot_balance(logs: dict, path: str | Path, title: str = "",
     roll_est, pitch_est = roll_pitch(est)
     w_P = logs["platform_angular_velocity"][sel]
 
-    fig, axes = plt.subplots(6, 1, figsize=(10, 12), sharex=True,
-                             gridspec_kw={"height_ratios": [2, 2, 2, 2, 1.2, 1.5]})
+    fig, axes = plt.subplots(6, 1, figsize=(11, 12), sharex=True,
+                             gridspec_kw={"height_ratios": [2, 2, 2, 2, 1.2, 1.5]},
+                             layout="constrained")
     for ax, label, p_sig, b_sig, b_est in (
             (axes[0], "roll (x)\n(rad)", plat[:, 1], roll, roll_est),
             (axes[1], "pitch (y)\n(rad)", plat[:, 0], pitch, pitch_est),
@@ -230,20 +233,20 @@ def plot_balance(logs: dict, path: str | Path, title: str = "",
         ax.plot(t, b_est, ":", color="k", lw=0.8, label="body {B} (estimated)")
         ax.axhline(0.0, color="gray", lw=0.5)
         ax.set_ylabel(label)
-        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        _legend(ax)
     axes[0].set_title("(b) orientation deviation", fontsize=9, loc="right")
     axes[2].set_title("(c) angular velocity (each in its own frame)", fontsize=9,
                       loc="right")
     axes[4].plot(t, true[:, 2], color="tab:purple", lw=1.0, label="true")
     axes[4].plot(t, est[:, 2], ":", color="k", lw=0.8, label="estimated")
     axes[4].set_ylabel("p_z (m)")
-    axes[4].legend(loc="upper left", fontsize=7, ncol=2)
+    _legend(axes[4])
     for i, leg in enumerate(LEGS):
         axes[5].plot(t, forces[:, 3 * i + 2], lw=0.9, label=f"{leg} u_z")
     axes[5].set_ylabel("vertical GRF\n(MPC, N)")
-    axes[5].legend(loc="upper left", fontsize=7, ncol=4)
+    _legend(axes[5])
     axes[-1].set_xlabel("time (s)")
+    fig.align_ylabels(axes)
     if title:
-        fig.suptitle(title)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=10)
     return save_figure(fig, path, dpi=90)

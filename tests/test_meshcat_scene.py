@@ -206,6 +206,23 @@ def test_recording_path_stays_over_the_drawn_ground(tmp_path):
     assert np.linalg.norm(camera - target) < 5.0  # not a speck
 
 
+@pytest.mark.slow
+def test_readme_run_recording_stays_over_the_drawn_ground(tmp_path):
+    """The README's own run (trot-walk, 10 s: to x = 4.11 m, where the old ground ended at
+    3 m): the recording's drawn ground holds the whole path."""
+    record = tmp_path / "trot.html"
+    metrics, handles = simulate_locomotion(LocomotionScenario(), record=record)
+    path = handles.logs["true_body"][:, :3]
+    assert metrics["distance_travelled_m"] > 4.0
+    commands = scene_commands(record.read_text())
+    ground, X_WG = scene_object(commands, "/ground_visual")
+    half = 0.5 * np.array([ground["width"], ground["height"]])
+    legs = 0.5 * float(np.max(handles.robot.body_size[:2])) + 0.1
+    assert np.all(np.abs(path[:, :2] - X_WG[:2, 3]) <= half - legs)
+    camera, target = scene_camera(commands)
+    assert np.all(in_view(camera, target, path) < FIELD_OF_VIEW_DEG / 2)
+
+
 def test_teleop_command_metrics_closed_form():
     t = np.arange(6) * 0.1
     c = np.zeros((6, 7))

@@ -27,7 +27,12 @@ from panther_drake.sim.terrain import GROUND_MARGIN, GROUND_VISUAL_SIZE, ground_
 from panther_drake.systems.camera import FOLLOW_OFFSET, CameraFollower, follow_camera
 from panther_drake.systems.push import PushConfig
 from panther_drake.systems.teleop import TeleopConfig
-from panther_drake.viz.meshcat_scene import FIELD_OF_VIEW_DEG, path_camera, quiet_meshcat
+from panther_drake.viz.meshcat_scene import (
+    FIELD_OF_VIEW_DEG,
+    GROUND_GRID_PATH,
+    path_camera,
+    quiet_meshcat,
+)
 
 msgpack = pytest.importorskip("msgpack")
 
@@ -197,6 +202,16 @@ def test_recording_path_stays_over_the_drawn_ground(tmp_path):
     assert np.all(path[:, :2] >= lo + legs) and np.all(path[:, :2] <= hi - legs), \
         (path[:, :2].min(0), path[:, :2].max(0), lo, hi)
     assert path[-1, 0] > 2.8 + 0.1  # it did walk (toward the old ground's edge)
+
+    # Lines every metre over the whole ground (a moving view shows the motion).
+    grid = [c for c in commands if c["type"] == "set_object"
+            and c["path"] == GROUND_GRID_PATH]
+    assert len(grid) == 1
+    packed = grid[0]["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    x = np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 3)  # a Float32Array
+    np.testing.assert_allclose(x.min(0)[:2], lo, atol=1e-5)
+    np.testing.assert_allclose(x.max(0)[:2], hi, atol=1e-5)
+    assert len(x) == 2 * 2 * (2 * int(np.floor(0.5 * ground["width"])) + 1)
 
     X_WB = scene_pose(commands, "/panther/base")
     np.testing.assert_allclose(X_WB[:3, 3], path[0], atol=2e-3)  # opens at the start

@@ -48,6 +48,7 @@ from panther_drake.sim.scenario import (
     ScenarioError,
     VelocityCommandConfig,
 )
+from panther_drake.sim.terrain import ground_size
 from panther_drake.systems.actuator import ActuatorFriction
 from panther_drake.systems.contact_observer import ContactObserver
 from panther_drake.systems.gait import GaitScheduler
@@ -58,7 +59,7 @@ from panther_drake.systems.rf_mpc import RfMpcController
 from panther_drake.systems.sensors import SensorModel
 from panther_drake.systems.state_estimator import GroundTruthState, StateEstimator
 from panther_drake.systems.swing import SwingLegController
-from panther_drake.viz.meshcat_scene import path_camera
+from panther_drake.viz.meshcat_scene import draw_ground_grid, path_camera
 
 #: The ports an MPC system must have to be wired by :func:`add_control_stack` (those of
 #: :class:`~panther_drake.systems.rf_mpc.RfMpcController`).
@@ -363,6 +364,8 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
         camera, target = path_camera(np.array([start, start + np.append(travel, 0.0)]))
         plant_util.add_meshcat(builder, plant, scene_graph, meshcat, camera=camera,
                                target=target)
+        if scenario.plant.ground:  # 1 m lines, so that a moving view shows the motion
+            draw_ground_grid(meshcat, ground_size(reach))
         if follow or teleop:
             from panther_drake.systems.camera import CameraFollower
 

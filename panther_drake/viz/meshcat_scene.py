@@ -5,7 +5,8 @@ and a camera that frames a whole path.
 line: a recording is written to a file and nobody is told to open a port (the command line
 prints the address itself when it serves a scene live).  :func:`path_camera` is where a
 camera sees a set of points (a run's base path) whole; :func:`frame_path` puts Meshcat's
-camera there.
+camera there.  :func:`draw_ground_grid` draws lines on the ground, so that a camera that
+follows the robot shows it moving over the ground, not on a treadmill.
 """
 
 from __future__ import annotations
@@ -13,8 +14,10 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from pydrake.geometry import Meshcat
+from pydrake.geometry import Meshcat, Rgba
 
+#: Where :func:`draw_ground_grid` draws.
+GROUND_GRID_PATH = "/ground_grid"
 #: Meshcat's default vertical field of view (deg).
 FIELD_OF_VIEW_DEG = 75.0
 
@@ -57,3 +60,23 @@ def frame_path(meshcat: Meshcat, points: np.ndarray, min_distance: float = 1.2) 
     """Sets Meshcat's camera to :func:`path_camera` of ``points``."""
     camera, target = path_camera(points, min_distance)
     meshcat.SetCameraPose(camera, target)
+
+
+def draw_ground_grid(meshcat: Meshcat, side: float, spacing: float = 1.0,
+                     height: float = 0.0) -> int:
+    """Draws lines every ``spacing`` m along x and y over the square ground of side
+    ``side`` (m) centred on the origin, at ``height`` (m), as one Meshcat object at
+    :data:`GROUND_GRID_PATH`; returns the number of lines."""
+    if not (np.isfinite(side) and side > 0 and np.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"draw_ground_grid: side and spacing must be positive, got {side}, "
+                         f"{spacing}")
+    half = 0.5 * side
+    ticks = np.arange(-np.floor(half / spacing), np.floor(half / spacing) + 1) * spacing
+    n = ticks.size
+    start = np.zeros((3, 2 * n))
+    end = np.zeros((3, 2 * n))
+    start[0, :n], start[1, :n], end[0, :n], end[1, :n] = ticks, -half, ticks, half
+    start[0, n:], start[1, n:], end[0, n:], end[1, n:] = -half, ticks, half, ticks
+    start[2], end[2] = height, height
+    meshcat.SetLineSegments(GROUND_GRID_PATH, start, end, 1.0, Rgba(0.55, 0.55, 0.52, 1.0))
+    return 2 * n

@@ -271,3 +271,8 @@ def test_teleop_metrics_log_the_commands_received():
     rows = np.array(metrics["teleop_commands"])
     assert rows[0, 1] == 0.0 and rows[-1, 1] == final[0] and len(rows) >= 10
     assert np.all(np.diff(rows[:, 0]) > 0)
+    # The command line's summary says what was received.
+    from panther_drake.cli.sim import summary
+
+    line = [ln for ln in summary("trot-walk", metrics) if "largest command received" in ln]
+    assert len(line) == 1 and f"{metrics['teleop_max_abs_command'][0]:.4g}, 0, 0" in line[0]

@@ -64,6 +64,8 @@ def _in_range(what: str, lo: float, hi: float, unit: str):
 #: The summary's rows: metric key, label, unit.
 SUMMARY = (
     ("fell", "fell", ""),
+    ("teleop_max_abs_command", "largest command received |v_x|, |v_y|, |yaw rate|",
+     "m/s, m/s, rad/s"),
     ("velocity_rms_error_mps", "velocity RMS error after the ramp", "m/s"),
     ("yaw_rate_rms_error_rad_s", "yaw-rate RMS error after the ramp", "rad/s"),
     ("max_abs_roll_rad", "max |roll|", "rad"),
@@ -91,9 +93,17 @@ SUMMARY = (
 )
 
 
+def _text(value):
+    """A list of numbers as ``a, b, c`` (4 significant digits); anything else as is."""
+    if isinstance(value, list | tuple):
+        return ", ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in value)
+    return value
+
+
 def summary(name: str, metrics: dict) -> list[str]:
     """A few lines for people: the scenario, then its main numbers."""
-    rows = [(label, metrics[key], unit) for key, label, unit in SUMMARY if key in metrics]
+    rows = [(label, _text(metrics[key]), unit) for key, label, unit in SUMMARY
+            if key in metrics]
     head = f"panther sim {name}"
     if "sim_time_s" in metrics:
         head += f": {metrics['sim_time_s']:g} s simulated"

@@ -276,3 +276,17 @@ def test_teleop_metrics_log_the_commands_received():
 
     line = [ln for ln in summary("trot-walk", metrics) if "largest command received" in ln]
     assert len(line) == 1 and f"{metrics['teleop_max_abs_command'][0]:.4g}, 0, 0" in line[0]
+
+
+def test_a_recording_does_not_announce_a_server(tmp_path, capsys, caplog):
+    """``panther sim ... --record`` serves nothing live: no "listening" line, no URL."""
+    from panther_drake.cli import main
+
+    record = tmp_path / "stand.html"
+    with caplog.at_level(logging.INFO, logger="drake"):
+        assert main(["sim", "stand", "--duration", "0.05", "--record", str(record),
+                     "--quiet"]) == 0
+    out = capsys.readouterr()
+    assert record.stat().st_size > 100_000
+    assert not [r for r in caplog.records if "listening" in r.getMessage()]
+    assert "listening" not in out.err + out.out and "http://" not in out.err + out.out

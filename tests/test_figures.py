@@ -232,3 +232,23 @@ def test_unknown_plot_format_is_refused_before_the_run(tmp_path, capsys):
     assert main(["study", "trot", "--plot", str(tmp_path / "t"), "--plot-format", "jpg"]) == 2
     assert "invalid choice: 'jpg'" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_micp_plan_plot_every_element_in_the_legend(captured):
+    from panther_drake.planning.micp.cspace import CSpaceConfig
+    from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
+    from panther_drake.planning.terrains import micp_terrain
+    from panther_drake.viz.planning_plots import plot_micp_plan
+
+    terrain = micp_terrain("step_up")
+    cfg = R1PlanConfig(n_jumps=1, n_nodes=4, bezier_order=3, t_air_step=0.1,
+                       objective="goal_l1", flight_samples=0,
+                       cspace=CSpaceConfig(n_angle=3, n_radius=1))
+    plan, _ = plan_r1(terrain, cfg, solver="bnb", time_limit=60)
+    assert plan is not None
+    plot_micp_plan(plan, terrain, cfg, "r1.png")
+    fig = captured[-1]
+    for ax in fig.axes:
+        missing = drawn_colors(ax) - legend_colors(ax)
+        assert not missing, f"drawn but not in the legend: {missing}"
+    assert assert_legends_clear_of_data(fig) == 3

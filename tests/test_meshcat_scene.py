@@ -290,3 +290,14 @@ def test_a_recording_does_not_announce_a_server(tmp_path, capsys, caplog):
     assert record.stat().st_size > 100_000
     assert not [r for r in caplog.records if "listening" in r.getMessage()]
     assert "listening" not in out.err + out.out and "http://" not in out.err + out.out
+
+
+def test_a_live_scene_is_announced_once(capsys, caplog):
+    """``panther sim ... --meshcat`` serves the scene live: its address, once."""
+    from panther_drake.cli import main
+
+    with caplog.at_level(logging.INFO, logger="drake"):
+        assert main(["sim", "stand", "--duration", "0.05", "--meshcat", "--quiet"]) == 0
+    out = capsys.readouterr()
+    assert not [r for r in caplog.records if "listening" in r.getMessage()]
+    assert len(re.findall(r"Meshcat: http://\S+", out.err)) == 1

@@ -7,7 +7,15 @@ import sys
 from pathlib import Path
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, choice, positive_float, report, table
+from panther_drake.cli.common import (
+    add_output_options,
+    add_plot_option,
+    choice,
+    plot_path,
+    positive_float,
+    report,
+    table,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -17,8 +25,7 @@ def add_parser(subparsers) -> None:
     sim.add_argument("--duration", type=positive_float,
                      help="simulated time in seconds (default: the scenario's)")
     sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat recording")
-    sim.add_argument("--plot", metavar="FILE.png",
-                     help="write a figure of the run's signals (locomotion scenarios)")
+    add_plot_option(sim, "the run's signals (locomotion and maneuver scenarios)")
     sim.add_argument("--meshcat", action="store_true",
                      help="serve the scene live in Meshcat and run in real time")
     sim.add_argument("--teleop", action="store_true",
@@ -57,6 +64,8 @@ def _in_range(what: str, lo: float, hi: float, unit: str):
 #: The summary's rows: metric key, label, unit.
 SUMMARY = (
     ("fell", "fell", ""),
+    ("teleop_max_abs_command", "largest command received |v_x|, |v_y|, |yaw rate|",
+     "m/s, m/s, rad/s"),
     ("velocity_rms_error_mps", "velocity RMS error after the ramp", "m/s"),
     ("yaw_rate_rms_error_rad_s", "yaw-rate RMS error after the ramp", "rad/s"),
     ("max_abs_roll_rad", "max |roll|", "rad"),
@@ -84,9 +93,17 @@ SUMMARY = (
 )
 
 
+def _text(value):
+    """A list of numbers as ``a, b, c`` (4 significant digits); anything else as is."""
+    if isinstance(value, list | tuple):
+        return ", ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in value)
+    return value
+
+
 def summary(name: str, metrics: dict) -> list[str]:
     """A few lines for people: the scenario, then its main numbers."""
-    rows = [(label, metrics[key], unit) for key, label, unit in SUMMARY if key in metrics]
+    rows = [(label, _text(metrics[key]), unit) for key, label, unit in SUMMARY
+            if key in metrics]
     head = f"panther sim {name}"
     if "sim_time_s" in metrics:
         head += f": {metrics['sim_time_s']:g} s simulated"
@@ -97,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
     from panther_drake.cli.common import CliError
 
     locomotion = args.scenario in catalog.LOCOMOTION_SCENARIOS
+    args.plot = plot_path(args)
     if args.plot and not (locomotion or args.scenario in catalog.MANEUVER_SCENARIOS):
         raise CliError(f"--plot is only available for the locomotion and maneuver "
                        f"scenarios, not {args.scenario!r}")

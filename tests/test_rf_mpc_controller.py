@@ -119,6 +119,7 @@ def test_swing_legs_get_no_force_and_nan_keeps_previous():
         system.GetOutputPort("stance_forces").Eval(context).reshape(4, 3), forces)
     status = system.status_dict(context)
     assert status["fallbacks"] == 1.0 and status["success"] == 0.0 and status["solves"] == 2
+    assert status["rejected_inputs"] == 1.0 and status["qp_failures"] == 0.0
 
 
 def test_update_hands_the_ports_to_the_core():
@@ -156,6 +157,7 @@ def test_non_finite_reference_counts_a_fallback(where):
     np.testing.assert_array_equal(system.GetOutputPort("stance_forces").Eval(context), forces)
     status = system.status_dict(context)
     assert status["fallbacks"] == 1.0 and status["success"] == 0.0 and status["solves"] == 2
+    assert status["rejected_inputs"] == 1.0 and status["qp_failures"] == 0.0
     np.testing.assert_array_equal(system.GetOutputPort("reference_state").Eval(context),
                                   bad[:18])
 
@@ -181,6 +183,7 @@ def test_qp_failure_falls_back_without_raising():
                                np.tile([0.0, 0.0, MG / 4.0], 4))
     status = system.status_dict(ctx)
     assert status["success"] == 0.0 and status["fallbacks"] == 1.0
+    assert status["qp_failures"] == 1.0 and status["rejected_inputs"] == 0.0
     # With a previous plan in the state: it is shifted by one step (the second force).
     ctx.SetDiscreteState(1, plan)
     step(system, ctx)
@@ -229,6 +232,8 @@ def test_short_closed_loop_trot_on_the_full_plant():
     assert metrics["max_abs_roll_rad"] < 0.06 and metrics["max_abs_pitch_rad"] < 0.06
     assert metrics["estimator_horizontal_velocity_rms_error_mps"] < 0.05
     assert metrics["mpc_fallbacks"] == 0
+    assert metrics["mpc_fallbacks_by_kind"] == {"qp_failed": 0, "rejected_input": 0}
+    assert not metrics["degraded"], metrics["degraded_reasons"]
 
 
 @pytest.mark.slow
@@ -244,3 +249,4 @@ def test_trot_walk_acceptance_10s(name):
     assert metrics["max_abs_roll_rad"] <= 0.06 and metrics["max_abs_pitch_rad"] <= 0.06
     assert metrics["estimator_horizontal_velocity_rms_error_mps"] <= 0.05
     assert metrics["mpc_fallbacks"] == 0
+    assert not metrics["degraded"], metrics["degraded_reasons"]

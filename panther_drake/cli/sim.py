@@ -65,7 +65,7 @@ SUMMARY = (
     ("estimator_horizontal_velocity_rms_error_mps", "estimator velocity RMS error", "m/s"),
     ("distance_travelled_m", "distance travelled", "m"),
     ("final_base_height_m", "final base height", "m"),
-    ("mpc_fallbacks", "MPC fallbacks (failed QPs)", ""),
+    ("mpc_fallbacks", "MPC fallbacks", ""),
     ("jumping_height_m", "jumping height (peak CoM height)", "m"),
     ("peak_foot_clearance_m", "peak foot clearance", "m"),
     ("takeoff_angular_velocity_rad_s", "take-off angular velocity", "rad/s"),
@@ -87,6 +87,10 @@ SUMMARY = (
 def summary(name: str, metrics: dict) -> list[str]:
     """A few lines for people: the scenario, then its main numbers."""
     rows = [(label, metrics[key], unit) for key, label, unit in SUMMARY if key in metrics]
+    if "degraded" in metrics:  # the run's health in the first row, in place of "fell"
+        outcome = ("degraded: " + "; ".join(metrics["degraded_reasons"])
+                   if metrics["degraded"] else "inside the health envelope")
+        rows = [("outcome", outcome, ""), *(r for r in rows if r[0] != "fell")]
     head = f"panther sim {name}"
     if "sim_time_s" in metrics:
         head += f": {metrics['sim_time_s']:g} s simulated"

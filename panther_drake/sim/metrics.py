@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+
 import numpy as np
 
 from panther_drake.estimation.complementary import roll_pitch
@@ -155,26 +157,109 @@ def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.nd
             np.sqrt(np.mean(np.sum(est_err[:, :2] ** 2, axis=1)))),
         "distance_travelled_m": float(np.linalg.norm(x[-1, :2] - x[0, :2])),
         "final_base_height_m": float(x[-1, 2]),
+        # Steady offsets after the ramp against the commanded height and pose (columns
+        # 3-5 of the command): a sag or a lean the gait's oscillation averages out of.
+        "mean_height_error_after_ramp_m": float(np.mean(x[judged, 2] - c[judged, 3])),
+        "mean_roll_error_after_ramp_rad": float(np.mean(roll[judged] - c[judged, 4])),
+        "mean_pitch_error_after_ramp_rad": float(np.mean(pitch[judged] - c[judged, 5])),
     }
 
 
+@dataclass
+class HealthEnvelope:
+    """When a locomotion run that did not fall still failed: its ``degraded`` flag.
+
+    Every bound is judged after the ramp (``tracking_start_s``), on the run's own metrics.
+    The height and tilt bounds are those the thesis' gaits hold (the reference height
+    within 2 cm, the body within 0.1 rad); the others are chosen.
+
+    Attributes:
+        height_error: largest mean |base height - commanded height| (m).
+        tilt: largest mean |roll - commanded roll| and |pitch - commanded pitch| (rad).
+        velocity_error_abs, velocity_error_rel: the velocity's RMS error may reach the
+            larger of ``velocity_error_abs`` (m/s) and ``velocity_error_rel`` times the
+            commanded planar speed.
+        torque_saturation: largest fraction of the joint-torque samples at a limit.
+        mpc_fallbacks: largest fraction of MPC updates that kept the previous forces.
+    """
+
+    height_error: float = 0.02
+    tilt: float = 0.1
+    velocity_error_abs: float = 0.1  # chosen
+    velocity_error_rel: float = 0.2  # chosen
+    torque_saturation: float = 0.05  # chosen
+    mpc_fallbacks: float = 0.01  # chosen
+
+    def validate(self) -> HealthEnvelope:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise ValueError(f"health.{f.name} must be a positive finite number, "
+                                 f"got {value!r}")
+        return self
+
+
+def health_metrics(metrics: dict, command_speed: float,
+                   envelope: HealthEnvelope | None = None) -> dict:
+    """``degraded`` (bool) and ``degraded_reasons`` (list of str) of a locomotion run from
+    its metrics (:func:`locomotion_metrics`, :func:`mpc_metrics`, :func:`torque_metrics`)
+    against ``envelope``; ``command_speed`` is the commanded planar speed (m/s).  A fall
+    is degraded too (reason ``"fell"``)."""
+    env = (envelope or HealthEnvelope()).validate()
+    reasons = []
+    if metrics.get("fell"):
+        reasons.append("fell")
+    sag = metrics.get("mean_height_error_after_ramp_m", 0.0)
+    if not abs(sag) <= env.height_error:
+        reasons.append(f"height {sag:+.3f} m off the command (> {env.height_error:g} m)")
+    for axis in ("roll", "pitch"):
+        lean = metrics.get(f"mean_{axis}_error_after_ramp_rad", 0.0)
+        if not abs(lean) <= env.tilt:
+            reasons.append(f"mean {axis} {lean:+.3f} rad off the command (> {env.tilt:g} rad)")
+    allowed = max(env.velocity_error_abs, env.velocity_error_rel * command_speed)
+    v_err = metrics.get("velocity_rms_error_mps", 0.0)
+    if not v_err <= allowed:
+        reasons.append(f"velocity RMS error {v_err:.3f} m/s (> {allowed:.3g} m/s)")
+    saturated = metrics.get("torque_saturation_fraction", 0.0)
+    if not saturated <= env.torque_saturation:
+        reasons.append(f"{saturated:.1%} of the torque samples at a limit "
+                       f"(> {env.torque_saturation:.0%})")
+    solves = metrics.get("mpc_solves", 0)
+    fallbacks = metrics.get("mpc_fallbacks", 0)
+    if solves and not fallbacks / solves <= env.mpc_fallbacks:
+        reasons.append(f"{fallbacks} of {solves} MPC updates fell back "
+                       f"(> {env.mpc_fallbacks:.0%})")
+    return {"degraded": bool(reasons), "degraded_reasons": reasons}
+
+
 def mpc_metrics(status: np.ndarray) -> dict:
-    """MPC solve-time statistics from the logged ``status`` port (T, 5) of
-    :class:`panther_drake.systems.rf_mpc.RfMpcController` (one sample per
-    solve; repeated samples of the same solve count are dropped)."""
+    """MPC health from the logged ``status`` port (T, 7) of
+    :class:`panther_drake.systems.rf_mpc.RfMpcController` (one sample per solve; repeated
+    samples of the same solve count are dropped): the solves, the fallbacks by kind (a QP
+    the back end did not solve, inputs the step rejected: NaN, inf, a malformed
+    reference), the solve-time percentiles of the successful solves (s)."""
     s = np.asarray(status, dtype=float)
     if s.size == 0:
-        return {"mpc_solves": 0, "mpc_fallbacks": 0}
+        return {"mpc_solves": 0, "mpc_fallbacks": 0,
+                "mpc_fallbacks_by_kind": {"qp_failed": 0, "rejected_input": 0}}
     _, first = np.unique(s[:, 4], return_index=True)
     s = s[np.sort(first)]
     s = s[s[:, 4] > 0]
     times = s[:, 0][s[:, 1] > 0.5] if np.any(s[:, 1] > 0.5) else s[:, 0]
+
+    def pct(q: float) -> float:
+        return float(np.percentile(times, q)) if len(times) else float("nan")
+
+    last = s[-1] if len(s) else np.zeros(s.shape[1])
+    by_kind = {"qp_failed": int(last[6]), "rejected_input": int(last[5])} if s.shape[1] > 6 \
+        else {}
     return {
-        "mpc_solves": int(s[-1, 4]) if len(s) else 0,
-        "mpc_fallbacks": int(s[-1, 2]) if len(s) else 0,
-        "mpc_solve_time_median_s": float(np.median(times)) if len(times) else float("nan"),
-        "mpc_solve_time_p95_s": float(np.percentile(times, 95)) if len(times)
-        else float("nan"),
+        "mpc_solves": int(last[4]),
+        "mpc_fallbacks": int(last[2]),
+        "mpc_fallbacks_by_kind": by_kind,
+        "mpc_solve_time_median_s": pct(50),
+        "mpc_solve_time_p95_s": pct(95),
+        "mpc_solve_time_p99_s": pct(99),
         "mpc_solve_time_max_s": float(np.max(times)) if len(times) else float("nan"),
         "mpc_iterations_median": float(np.median(s[:, 3])) if len(s) else float("nan"),
     }

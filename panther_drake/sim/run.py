@@ -189,6 +189,8 @@ def simulate_locomotion(scenario: LocomotionScenario | None = None,
         from panther_drake.sim.balance import balance_logs_and_metrics
 
         out.update(balance_logs_and_metrics(handles, logs, times))
+    speed = float(np.hypot(*sc.command.velocity[:2]))
+    out.update(metrics_mod.health_metrics(out, speed, sc.health))
     return out, handles
 
 

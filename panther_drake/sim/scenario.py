@@ -27,6 +27,7 @@ from panther_drake.estimation.sensors import SensorConfig
 from panther_drake.planning.terrain import TerrainBox
 from panther_drake.robots.actuator import FrictionParams
 from panther_drake.sim.balance import PlatformConfig
+from panther_drake.sim.metrics import HealthEnvelope
 from panther_drake.systems.contact_observer import MomentumObserverConfig
 from panther_drake.systems.gait import GaitSchedulerConfig, check_bound
 from panther_drake.systems.maneuver import ManeuverSchedulerConfig
@@ -355,6 +356,7 @@ class LocomotionScenario:
             (same CoM, scaled inertia); the controllers keep the nominal model.
         platform: the tilting platform of ``balance`` (:mod:`panther_drake.sim.balance`);
             when enabled it replaces the ground (``plant.ground`` must be false).
+        health: the envelope outside which a run that did not fall is ``degraded``.
     """
 
     name: str = "trot-walk"
@@ -372,6 +374,7 @@ class LocomotionScenario:
     pushes: list[PushConfig] = field(default_factory=list)
     mass_error: float = 0.0
     platform: PlatformConfig = field(default_factory=PlatformConfig)
+    health: HealthEnvelope = field(default_factory=HealthEnvelope)
 
     def gait_params(self) -> gait_mod.GaitParams:
         """The gait named by :attr:`gait`."""
@@ -396,6 +399,7 @@ class LocomotionScenario:
                 self.platform.validate()
             self.stack.validate()
             self.mpc.validate()
+            self.health.validate()
             if self.stack.scheduler.bounding_reference:
                 check_bound(self.gait_params())
         except ValueError as e:

@@ -21,7 +21,7 @@ from panther_drake.robots.quadruped import QuadrupedModel
 
 #: Layout of the ``status`` output port.
 STATUS_FIELDS: tuple[str, ...] = ("solve_time", "success", "fallbacks", "iterations",
-                                  "solves")
+                                  "solves", "rejected_inputs", "qp_failures")
 STATUS_SIZE = len(STATUS_FIELDS)
 
 #: f_MPC of Table B.2, Exp. TrotWalk (Hz); Section 3.4.2 gives 160-250 Hz.
@@ -118,13 +118,14 @@ class RfMpcController(LeafSystem):
             :mod:`panther_drake.reference.gait_reference`.
     Output ports (from the discrete state: no direct feedthrough):
         ``stance_forces`` (12): the latched GRFs ``u_op`` (N, W), legs FL, FR, HL, HR.
-        ``status`` (5): ``[solve_time (s, whole MPC step), success (1/0), fallbacks
-            (cumulative count), QP iterations, solves (count)]``.
+        ``status`` (7): ``[solve_time (s, whole MPC step), success (1/0), fallbacks
+            (cumulative count), QP iterations, solves (count), rejected inputs and failed
+            QPs (cumulative counts of the two kinds of fallback)]``.
         ``reference_state`` (18): ``X_d[0]`` of the reference the last update read (the
             SRB state layout of ``body_state``; zeros before the first update).
 
     Discrete state: ``u_op`` (12), the previous plan ``U`` (12 N) with a valid flag (1),
-    the status (5) and the reference state (18).  At each update the QP (3.41) is
+    the status (7) and the reference state (18).  At each update the QP (3.41) is
     linearized about the estimate and ``u_op`` (scheme 2) and its first force latched.
     A failed QP never raises: the core returns the previous plan shifted (Fig. 3.7),
     counted as a fallback.  Non-finite or malformed inputs keep the previous forces and
@@ -193,11 +194,13 @@ class RfMpcController(LeafSystem):
                                   plan[:-1].reshape(self._n, 12) if plan[-1] >= 0.5 else None)
         except ValueError:  # NaN/inf or malformed inputs: keep the previous forces
             status[0:4] = (0.0, 0.0, status[2] + 1.0, 0.0)
+            status[5] += 1.0
             return
         status[0] = sol.step_time
         status[1] = 1.0 if sol.success else 0.0
         status[2] += 0.0 if sol.success else 1.0
         status[3] = sol.iterations
+        status[6] += 0.0 if sol.success else 1.0
         discrete_state.set_value(self._forces, sol.u)
         new_plan = discrete_state.get_mutable_value(self._plan)
         new_plan[:-1] = sol.u_plan.reshape(-1)

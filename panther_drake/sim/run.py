@@ -219,6 +219,9 @@ def simulate_locomotion(scenario: LocomotionScenario | None = None,
         from panther_drake.sim.balance import balance_logs_and_metrics
 
         out.update(balance_logs_and_metrics(handles, logs, times))
+    # The velocity bound scales with the fastest planar command the run received.
+    speed = float(np.max(np.hypot(logs["command"][:, 0], logs["command"][:, 1]), initial=0.0))
+    out.update(metrics_mod.health_metrics(out, speed, sc.health))
     return out, handles
 
 

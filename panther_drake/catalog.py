@@ -43,6 +43,17 @@ SCENARIOS: dict[str, str] = {
                   "Mnvr.) on the full plant (Section 3.3.3, Fig. 3.5)",
 }
 
+#: ``panther robot check NAME`` and ``panther sim ... --robot NAME``: the shipped robot
+#: descriptions (``models/robots/NAME.yaml``) -> one-line description.  All but Panther
+#: need the ``example-robot-data`` package (``pip install 'panther-drake[robots]'``).
+ROBOTS: dict[str, str] = {
+    "panther": "Panther, the dissertation's 5.5 kg quadruped (Table 2.1)",
+    "go1": "Unitree Go1 (example-robot-data)",
+    "a1": "Unitree A1 (example-robot-data; its URDF has no transmissions)",
+    "solo12": "ODRI Solo12 (example-robot-data; .stl collision meshes replaced by spheres, "
+              "torque and speed limits from the motors)",
+}
+
 #: The scenarios that run the full control stack (``--plot`` and ``--teleop`` apply).
 LOCOMOTION_SCENARIOS: tuple[str, ...] = (
     "trot-walk", "trot-walk-sideways", "trot-walk-turn", "trot-run", "bound", "pose",

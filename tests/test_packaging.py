@@ -1,6 +1,7 @@
 """Packaging: the package list in pyproject.toml is complete, and a non-editable wheel
-carries every URDF of the top-level ``models/`` so that ``package://panther_drake/models/``
-URLs load from an installed package."""
+carries every URDF and robot description of the top-level ``models/`` so that
+``package://panther_drake/models/`` URLs and ``robot_model('panther')`` load from an
+installed package."""
 
 from __future__ import annotations
 
@@ -48,6 +49,9 @@ def test_installed_wheel_loads_every_model(tmp_path):
         "assert 'site-packages' in panther_drake.__file__, panther_drake.__file__\n"
         "names = sorted(p.name for p in loading.MODELS_DIR.glob('*.urdf'))\n"
         "assert names == ['biped_r2.urdf', 'hopper_r1.urdf', 'panther.urdf'], names\n"
+        "robots = sorted(p.name for p in (loading.MODELS_DIR / 'robots').glob('*.yaml'))\n"
+        "assert robots == ['a1.yaml', 'go1.yaml', 'panther.yaml', 'solo12.yaml'], robots\n"
+        "assert abs(loading.robot_model('panther').mass - 5.5) < 1e-9\n"
         "for load in (loading.load_panther, loading.load_hopper_r1, loading.load_biped_r2):\n"
         "    plant = MultibodyPlant(1e-3)\n"
         "    load(plant)\n"

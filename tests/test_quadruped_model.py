@@ -48,7 +48,8 @@ def test_other_parameters_give_their_own_model():
 
 def test_bad_descriptions_name_the_problem():
     good = panther_description()
-    for change, message in ((dict(foot_links=["FL_foot"] * 3 + ["nope"]), "no link 'nope'"),
+    for change, message in ((dict(foot_links=["FL_foot", "FR_foot", "HL_foot", "nope"]),
+                             "no link 'nope'"),
                             (dict(joint_names=["x"] * 12), "12 distinct"),
                             (dict(nominal_height=0.5), "out of the legs' reach"),
                             (dict(nominal_height=-1.0), "positive")):

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex
 
 from panther_drake.robots import biped_r2, hopper_r1
 from panther_drake.robots.biped_r2 import BipedR2Params, biped_r2_urdf
@@ -101,13 +101,29 @@ def load_biped_r2(plant: MultibodyPlant, params: BipedR2Params | None = None,
 
 def load_quadruped(plant: MultibodyPlant, description: QuadrupedDescription,
                    parser: Parser | None = None) -> ModelInstanceIndex:
-    """Adds the quadruped of ``description`` (its URDF) to ``plant`` (before ``Finalize``)."""
+    """Adds the quadruped of ``description`` (its URDF, mended if it needs it:
+    :func:`panther_drake.robots.description.prepared_urdf`) to ``plant`` (before
+    ``Finalize``), with its packages registered.
+
+    Raises:
+        RobotDescriptionError: the description does not fit its URDF (naming the field).
+    """
+    from panther_drake.robots.description import package_paths, prepared_urdf
+
     parser = parser or Parser(plant)
-    register_package(parser)
-    if description.urdf.startswith("package://"):
-        (instance,) = parser.AddModels(url=description.urdf)
-    else:
-        (instance,) = parser.AddModels(description.urdf)
+    package_map = parser.package_map()
+    for name, path in package_paths(description).items():
+        if not package_map.Contains(name):
+            package_map.Add(name, path)
+    urdf = prepared_urdf(description)
+    try:
+        if urdf.startswith("package://"):
+            (instance,) = parser.AddModels(url=urdf)
+        else:
+            (instance,) = parser.AddModels(urdf)
+    except RuntimeError as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise description.error("urdf", f"Drake cannot parse it: {first}") from None
     return instance
 
 
@@ -120,24 +136,6 @@ def position_indices(plant: MultibodyPlant, instance: ModelInstanceIndex,
 
 
 # --- a quadruped's model, derived from its URDF ---------------------------------------------
-
-
-def _check_parallel(X, what: str) -> np.ndarray:
-    if not np.allclose(X.rotation().matrix(), np.eye(3), atol=1e-9):
-        raise ValueError(f"{what}: the joint frames must be parallel to the body frame at zero "
-                         "angles (URDF joint origins with rpy = 0)")
-    return X.translation().copy()
-
-
-def _axis_sign(joint, axis: int, what: str) -> float:
-    a = np.asarray(joint.revolute_axis(), dtype=float)
-    e = np.zeros(3)
-    e[axis] = 1.0
-    for sign in (1.0, -1.0):
-        if np.allclose(a, sign * e, atol=1e-9):
-            return sign
-    raise ValueError(f"{what}: joint {joint.name()!r} turns about {a}; an abduction-hip-knee "
-                     f"leg needs {'xyy'[axis]} there")
 
 
 def _spatial_inertia(plant: MultibodyPlant, context, frame, bodies) -> tuple[float, np.ndarray,
@@ -156,10 +154,17 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
     """The :class:`~panther_drake.robots.quadruped.QuadrupedModel` of ``description``,
     derived from its URDF through a MultibodyPlant (see that module's docstring).
 
+    A leg is the chain of its three joints; each joint's parent may be the link before
+    it or any body welded to it (Go1's rotors, A1's shoulder), and those welded bodies
+    count as that link.  The offsets are read between the joints' frames at zero angles,
+    so link frames need not sit at the joints.
+
     Raises:
-        ValueError: a link or joint the description names is missing, a leg that is not
-            abduction-hip-knee with parallel joint frames, feet without a sphere, or a
-            nominal stance out of the legs' reach.
+        RobotDescriptionError: naming the description's field: a link or joint that is
+            missing, a base that is not floating, fewer than 12 revolute joints, a leg
+            that is not abduction-hip-knee with joint frames parallel to the base's, feet
+            without a sphere, a limit that is not positive, or a nominal stance out of
+            the legs' reach.
     """
     from pydrake.geometry import Box, SceneGraph, Sphere
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -176,20 +181,52 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
     plant.Finalize()
     context = plant.CreateDefaultContext()
 
-    def joint(name: str):
+    def joint(k: int):
+        name = d.joint_names[k]
         if not plant.HasJointNamed(name, instance):
-            raise ValueError(f"robot description {d.name!r}: no joint {name!r} in {d.urdf}")
+            raise d.error(f"joint_names[{k}]", f"no joint {name!r} in the URDF")
         j = plant.GetJointByName(name, instance)
         if not isinstance(j, RevoluteJoint):
-            raise ValueError(f"robot description {d.name!r}: joint {name!r} is not revolute")
+            raise d.error(f"joint_names[{k}]", f"joint {name!r} is not revolute")
         return j
 
-    def body(name: str):
+    def body(field_name: str, name: str):
         if not plant.HasBodyNamed(name, instance):
-            raise ValueError(f"robot description {d.name!r}: no link {name!r} in {d.urdf}")
+            raise d.error(field_name, f"no link {name!r} in the URDF")
         return plant.GetBodyByName(name, instance)
 
-    base = body(d.base_link)
+    revolute = [plant.get_joint(j) for j in plant.GetJointIndices(instance)
+                if isinstance(plant.get_joint(j), RevoluteJoint)]
+    if len(revolute) < 12:
+        raise d.error("joint_names", f"the URDF has {len(revolute)} revolute joints; a "
+                      "quadruped needs 12 leg joints")
+    base = body("base_link", d.base_link)
+    if not base.is_floating_base_body():
+        floating = [plant.get_body(b).name() for b in plant.GetBodyIndices(instance)
+                    if plant.get_body(b).is_floating_base_body()]
+        hint = (f" (the floating base is {floating[0]!r})" if floating
+                else " (the URDF fixes the robot to the world)")
+        raise d.error("base_link", f"{d.base_link!r} is not a floating base{hint}")
+
+    def welded(b) -> set[int]:
+        return {int(w.index()) for w in plant.GetBodiesWeldedTo(b)} | {int(b.index())}
+
+    def parallel(X, what: str) -> np.ndarray:
+        if not np.allclose(X.rotation().matrix(), np.eye(3), atol=1e-9):
+            raise d.error("joint_names", f"{what}: the joint frames must be parallel to the "
+                          "base's at zero angles (URDF joint origins with rpy = 0)")
+        return X.translation().copy()
+
+    def axis_sign(jt, axis: int, k: int) -> float:
+        a = np.asarray(jt.revolute_axis(), dtype=float)
+        e = np.zeros(3)
+        e[axis] = 1.0
+        for sign in (1.0, -1.0):
+            if np.allclose(a, sign * e, atol=1e-9):
+                return sign
+        raise d.error(f"joint_names[{k}]", f"joint {jt.name()!r} turns about {a}; an "
+                      f"abduction-hip-knee leg needs {'xyy'[axis]} there")
+
     actuators = {plant.get_joint_actuator(a).joint().index(): plant.get_joint_actuator(a)
                  for a in plant.GetJointActuatorIndices(instance)}
     offsets = np.zeros((4, 4, 3))
@@ -200,48 +237,59 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
     lower, upper = np.zeros(12), np.zeros(12)
     foot_radii = []
     inspector = scene_graph.model_inspector()
+    B = base.body_frame()
     for i in range(4):
-        chain = [joint(n) for n in d.joint_names[3 * i: 3 * i + 3]]
-        parent = base
+        chain = [joint(3 * i + j) for j in range(3)]
+        parent, parent_frame = base, B
         for j, jt in enumerate(chain):
-            what = f"robot description {d.name!r}, leg {i}"
-            if jt.parent_body().index() != parent.index():
-                raise ValueError(f"{what}: joint {jt.name()!r} does not follow "
-                                 f"{parent.name()!r}")
-            offsets[i, j] = _check_parallel(jt.frame_on_parent().GetFixedPoseInBodyFrame(),
-                                            what)
-            _check_parallel(jt.frame_on_child().GetFixedPoseInBodyFrame(), what)
-            signs[i, j] = _axis_sign(jt, 0 if j == 0 else 1, what)
             k = 3 * i + j
+            what = f"joint {jt.name()!r}"
+            if int(jt.parent_body().index()) not in welded(parent):
+                raise d.error(f"joint_names[{k}]", f"{what} does not follow "
+                              f"{parent.name()!r}: the leg's joints must be ABAD, HIP, KNEE "
+                              "in that order")
+            offsets[i, j] = parallel(plant.CalcRelativeTransform(
+                context, parent_frame, jt.frame_on_parent()), what)
+            parallel(plant.CalcRelativeTransform(context, B, jt.frame_on_child()), what)
+            signs[i, j] = axis_sign(jt, 0 if j == 0 else 1, k)
             lower[k], upper[k] = jt.position_lower_limits()[0], jt.position_upper_limits()[0]
             speed[k] = jt.velocity_upper_limits()[0]
             actuator = actuators.get(jt.index())
             if actuator is None:
-                raise ValueError(f"{what}: joint {jt.name()!r} has no actuator")
+                raise d.error("add_actuators", f"{what} has no actuator")
             effort[k] = actuator.effort_limit()
             rotor[i, j] = actuator.default_gear_ratio() ** 2 * actuator.default_rotor_inertia()
-            parent = jt.child_body()
-        foot = body(d.foot_links[i])
-        shank = parent
-        X_SF = plant.CalcRelativeTransform(context, shank.body_frame(), foot.body_frame())
-        offsets[i, 3] = X_SF.translation()
-        # The links' inertias; bodies welded to the shank (the foot) count as the shank.
-        welded_to_shank = [b for b in plant.GetBodiesWeldedTo(shank)]
-        for j, link in enumerate((chain[0].child_body(), chain[1].child_body(), shank)):
-            bodies = welded_to_shank if j == 2 else [link]
+            parent, parent_frame = jt.child_body(), jt.frame_on_child()
+        foot = body(f"foot_links[{i}]", d.foot_links[i])
+        if int(foot.index()) not in welded(parent):
+            raise d.error(f"foot_links[{i}]", f"link {foot.name()!r} is not welded to the "
+                          f"shank {parent.name()!r} of joint {chain[2].name()!r}")
+        offsets[i, 3] = plant.CalcRelativeTransform(context, parent_frame,
+                                                    foot.body_frame()).translation()
+        # The links' inertias, in the frames of the joints before them; the bodies welded
+        # to a link (rotors, the foot) count as that link.
+        for j, jt in enumerate(chain):
+            bodies = [plant.get_body(BodyIndex(b)) for b in sorted(welded(jt.child_body()))]
             link_mass[i, j], link_com[i, j], link_inertia[i, j] = _spatial_inertia(
-                plant, context, link.body_frame(), bodies)
+                plant, context, jt.frame_on_child(), bodies)
         spheres = [inspector.GetShape(g) for g in plant.GetCollisionGeometriesForBody(foot)]
         spheres = [s for s in spheres if isinstance(s, Sphere)]
         if spheres:
             foot_radii.append(spheres[0].radius())
+    for field_name, values, unit in (("effort_limits", effort, "N m"),
+                                     ("velocity_limits", speed, "rad/s")):
+        bad = [k for k in range(12) if not (np.isfinite(values[k]) and values[k] > 0.0)]
+        if bad:
+            k = bad[0]
+            raise d.error(field_name, f"joint {d.joint_names[k]!r} has the limit "
+                          f"{values[k]:g} {unit} in the URDF; give {field_name}")
     if d.foot_radius is not None:
         foot_radius = float(d.foot_radius)
     elif len(foot_radii) == 4 and np.ptp(foot_radii) < 1e-9:
         foot_radius = float(foot_radii[0])
     else:
-        raise ValueError(f"robot description {d.name!r}: the feet have no (equal) sphere "
-                         "collision geometry; give foot_radius")
+        raise d.error("foot_radius", "the feet have no (equal) sphere collision geometry; "
+                      "give foot_radius")
     legs = LegGeometry(offsets[:, 0].copy(), offsets[:, 1].copy(), offsets[:, 2].copy(),
                        offsets[:, 3].copy(), signs, link_mass, link_com, link_inertia, rotor)
 
@@ -249,19 +297,26 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
     q_nominal = np.zeros(12)
     for i in range(4):
         target = legs.abad_origin[i] + legs.hip_origin[i]
+        target[1] += legs.knee_origin[i, 1] + legs.foot_origin[i, 1]  # Solo12's offsets
         target[2] = -(d.nominal_height - foot_radius)
-        knee0 = -1.0 if not np.isfinite(lower[3 * i + 2]) or lower[3 * i + 2] < -1.0 \
-            else 0.5 * (lower[3 * i + 2] + upper[3 * i + 2])
-        q0 = np.array([0.0, -0.5 * knee0, knee0])
+        lo, hi = lower[3 * i + 2], upper[3 * i + 2]
+        if d.knee_signs is not None:
+            sign = float(d.knee_signs[i])
+        elif np.isfinite(lo) and np.isfinite(hi) and lo * hi >= 0.0 and lo + hi != 0.0:
+            sign = float(np.sign(lo + hi))
+        else:
+            sign = -1.0
+        knee0 = sign * 1.0
+        q0 = np.array([0.0, -0.5 * knee0, knee0]) * signs[i]
         try:
             q_nominal[3 * i: 3 * i + 3] = inverse_kinematics(legs, i, target, q0)
         except ValueError as e:
-            raise ValueError(f"robot description {d.name!r}: nominal_height "
-                             f"{d.nominal_height} m is out of the legs' reach ({e})") from None
+            raise d.error("nominal_height", f"{d.nominal_height} m is out of the legs' "
+                          f"reach ({e})") from None
     for name, q in zip(d.joint_names, q_nominal, strict=True):
         plant.GetJointByName(name, instance).set_angle(context, q)
     bodies = [plant.get_body(b) for b in plant.GetBodyIndices(instance)]
-    mass, com_B, inertia_B = _spatial_inertia(plant, context, base.body_frame(), bodies)
+    mass, com_B, inertia_B = _spatial_inertia(plant, context, B, bodies)
     if d.srb_inertia is None:
         srb_inertia = inertia_B.copy()
     else:
@@ -284,6 +339,16 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
         nominal_height=float(d.nominal_height), nominal_joint_angles=q_nominal,
         effort_limit=effort, velocity_limit=speed, position_lower=lower, position_upper=upper,
         body_size=body_size, description=d)
+
+
+@functools.lru_cache(maxsize=8)
+def robot_model(source: str) -> QuadrupedModel:
+    """The model of a shipped robot (``panther``, ``go1``, ``a1``, ``solo12``) or of a
+    description YAML file (:func:`panther_drake.robots.description.load_description`).
+    Memoized by name or path (a file edited during a session is not reloaded)."""
+    from panther_drake.robots.description import load_description
+
+    return quadruped_model(load_description(source))
 
 
 @functools.lru_cache(maxsize=4)

@@ -16,14 +16,17 @@ axis of the link before them); joint angles are leg-major, ``q[3 i + j]``.  At z
 joint angles every joint frame is parallel to B (checked when the model is derived), so
 a leg's kinematics are fixed by four offsets, see :class:`LegGeometry` and
 :mod:`panther_drake.robots.kinematics`.  Units SI.
-"""
 
-from __future__ import annotations
+This module must not use string annotations: ``yaml_load_typed`` reads the description's
+field types.
+"""
 
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+
+from panther_drake.errors import RobotDescriptionError
 
 GRAVITY = 9.81  # m/s^2, the plants' and models' gravity
 LEG_NAMES: tuple[str, ...] = ("FL", "FR", "HL", "HR")
@@ -85,14 +88,23 @@ class StateLayout(NamedTuple):
 
 @dataclass
 class QuadrupedDescription:
-    """The facts of a quadruped that its URDF does not hold (plain data).
+    """The facts of a quadruped that its URDF does not hold (plain data; the schema of a
+    robot description YAML, loaded by :func:`panther_drake.robots.loading.load_description`).
+
+    Everything else (mass, CoM, composite inertia in the nominal stance, hip positions,
+    link lengths, abduction offsets, joint axes, link inertias, rotor inertias, ranges) is
+    derived from the URDF through a MultibodyPlant.
 
     Attributes:
         name: label.
-        urdf: ``package://`` URL or file path of the URDF.
-        base_link: the floating base's link.
+        urdf: ``package://`` URL or file path of the URDF (a relative path in a YAML file
+            is relative to that file).
+        packages: package name -> directory, registered before parsing (relative paths
+            as for ``urdf``).  ``panther_drake`` and, when installed,
+            ``example-robot-data`` are always registered.
+        base_link: the floating base's link (the URDF's root link).
         joint_names: the 12 leg joints, leg-major FL, FR, HL, HR x ABAD, HIP, KNEE (the
-            controllers' order; the actuators must follow it).
+            controllers' order; the actuators are made to follow it).
         foot_links: the links (FL, FR, HL, HR) whose frame origin is the centre of the
             spherical foot.
         foot_radius: radius of the feet (m); ``None`` reads it from the foot links'
@@ -102,10 +114,29 @@ class QuadrupedDescription:
         srb_inertia: the rotational inertia (kg m^2, about the CoM, B axes) the MPC's
             single rigid body uses: 3 numbers (a diagonal) or 9 (row-major); ``None``
             uses the composite inertia derived from the URDF.
+        add_actuators: give every leg joint an actuator when the URDF declares no
+            ``<transmission>`` for it (e.g. A1's and Solo12's URDFs); otherwise a leg
+            joint without one is an error.
+        replace_collisions: drop the URDF's collision geometry and collide with a sphere
+            of ``foot_radius`` at each foot and a box ``body_box`` on the base (for URDFs
+            whose collision meshes Drake cannot use, e.g. Solo12's ``.stl``, or whose
+            leg boxes would touch the ground).
+        body_box: size (m) of the base's collision box, centred on the base frame, when
+            ``replace_collisions``; ``None`` keeps the size of a box the URDF gives the
+            base (or a link welded to it), else no body box.
+        foot_stiffness: point-contact stiffness of the feet (N/m) when
+            ``replace_collisions``; ``None`` scales Panther's 1e4 N/m with the mass
+            (the same static deflection, about 1.3 mm per foot in a four-foot stance).
+        effort_limits, velocity_limits: joint torque (N m) and speed (rad/s) limits in
+            place of the URDF's: 3 numbers (ABAD, HIP, KNEE of every leg) or 12.
+        knee_signs: the sign of each leg's knee angle in the nominal stance (FL, FR, HL,
+            HR: -1 a knee pointing backward as Panther's); ``None`` takes the sign of
+            the midpoint of the knee's range, or -1 if it is unlimited or spans 0.
     """
 
     name: str = "quadruped"
     urdf: str = ""
+    packages: dict[str, str] = field(default_factory=dict)
     base_link: str = "base"
     joint_names: list[str] = field(default_factory=lambda: [
         f"{leg}_{joint}" for leg in LEG_NAMES for joint in JOINTS_PER_LEG])
@@ -113,26 +144,70 @@ class QuadrupedDescription:
     foot_radius: float | None = None
     nominal_height: float = 0.2
     srb_inertia: list[float] | None = None
+    add_actuators: bool = False
+    replace_collisions: bool = False
+    body_box: list[float] | None = None
+    foot_stiffness: float | None = None
+    effort_limits: list[float] | None = None
+    velocity_limits: list[float] | None = None
+    knee_signs: list[float] | None = None
 
-    def validate(self) -> QuadrupedDescription:
+    def error(self, field_name: str, message: str) -> RobotDescriptionError:
+        """The one-line error ``robot description NAME: FIELD: MESSAGE``."""
+        return RobotDescriptionError(f"robot description {self.name!r}: {field_name}: "
+                                     f"{message}")
+
+    def validate(self) -> "QuadrupedDescription":
+        """Checks what can be checked without the URDF.
+
+        Raises:
+            RobotDescriptionError: naming the field.
+        """
+        def positive(x) -> bool:
+            return isinstance(x, int | float) and bool(np.isfinite(x)) and x > 0.0
+
         if not self.urdf:
-            raise ValueError(f"robot description {self.name!r}: urdf is empty")
+            raise self.error("urdf", "is empty")
         if len(self.joint_names) != 12 or len(set(self.joint_names)) != 12:
-            raise ValueError(f"robot description {self.name!r}: joint_names must be 12 "
-                             f"distinct names, got {self.joint_names}")
-        if len(self.foot_links) != 4:
-            raise ValueError(f"robot description {self.name!r}: foot_links must name 4 "
-                             f"links, got {self.foot_links}")
-        if not (np.isfinite(self.nominal_height) and self.nominal_height > 0.0):
-            raise ValueError(f"robot description {self.name!r}: nominal_height must be "
-                             f"positive, got {self.nominal_height}")
-        if self.foot_radius is not None and not self.foot_radius > 0.0:
-            raise ValueError(f"robot description {self.name!r}: foot_radius must be "
-                             f"positive, got {self.foot_radius}")
+            raise self.error("joint_names", f"must be 12 distinct names (4 legs x ABAD, "
+                             f"HIP, KNEE), got {len(self.joint_names)}: {self.joint_names}")
+        if len(self.foot_links) != 4 or len(set(self.foot_links)) != 4:
+            raise self.error("foot_links", f"must name 4 distinct links, got "
+                             f"{self.foot_links}")
+        if not positive(self.nominal_height):
+            raise self.error("nominal_height", f"must be positive, got {self.nominal_height}")
+        if self.foot_radius is not None and not positive(self.foot_radius):
+            raise self.error("foot_radius", f"must be positive, got {self.foot_radius}")
         if self.srb_inertia is not None and len(self.srb_inertia) not in (3, 9):
-            raise ValueError(f"robot description {self.name!r}: srb_inertia must have 3 or "
-                             f"9 numbers, got {self.srb_inertia}")
+            raise self.error("srb_inertia", f"must have 3 or 9 numbers, got "
+                             f"{self.srb_inertia}")
+        if self.body_box is not None and (len(self.body_box) != 3
+                                          or not all(positive(s) for s in self.body_box)):
+            raise self.error("body_box", f"must be 3 positive sizes, got {self.body_box}")
+        if self.foot_stiffness is not None and not positive(self.foot_stiffness):
+            raise self.error("foot_stiffness", f"must be positive, got {self.foot_stiffness}")
+        for name in ("effort_limits", "velocity_limits"):
+            limits = getattr(self, name)
+            if limits is None:
+                continue
+            if len(limits) not in (3, 12):
+                raise self.error(name, f"must have 3 (ABAD, HIP, KNEE) or 12 numbers, got "
+                                 f"{len(limits)}")
+            if not all(positive(x) for x in limits):
+                raise self.error(name, f"must be positive and finite, got {limits}")
+        if self.knee_signs is not None and (len(self.knee_signs) != 4 or any(
+                s not in (-1, 1) for s in self.knee_signs)):
+            raise self.error("knee_signs", f"must be 4 numbers, each -1 or 1, got "
+                             f"{self.knee_signs}")
         return self
+
+    def limits(self, name: str) -> np.ndarray | None:
+        """``effort_limits`` or ``velocity_limits`` as 12 numbers (``None`` if not given)."""
+        limits = getattr(self, name)
+        if limits is None:
+            return None
+        limits = np.asarray(limits, dtype=float)
+        return np.tile(limits, 4) if limits.size == 3 else limits
 
 
 @dataclass(frozen=True, eq=False)

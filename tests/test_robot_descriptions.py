@@ -13,6 +13,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from panther_drake.catalog import ROBOTS
+from panther_drake.dynamics.swing_leg import swing_leg_dynamics
 from panther_drake.errors import RobotDescriptionError
 from panther_drake.robots import kinematics
 from panther_drake.robots.description import (
@@ -94,7 +95,8 @@ def test_go1_numbers():
 def test_community_kinematics_match_the_plant(name):
     """The analytic leg kinematics derived from the plant (offsets between joint frames,
     welded rotor bodies, Solo12's knee and foot offsets along y) against MultibodyPlant:
-    foot positions, Jacobians, J_dot v and the shank rates, at random states."""
+    foot positions, Jacobians, J_dot v and the shank rates, at random states; and the
+    swing-leg dynamics D, h of (2.14) against the plant's mass matrix and bias term."""
     d = load_description(name)
     model = quadruped_model(d)
     plant = MultibodyPlant(0.0)
@@ -128,6 +130,14 @@ def test_community_kinematics_match_the_plant(name):
             np.testing.assert_allclose(k["J"][i], J[:, 3 * i: 3 * i + 3], atol=1e-12)
             np.testing.assert_allclose(k["jdot_v"][i], bias, atol=1e-10)
             np.testing.assert_allclose(k["w_BS"][i], w.rotational(), atol=1e-12)
+        M = plant.CalcMassMatrix(context)[np.ix_(columns, columns)]
+        h_plant = (plant.CalcBiasTerm(context)
+                   - plant.CalcGravityGeneralizedForces(context))[columns]
+        D, h = swing_leg_dynamics(model.legs, q, v)
+        for i in range(4):
+            leg = slice(3 * i, 3 * i + 3)
+            np.testing.assert_allclose(D[i], M[leg, leg], rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(h[i], h_plant[leg], rtol=1e-10, atol=1e-10)
 
 
 def _panther(**change) -> object:

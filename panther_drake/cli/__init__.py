@@ -6,6 +6,7 @@
     panther plan r1 --terrain parkour --execute
     panther design gearbox --ratio 23.36 --metrics gearbox.json
     panther bench sim --runs 3
+    panther robot check go1 --json
 
 Every command prints a short summary and where its files went; ``--metrics FILE`` writes
 the metrics as JSON and ``--json`` prints them instead of the summary; ``--quiet`` turns
@@ -26,7 +27,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from panther_drake.cli import bench, design, plan, sim, study
+from panther_drake.cli import bench, design, plan, robot, sim, study
 from panther_drake.cli.common import CliError, Parser
 from panther_drake.errors import TrajectoryOptimizationError
 from panther_drake.progress import set_quiet
@@ -35,7 +36,7 @@ __all__ = ["CliError", "main"]
 
 #: The subcommand modules: each has ``add_parser(subparsers)``, whose parser sets
 #: ``handler=fn`` with ``fn(args) -> int``.
-COMMANDS = (sim, study, plan, design, bench)
+COMMANDS = (sim, study, plan, design, bench, robot)
 
 
 class _Version(argparse.Action):

@@ -13,6 +13,7 @@ from pydrake.systems.analysis import Simulator
 from panther_drake.estimation.complementary import body_state_from_plant_state
 from panther_drake.progress import advance
 from panther_drake.robots.loading import state_layout
+from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim.locomotion import LocomotionDiagram, make_locomotion_diagram
 from panther_drake.sim.planar import PlanarDiagram, make_planar_diagram
@@ -79,8 +80,8 @@ def _limits(handles) -> np.ndarray:
 
 
 def simulate_stand(scenario: StandScenario | None = None, meshcat: Meshcat | None = None,
-                   record: str | Path | None = None,
-                   realtime_rate: float = 0.0) -> tuple[dict, StandDiagram]:
+                   record: str | Path | None = None, realtime_rate: float = 0.0,
+                   robot: QuadrupedModel | None = None) -> tuple[dict, StandDiagram]:
     """Builds and runs the stand diagram; returns ``(metrics, handles)``.
 
     Args:
@@ -88,10 +89,11 @@ def simulate_stand(scenario: StandScenario | None = None, meshcat: Meshcat | Non
         meshcat: draw live in this Meshcat; one is created when ``record`` is set.
         record: write Meshcat's static HTML recording to this file.
         realtime_rate: 0 runs as fast as possible, 1 paces to wall-clock time.
+        robot: the robot (default Panther).
     """
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_stand_diagram(scenario, meshcat=meshcat)
+    handles = make_stand_diagram(scenario, meshcat=meshcat, robot=robot)
     wall = simulate(handles, meshcat, record, realtime_rate)
     times, states = _log(handles.state_logger, handles.last_context)
     _, torques = _log(handles.torque_logger, handles.last_context)

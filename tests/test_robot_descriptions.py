@@ -16,6 +16,7 @@ from panther_drake.catalog import ROBOTS
 from panther_drake.dynamics.swing_leg import swing_leg_dynamics
 from panther_drake.errors import RobotDescriptionError
 from panther_drake.robots import kinematics
+from panther_drake.robots.actuator import J_OUT
 from panther_drake.robots.description import (
     example_robot_data_dir,
     load_description,
@@ -153,6 +154,7 @@ def _panther(**change) -> object:
     (dict(velocity_limits=[-1.0, 30.0, 30.0]), "velocity_limits"),
     (dict(nominal_height=0.5), "nominal_height"),
     (dict(knee_signs=[0, 1, 1, 1]), "knee_signs"),
+    (dict(rotor_inertia=[1e-3, 0.0, 1e-3]), "rotor_inertia"),
 ])
 def test_bad_description_names_the_field(change, field):
     with pytest.raises(RobotDescriptionError) as e:
@@ -193,10 +195,23 @@ def test_urdf_problems_name_the_field(tmp_path):
                         (zero_effort, "effort_limits")):
         with pytest.raises(RobotDescriptionError, match=rf"'panther': {field}:"):
             quadruped_model(_panther(urdf=_panther_urdf_variant(tmp_path, edit)))
-    # add_actuators mends the missing transmission.
+    # add_actuators mends the missing transmission (and rotor_inertia gives its inertia:
+    # Table 2.2's J_out).
     model = quadruped_model(_panther(urdf=_panther_urdf_variant(tmp_path, drop_transmission),
-                                     add_actuators=True))
+                                     add_actuators=True, rotor_inertia=list(J_OUT.values())))
     assert model.mass == pytest.approx(5.5)
+    np.testing.assert_allclose(model.knee_rotor_inertia, J_OUT["knee"])
+
+
+@needs_erd
+def test_missing_rotor_inertia_names_the_field():
+    """Go1's URDF has no reflected rotor inertia; the contact observer (2.18) needs the
+    knees'.  The description's rotor_inertia reaches the plant's mass matrix."""
+    d = load_description("go1")
+    with pytest.raises(RobotDescriptionError, match=r"'go1': rotor_inertia:"):
+        quadruped_model(dataclasses.replace(d, rotor_inertia=None))
+    model = quadruped_model(d)
+    np.testing.assert_allclose(model.legs.rotor_inertia, np.tile(d.rotor_inertia, (4, 1)))
 
 
 @needs_erd

@@ -14,3 +14,7 @@ add_actuators: true
 replace_collisions: true
 # Chosen: 0.30 m (hips at 75 % of the 0.4 m leg).
 nominal_height: 0.30
+# Chosen: the URDF has no reflected rotor inertia (its rotors are bodies welded to
+# the links).  Panther's Table 2.2 J_out (1.40e-3, 1.19e-3, 1.06e-3 kg m^2) scaled by
+# m l^2 (mass times squared leg length), rounded.
+rotor_inertia: [0.0071, 0.0061, 0.0054]

@@ -17,3 +17,7 @@ replace_collisions: true
 # Chosen: 0.30 m, the height Unitree's controllers stand Go1 at (hips at about
 # 70 % of the 0.426 m leg).
 nominal_height: 0.30
+# Chosen: the URDF has no reflected rotor inertia (its rotors are bodies welded to
+# the links).  Panther's Table 2.2 J_out (1.40e-3, 1.19e-3, 1.06e-3 kg m^2) scaled by
+# m l^2 (mass times squared leg length), rounded.
+rotor_inertia: [0.0077, 0.0065, 0.0058]

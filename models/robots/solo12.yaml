@@ -23,3 +23,6 @@ velocity_limits: [30.0, 30.0, 30.0]
 knee_signs: [-1, -1, 1, 1]
 # Chosen: 0.24 m (hips at 75 % of the 0.32 m leg).
 nominal_height: 0.24
+# Chosen: Panther's Table 2.2 J_out (1.40e-3, 1.19e-3, 1.06e-3 kg m^2) scaled by
+# m l^2 (mass times squared leg length), rounded; the URDF has none.
+rotor_inertia: [8.5e-4, 7.2e-4, 6.4e-4]

@@ -14,7 +14,8 @@ the original:
 - the 12 leg joints' ``<transmission>`` elements in the controllers' order (Drake
   numbers actuators in document order; Go1's URDF lists FR first), and new ones for
   joints with none when ``add_actuators`` (A1, Solo12);
-- ``effort_limits`` / ``velocity_limits`` written into the joints' ``<limit>``;
+- ``effort_limits`` / ``velocity_limits`` written into the joints' ``<limit>``, and
+  ``rotor_inertia`` into the leg actuators (Drake's rotor inertia, gear ratio 1);
 - with ``replace_collisions``, the URDF's collision geometry replaced by foot spheres
   and a base box with Drake's point-contact properties (Solo12's ``.stl`` collision
   meshes, which Drake's convex hull cannot read);
@@ -328,6 +329,17 @@ def mend_urdf(description: QuadrupedDescription, text: str, directory: Path) -> 
             ET.SubElement(a, "mechanicalReduction").text = "1"
             if joints[name].find("limit") is None:
                 _sub(joints[name], "limit")
+        changed = True
+    rotor = d.limits("rotor_inertia")
+    if rotor is not None:
+        by_joint = {_transmission_joint(t): t for t in robot.findall("transmission")}
+        for name, value in zip(d.joint_names, rotor, strict=True):
+            actuator = by_joint[name].find("actuator")
+            for tag in ("rotor_inertia", "gear_ratio"):
+                for old in actuator.findall(f"{{{DRAKE_NS}}}{tag}"):
+                    actuator.remove(old)
+            _sub(actuator, f"{{{DRAKE_NS}}}rotor_inertia", value=f"{value:.10g}")
+            _sub(actuator, f"{{{DRAKE_NS}}}gear_ratio", value="1")
         changed = True
     return ET.tostring(robot, encoding="unicode") if changed else None
 

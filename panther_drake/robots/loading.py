@@ -283,6 +283,11 @@ def quadruped_model(description: QuadrupedDescription) -> QuadrupedModel:
             k = bad[0]
             raise d.error(field_name, f"joint {d.joint_names[k]!r} has the limit "
                           f"{values[k]:g} {unit} in the URDF; give {field_name}")
+    if not np.all(rotor > 0.0):
+        k = int(np.flatnonzero(~(rotor.ravel() > 0.0))[0])
+        raise d.error("rotor_inertia", f"joint {d.joint_names[k]!r} has no rotor inertia in "
+                      "the URDF; give rotor_inertia (the knees' is the contact observer's "
+                      "I^kn, (2.18))")
     if d.foot_radius is not None:
         foot_radius = float(d.foot_radius)
     elif len(foot_radii) == 4 and np.ptp(foot_radii) < 1e-9:

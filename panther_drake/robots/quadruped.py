@@ -129,6 +129,10 @@ class QuadrupedDescription:
             (the same static deflection, about 1.3 mm per foot in a four-foot stance).
         effort_limits, velocity_limits: joint torque (N m) and speed (rad/s) limits in
             place of the URDF's: 3 numbers (ABAD, HIP, KNEE of every leg) or 12.
+        rotor_inertia: reflected (output-side) rotor inertias ``gear_ratio^2 J_rotor``
+            (kg m^2) in place of the URDF's: 3 numbers (ABAD, HIP, KNEE) or 12, written
+            as Drake's rotor inertia with gear ratio 1.  Every leg joint needs one (the
+            knee's is the ``I^kn`` of the contact observer (2.18)).
         knee_signs: the sign of each leg's knee angle in the nominal stance (FL, FR, HL,
             HR: -1 a knee pointing backward as Panther's); ``None`` takes the sign of
             the midpoint of the knee's range, or -1 if it is unlimited or spans 0.
@@ -150,6 +154,7 @@ class QuadrupedDescription:
     foot_stiffness: float | None = None
     effort_limits: list[float] | None = None
     velocity_limits: list[float] | None = None
+    rotor_inertia: list[float] | None = None
     knee_signs: list[float] | None = None
 
     def error(self, field_name: str, message: str) -> RobotDescriptionError:
@@ -195,6 +200,11 @@ class QuadrupedDescription:
                                  f"{len(limits)}")
             if not all(positive(x) for x in limits):
                 raise self.error(name, f"must be positive and finite, got {limits}")
+        if self.rotor_inertia is not None and (
+                len(self.rotor_inertia) not in (3, 12)
+                or not all(positive(x) for x in self.rotor_inertia)):
+            raise self.error("rotor_inertia", f"must be 3 (ABAD, HIP, KNEE) or 12 positive "
+                             f"numbers, got {self.rotor_inertia}")
         if self.knee_signs is not None and (len(self.knee_signs) != 4 or any(
                 s not in (-1, 1) for s in self.knee_signs)):
             raise self.error("knee_signs", f"must be 4 numbers, each -1 or 1, got "
@@ -202,7 +212,8 @@ class QuadrupedDescription:
         return self
 
     def limits(self, name: str) -> np.ndarray | None:
-        """``effort_limits`` or ``velocity_limits`` as 12 numbers (``None`` if not given)."""
+        """``effort_limits``, ``velocity_limits`` or ``rotor_inertia`` as 12 numbers
+        (``None`` if not given)."""
         limits = getattr(self, name)
         if limits is None:
             return None

@@ -53,3 +53,24 @@ def test_bad_description_exits_2_naming_the_field(tmp_path, capsys, text, field)
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert f"'bad': {field}:" in err
+
+
+def test_sim_robot_flag(capsys, tmp_path):
+    """--robot is for the locomotion scenarios; a bad description exits 2."""
+    assert main(["sim", "stand", "--robot", "panther"]) == 2
+    assert "--robot is only for the locomotion scenarios" in capsys.readouterr().err
+    assert main(["sim", "trot-walk", "--robot", str(tmp_path / "none.yaml")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(example_robot_data_dir() is None, reason="example-robot-data is not "
+                    "installed")
+def test_sim_trot_walk_go1_short(capsys):
+    """Go1 on Panther's stack (walking trot, Table B.2) for 2.5 s: it walks, level."""
+    assert main(["sim", "trot-walk", "--robot", "go1", "--duration", "2.5", "--json",
+                 "--quiet"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["robot"] == "go1"
+    assert not m["fell"]
+    assert m["distance_travelled_m"] > 0.3  # m: the 0.5 m/s command after its ramp
+    assert m["max_abs_roll_rad"] < 0.1 and m["max_abs_pitch_rad"] < 0.1

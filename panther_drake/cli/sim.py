@@ -25,6 +25,10 @@ def add_parser(subparsers) -> None:
                      help="drive a locomotion scenario from Meshcat (gamepad sticks; keys "
                           "W/S, A/D, Q/E, Space; or the sliders); implies --meshcat")
     sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
+    sim.add_argument("--robot", metavar="NAME|FILE.yaml",
+                     help=f"locomotion scenarios: the robot, a shipped one "
+                          f"({', '.join(catalog.ROBOTS)}) or a robot description YAML file "
+                          "(default panther; check it first with 'panther robot check')")
     lo, hi = catalog.STAGE_HEIGHT_RANGE
     sim.add_argument("--stage-height", metavar="M", type=_in_range("stage height", lo, hi,
                                                                   "m"),
@@ -88,6 +92,8 @@ def summary(name: str, metrics: dict) -> list[str]:
     """A few lines for people: the scenario, then its main numbers."""
     rows = [(label, metrics[key], unit) for key, label, unit in SUMMARY if key in metrics]
     head = f"panther sim {name}"
+    if metrics.get("robot", "panther") != "panther":
+        head += f" --robot {metrics['robot']}"
     if "sim_time_s" in metrics:
         head += f": {metrics['sim_time_s']:g} s simulated"
     return [head, *table(rows)]
@@ -108,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--stage-height is only for backflip, not {args.scenario!r}")
     if args.slope_deg is not None and args.scenario != "twist-jump":
         raise CliError(f"--slope-deg is only for twist-jump, not {args.scenario!r}")
+    if args.robot is not None and not locomotion:
+        raise CliError(f"--robot is only for the locomotion scenarios, not {args.scenario!r}")
 
     from panther_drake.sim.run import make_meshcat, run_scenario
 
@@ -123,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
     metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
                            record=args.record, meshcat=meshcat,
                            realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot,
-                           teleop=args.teleop, stage_height=args.stage_height,
+                           teleop=args.teleop, robot=args.robot,
+                           stage_height=args.stage_height,
                            slope_deg=args.slope_deg)
     report(args, metrics, summary(args.scenario, metrics),
            {"recording": args.record, "plot": args.plot})

@@ -157,14 +157,16 @@ def locomotion_logs(handles: LocomotionDiagram) -> dict:
 
 def simulate_locomotion(scenario: LocomotionScenario | None = None,
                         meshcat: Meshcat | None = None, record: str | Path | None = None,
-                        realtime_rate: float = 0.0,
-                        teleop: bool = False) -> tuple[dict, LocomotionDiagram]:
-    """Builds and runs the robot on the full control stack with the RF-MPC; returns
-    ``(metrics, handles)`` (see :func:`simulate_stand` for the arguments; ``handles.logs``:
-    :func:`locomotion_logs`).  With ``teleop`` the command comes from ``meshcat``."""
+                        realtime_rate: float = 0.0, teleop: bool = False,
+                        robot: QuadrupedModel | None = None,
+                        ) -> tuple[dict, LocomotionDiagram]:
+    """Builds and runs the robot (default Panther) on the full control stack with the
+    RF-MPC; returns ``(metrics, handles)`` (see :func:`simulate_stand` for the arguments;
+    ``handles.logs``: :func:`locomotion_logs`).  With ``teleop`` the command comes from
+    ``meshcat``."""
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop)
+    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop, robot=robot)
     wall = simulate(handles, meshcat, record, realtime_rate)
     logs = handles.logs = locomotion_logs(handles)
     times = logs["t"]
@@ -447,7 +449,7 @@ TELEOP_DURATION = 300.0
 def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
                  record: str | Path | None = None, meshcat: Meshcat | None = None,
                  realtime_rate: float = 0.0, plot: str | Path | None = None,
-                 teleop: bool = False, **fields) -> dict:
+                 teleop: bool = False, robot: str | None = None, **fields) -> dict:
     """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns the
     metrics.
 
@@ -459,6 +461,9 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
         teleop: take the velocity command from ``meshcat`` (gamepad, keys, sliders)
             instead of the scenario's ramp (locomotion scenarios; needs ``meshcat``);
             without ``duration`` it runs :data:`TELEOP_DURATION`.
+        robot: a shipped robot's name or a robot description YAML file
+            (:func:`panther_drake.robots.loading.robot_model`) for the locomotion
+            scenarios; default Panther.
         fields: top-level scenario fields to set (``stage_height``, ``slope_deg``).
 
     Raises:
@@ -468,6 +473,13 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
                               TELEOP_DURATION if teleop and duration is None else duration,
                               **fields)
     locomotion = isinstance(scenario, LocomotionScenario)
+    model = None
+    if robot is not None:
+        if not locomotion:
+            raise ScenarioError(f"--robot is only for the locomotion scenarios, not {name!r}")
+        from panther_drake.robots.loading import robot_model
+
+        model = robot_model(str(robot))
     if isinstance(scenario, TwistJumpScenario):
         if teleop:
             raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")
@@ -507,7 +519,8 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
                             f"{name!r}" + ("" if meshcat is not None else " without one"))
     if locomotion:
         metrics, handles = simulate_locomotion(scenario, meshcat=meshcat, record=record,
-                                               realtime_rate=realtime_rate, teleop=teleop)
+                                               realtime_rate=realtime_rate, teleop=teleop,
+                                               robot=model)
     elif isinstance(scenario, PlanarScenario):
         metrics, handles = simulate_planar(scenario, meshcat, record, realtime_rate)
     else:

@@ -10,6 +10,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
+from panther_drake.catalog import LOCOMOTION_SCENARIOS
 from panther_drake.estimation.complementary import body_state_from_plant_state
 from panther_drake.progress import advance
 from panther_drake.robots.loading import state_layout
@@ -463,23 +464,24 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
             without ``duration`` it runs :data:`TELEOP_DURATION`.
         robot: a shipped robot's name or a robot description YAML file
             (:func:`panther_drake.robots.loading.robot_model`) for the locomotion
-            scenarios; default Panther.
+            scenarios, whose settings are scaled to it
+            (:func:`panther_drake.sim.scaling.scale_to_robot`); default Panther.
         fields: top-level scenario fields to set (``stage_height``, ``slope_deg``).
 
     Raises:
         ScenarioError: unknown name, bad config file or bad values.
     """
-    scenario = named_scenario(name, config,
-                              TELEOP_DURATION if teleop and duration is None else duration,
-                              **fields)
-    locomotion = isinstance(scenario, LocomotionScenario)
     model = None
     if robot is not None:
-        if not locomotion:
+        if name not in LOCOMOTION_SCENARIOS:
             raise ScenarioError(f"--robot is only for the locomotion scenarios, not {name!r}")
         from panther_drake.robots.loading import robot_model
 
         model = robot_model(str(robot))
+    scenario = named_scenario(name, config,
+                              TELEOP_DURATION if teleop and duration is None else duration,
+                              robot=model, **fields)
+    locomotion = isinstance(scenario, LocomotionScenario)
     if isinstance(scenario, TwistJumpScenario):
         if teleop:
             raise ScenarioError(f"--teleop needs a locomotion scenario, not {name!r}")

@@ -316,6 +316,8 @@ class LocomotionScenario:
             (same CoM, scaled inertia); the controllers keep the nominal model.
         platform: the tilting platform of ``balance`` (:mod:`panther_drake.sim.balance`);
             when enabled it replaces the ground (``plant.ground`` must be false).
+        gait_time_scale: the gait's stance, swing and offset times multiplied by this
+            (another robot's gait: :func:`panther_drake.sim.scaling.scale_to_robot`).
     """
 
     name: str = "trot-walk"
@@ -333,10 +335,17 @@ class LocomotionScenario:
     pushes: list[PushConfig] = field(default_factory=list)
     mass_error: float = 0.0
     platform: PlatformConfig = field(default_factory=PlatformConfig)
+    gait_time_scale: float = 1.0
 
     def gait_params(self) -> gait_mod.GaitParams:
-        """The gait named by :attr:`gait`."""
-        return gait_mod.GAITS[self.gait]()
+        """The gait named by :attr:`gait`, its times scaled by :attr:`gait_time_scale`."""
+        gait = gait_mod.GAITS[self.gait]()
+        if self.gait_time_scale == 1.0:
+            return gait
+        s = self.gait_time_scale
+        return dataclasses.replace(gait, t_stance=[s * t for t in gait.t_stance],
+                                   t_swing=[s * t for t in gait.t_swing],
+                                   offset=[s * t for t in gait.offset])
 
     def validate(self) -> "LocomotionScenario":
         _positive(self, "duration", self.duration)
@@ -346,6 +355,7 @@ class LocomotionScenario:
         _nonnegative(self, "gait_start", self.gait_start)
         _nonnegative(self, "metrics_delay", self.metrics_delay)
         _positive(self, "log_period", self.log_period)
+        _positive(self, "gait_time_scale", self.gait_time_scale)
         self.plant.validate(self)
         _vector(self, "initial_xy", self.initial_xy, 2)
         if not (_finite(self.mass_error) and -0.5 < self.mass_error < 1.0):
@@ -858,10 +868,13 @@ assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
 
 
 def named_scenario(name: str, config: str | Path | None = None,
-                   duration: float | None = None, **fields):
+                   duration: float | None = None, robot=None, **fields):
     """Scenario ``name`` with the YAML overrides of ``config``, the ``duration`` (s) and
     top-level ``fields`` (e.g. ``stage_height`` of the backflip, ``slope_deg`` of the
-    twist jump; ``None`` values are skipped).
+    twist jump; ``None`` values are skipped).  With ``robot`` (a
+    :class:`~panther_drake.robots.quadruped.QuadrupedModel`) a locomotion scenario's
+    defaults are first scaled to it (:func:`panther_drake.sim.scaling.scale_to_robot`);
+    the YAML overrides apply to the scaled values.
 
     Raises:
         ScenarioError: unknown name, bad config file, bad values, or a field the
@@ -870,6 +883,12 @@ def named_scenario(name: str, config: str | Path | None = None,
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
     defaults = SCENARIOS[name]()
+    if robot is not None:
+        if not isinstance(defaults, LocomotionScenario):
+            raise ScenarioError(f"a robot is only for the locomotion scenarios, not {name!r}")
+        from panther_drake.sim.scaling import scale_to_robot
+
+        defaults = scale_to_robot(defaults, robot)
     scenario = load_scenario(type(defaults), config, defaults=defaults)
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration).validate()

@@ -9,6 +9,7 @@ checks (NaN, inf) at every step.
 """
 
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,10 @@ class RfMpcControllerConfig:
         solver: QP back end (:data:`panther_drake.control.qp.QP_SOLVERS`).
         scheme: ``"operating_point"`` (scheme 2, Section 3.3.4) or ``"reference"``.
         dt: prediction step ``T_pred`` (s) replacing the table's; ``None`` keeps it.
+        state_weight_scale: 12 factors on the table's state weights ``Q`` (stage and
+            terminal, the order of (3.29)); ``None`` keeps them (another robot's scaling:
+            :func:`panther_drake.sim.scaling.scale_to_robot`).
+        force_weight_scale: factor on the table's force weights ``R``.
     """
 
     rate: float = F_MPC_TROT_WALK  # Table B.2
@@ -86,10 +91,20 @@ class RfMpcControllerConfig:
     solver: str = "daqp"
     scheme: str = "operating_point"
     dt: float | None = None
+    state_weight_scale: list[float] | None = None
+    force_weight_scale: float = 1.0
 
     def validate(self) -> "RfMpcControllerConfig":
         if not (np.isfinite(self.rate) and self.rate > 0.0):
             raise ValueError(f"RfMpcControllerConfig.rate must be positive (Hz), got {self.rate}")
+        if self.state_weight_scale is not None and (
+                len(self.state_weight_scale) != 12
+                or not all(np.isfinite(s) and s > 0.0 for s in self.state_weight_scale)):
+            raise ValueError("RfMpcControllerConfig.state_weight_scale must be 12 positive "
+                             f"factors, got {self.state_weight_scale}")
+        if not (np.isfinite(self.force_weight_scale) and self.force_weight_scale > 0.0):
+            raise ValueError("RfMpcControllerConfig.force_weight_scale must be positive, got "
+                             f"{self.force_weight_scale}")
         self.mpc_config()
         return self
 
@@ -99,12 +114,22 @@ class RfMpcControllerConfig:
         if self.dt is not None:
             extra["dt"] = self.dt
         if self.table == "b2-trot-walk":
-            return table_b2_trot_walk(**extra)
-        if self.table in TABLE_B2:
-            return RfMpcConfig(**{**TABLE_B2[self.table], **extra})
-        from panther_drake.control.rf_mpc import table_b1
+            config = table_b2_trot_walk(**extra)
+        elif self.table in TABLE_B2:
+            config = RfMpcConfig(**{**TABLE_B2[self.table], **extra})
+        else:
+            from panther_drake.control.rf_mpc import table_b1
 
-        return table_b1(self.table, **extra)
+            config = table_b1(self.table, **extra)
+        if self.state_weight_scale is None and self.force_weight_scale == 1.0:
+            return config
+        s = np.ones(12) if self.state_weight_scale is None else np.asarray(
+            self.state_weight_scale, dtype=float)
+        terminal = (None if config.q_terminal is None
+                    else tuple(float(x) for x in np.asarray(config.q_terminal) * s))
+        return dataclasses.replace(
+            config, q=tuple(float(x) for x in np.asarray(config.q) * s), q_terminal=terminal,
+            r=tuple(float(x) * self.force_weight_scale for x in config.r))
 
 
 class RfMpcController(LeafSystem):

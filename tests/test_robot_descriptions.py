@@ -229,3 +229,20 @@ def test_missing_file_and_unknown_key(tmp_path):
     bad.write_text("name: x\nurdf: x.urdf\nfoot_link: [a]\n")
     with pytest.raises(RobotDescriptionError, match="foot_link"):
         load_description(bad)
+
+
+def test_a_new_robot_from_a_yaml_file_next_to_its_urdf(tmp_path):
+    """A user's description: a URDF path relative to the YAML file, a package of its own,
+    the joints and feet named; it derives the robot the URDF holds (here Panther's)."""
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "urdf" / "robot.urdf").write_text(
+        urdf_file(load_description("panther")).read_text())
+    (tmp_path / "robot.yaml").write_text(
+        "name: mine\nurdf: urdf/robot.urdf\npackages: {mine: urdf}\nnominal_height: 0.18\n"
+        "foot_links: [FL_foot, FR_foot, HL_foot, HR_foot]\n")
+    d = load_description(tmp_path / "robot.yaml")
+    assert d.packages["mine"] == str(tmp_path / "urdf")
+    model = quadruped_model(d)
+    assert model.mass == pytest.approx(PantherParams().total_mass)
+    feet = kinematics.foot_positions(model.legs, model.nominal_joint_angles)
+    np.testing.assert_allclose(feet[:, 2], -(0.18 - model.foot_radius), atol=1e-9)

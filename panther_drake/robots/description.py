@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from panther_drake.errors import RobotDescriptionError
+from panther_drake.robots.panther import PantherParams
 from panther_drake.robots.quadruped import QuadrupedDescription
 from panther_drake.robots.urdf import DRAKE_NS, ContactMaterial
 
@@ -43,15 +44,14 @@ from panther_drake.robots.urdf import DRAKE_NS, ContactMaterial
 EXAMPLE_ROBOT_DATA = "example-robot-data"
 #: Mesh formats Drake's point contact can use for collision (through their convex hull).
 COLLISION_MESH_FORMATS = (".obj", ".vtk", ".gltf")
-#: Panther's foot contact (robots/panther.py, chosen): stiffness per kg of robot mass
-#: (1e4 N/m for 5.5 kg), so that every robot's feet deflect alike under its weight.
-FOOT_STIFFNESS_PER_KG = 1.0e4 / 5.5
 #: The foot and body contact materials of the mended URDFs: Panther's
-#: (robots/panther.py, chosen) but for the stiffness.
-FOOT_CONTACT = ContactMaterial(stiffness=1.0e4, dissipation=5.0, relaxation_time=0.01,
-                               mu_static=0.8, mu_dynamic=0.6)
-BODY_CONTACT = ContactMaterial(stiffness=1.0e5, dissipation=5.0, relaxation_time=0.01,
-                               mu_static=0.6, mu_dynamic=0.5)
+#: (:class:`~panther_drake.robots.panther.PantherParams`, chosen), the feet's stiffness
+#: scaled with the mass (:data:`FOOT_STIFFNESS_PER_KG`).
+FOOT_CONTACT: ContactMaterial = PantherParams().foot_contact
+BODY_CONTACT: ContactMaterial = PantherParams().body_contact
+#: Panther's foot stiffness per kg of robot mass (1e4 N/m for 5.5 kg), so that every
+#: robot's feet deflect alike under its weight (about 1.3 mm per foot on four feet).
+FOOT_STIFFNESS_PER_KG = FOOT_CONTACT.stiffness / PantherParams().total_mass
 
 
 def descriptions_dir() -> Path:

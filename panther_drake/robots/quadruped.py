@@ -283,6 +283,12 @@ class QuadrupedModel:
         return np.linalg.norm(self.legs.foot_origin, axis=1)
 
     @property
+    def leg_length(self) -> float:
+        """Mean hip-to-foot-centre length of the stretched leg, thigh plus shank (m): the
+        length the controllers scale with (:mod:`panther_drake.sim.scaling`)."""
+        return float(np.mean(self.thigh_lengths + self.shank_lengths))
+
+    @property
     def knee_rotor_inertia(self) -> np.ndarray:
         """(4,) reflected rotor inertia of the knees (kg m^2), the ``I^kn`` of (2.18)."""
         return self.legs.rotor_inertia[:, 2].copy()

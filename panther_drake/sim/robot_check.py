@@ -30,11 +30,6 @@ TILT_TOLERANCE = 0.05
 STANDING_TORQUE_FRACTION = 0.5
 
 
-def leg_length(model: QuadrupedModel) -> float:
-    """Mean hip-to-foot length of the stretched leg, thigh plus shank (m)."""
-    return float(np.mean(model.thigh_lengths + model.shank_lengths))
-
-
 def stand_config(model: QuadrupedModel, base: StandConfig | None = None) -> StandConfig:
     """The stand controller's PD gains for ``model``, scaled from Panther's
     (:class:`~panther_drake.sim.scenario.StandConfig`, chosen for Panther).
@@ -45,7 +40,7 @@ def stand_config(model: QuadrupedModel, base: StandConfig | None = None) -> Stan
     """
     base = base or StandConfig()
     ref = panther_model()
-    ratio = (model.mass * leg_length(model)) / (ref.mass * leg_length(ref))
+    ratio = (model.mass * model.leg_length) / (ref.mass * ref.leg_length)
     return replace(base, kp=base.kp * ratio, kd=base.kd * ratio)
 
 

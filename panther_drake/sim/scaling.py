@@ -3,8 +3,8 @@
 dynamically similar for another robot.
 
 The rule (Froude, or dynamic, similarity).  With ``lam = l / l_P`` (leg length: thigh
-plus shank, :func:`panther_drake.sim.robot_check.leg_length`) and ``mu = m / m_P``
-(mass), against the reference robot P (Panther, ``panther_model()``), the units of
+plus shank, :attr:`~panther_drake.robots.quadruped.QuadrupedModel.leg_length`) and
+``mu = m / m_P`` (mass), against the reference robot P (Panther, ``panther_model()``), the units of
 the scaled robot are its leg length ``l``, its time ``sqrt(l / g)`` and its weight
 ``m g``.  Every setting expressed in those units stays Panther's:
 
@@ -37,20 +37,16 @@ from panther_drake.robots.loading import panther_model
 from panther_drake.robots.quadruped import QuadrupedModel
 
 
-def _leg_length(model: QuadrupedModel) -> float:
-    return float(np.mean(model.thigh_lengths + model.shank_lengths))
-
-
 def scale_factors(model: QuadrupedModel,
                   reference: QuadrupedModel | None = None) -> tuple[float, float]:
     """``(lam, mu)``: the robot's leg length and mass over the reference's (Panther's)."""
     reference = reference or panther_model()
-    return (_leg_length(model) / _leg_length(reference), model.mass / reference.mass)
+    return (model.leg_length / reference.leg_length, model.mass / reference.mass)
 
 
 def froude_number(speed: float, model: QuadrupedModel, gravity: float = 9.81) -> float:
     """``v^2 / (g l)`` of ``speed`` (m/s) for the robot's leg length ``l``."""
-    return speed**2 / (gravity * _leg_length(model))
+    return speed**2 / (gravity * model.leg_length)
 
 
 def scale_to_robot(scenario, model: QuadrupedModel, reference: QuadrupedModel | None = None):

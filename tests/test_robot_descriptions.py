@@ -175,7 +175,8 @@ def _panther_urdf_variant(tmp_path, edit) -> str:
 
 def test_urdf_problems_name_the_field(tmp_path):
     """A base fixed to the world, a leg joint without a transmission, a zero effort
-    limit in the URDF: each a one-line error naming the field that fixes it."""
+    limit, a leg joint that is not revolute (11 leg joints) in the URDF: each a one-line
+    error naming the field that fixes it."""
 
     def fix_to_world(root):
         ET.SubElement(root, "link", name="world")
@@ -191,8 +192,12 @@ def test_urdf_problems_name_the_field(tmp_path):
         next(j for j in root.findall("joint") if j.get("name") == "FR_hip") \
             .find("limit").set("effort", "0")
 
+    def weld_a_knee(root):  # 11 leg joints left
+        next(j for j in root.findall("joint") if j.get("name") == "HR_knee").set("type",
+                                                                                "fixed")
+
     for edit, field in ((fix_to_world, "base_link"), (drop_transmission, "add_actuators"),
-                        (zero_effort, "effort_limits")):
+                        (zero_effort, "effort_limits"), (weld_a_knee, r"joint_names\[11\]")):
         with pytest.raises(RobotDescriptionError, match=rf"'panther': {field}:"):
             quadruped_model(_panther(urdf=_panther_urdf_variant(tmp_path, edit)))
     # add_actuators mends the missing transmission (and rotor_inertia gives its inertia:

@@ -251,3 +251,36 @@ def test_a_new_robot_from_a_yaml_file_next_to_its_urdf(tmp_path):
     assert model.mass == pytest.approx(PantherParams().total_mass)
     feet = kinematics.foot_positions(model.legs, model.nominal_joint_angles)
     np.testing.assert_allclose(feet[:, 2], -(0.18 - model.foot_radius), atol=1e-9)
+
+
+@needs_erd
+def test_solo12_visual_stl_meshes_are_drawn_as_obj():
+    """Drake's Meshcat draws .obj, .gltf and .dae only: Solo12's .stl visuals are loaded as
+    .obj copies with the same vertices (its bounding box to float32 precision)."""
+    from pydrake.geometry import Mesh, Role
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    from panther_drake.robots.description import _read_stl, prepared_urdf
+
+    d = load_description("solo12")
+    mended = ET.parse(prepared_urdf(d)).getroot()
+    visuals = [m.get("filename") for v in mended.iter("visual") for m in v.iter("mesh")]
+    assert visuals and all(f.endswith(".obj") for f in visuals)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    load_quadruped(plant, d)
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    meshes = [inspector.GetShape(g) for g in inspector.GetAllGeometryIds(Role.kIllustration)
+              if isinstance(inspector.GetShape(g), Mesh)]
+    assert len(meshes) == 17  # the base, 4 x (shoulder, upper leg, lower leg, foot)
+    assert all(m.extension() == ".obj" for m in meshes)
+    source = urdf_file(d).parent.parent / "meshes/stl/solo12/solo_12_base.stl"
+    stl = _read_stl(source).reshape(-1, 3)
+    (obj,) = [str(m.source().path()) for m in meshes
+              if "solo_12_base" in str(m.source().path())]
+    v = np.array([[float(x) for x in line.split()[1:]] for line in open(obj)
+                  if line.startswith("v ")])
+    np.testing.assert_allclose(v.min(axis=0), stl.min(axis=0), atol=1e-7)
+    np.testing.assert_allclose(v.max(axis=0), stl.max(axis=0), atol=1e-7)

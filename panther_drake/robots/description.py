@@ -19,7 +19,9 @@ the original:
 - with ``replace_collisions``, the URDF's collision geometry replaced by foot spheres
   and a base box with Drake's point-contact properties (Solo12's ``.stl`` collision
   meshes, which Drake's convex hull cannot read);
-- relative mesh paths made absolute (the copy lives elsewhere).
+- relative mesh paths made absolute (the copy lives elsewhere);
+- visual ``.stl`` meshes, which Drake's Meshcat does not draw (Solo12's), converted to
+  ``.obj`` files in the temporary directory (:func:`stl_to_obj`).
 
 A URDF that needs none of it is loaded as it is (Panther's).  This module imports only
 the standard library, numpy and pydrake's YAML loader.
@@ -200,6 +202,52 @@ def _welded_to(robot: ET.Element, link: str) -> list[str]:
     return sorted(group, key=lambda n: (n != link, n))
 
 
+def _read_stl(path: Path) -> np.ndarray:
+    """The triangles (n, 3, 3) of a binary or ASCII STL file (m, as written)."""
+    data = path.read_bytes()
+    if len(data) >= 84:
+        n = int(np.frombuffer(data, dtype="<u4", count=1, offset=80)[0])
+        if len(data) == 84 + 50 * n:
+            rows = np.frombuffer(data, dtype=np.dtype([("normal", "<f4", 3),
+                                                       ("v", "<f4", (3, 3)),
+                                                       ("attr", "<u2")]), count=n, offset=84)
+            return rows["v"].astype(float)
+    words = data.decode("ascii", errors="replace").split()
+    vertices = [[float(w) for w in words[i + 1:i + 4]] for i, w in enumerate(words)
+                if w == "vertex"]
+    if not vertices or len(vertices) % 3:
+        raise ValueError(f"{path}: not an STL file")
+    return np.asarray(vertices).reshape(-1, 3, 3)
+
+
+def stl_to_obj(path: Path) -> Path:
+    """An ``.obj`` copy of the STL mesh ``path`` in the temporary directory (named by the
+    STL's content), for Drake's Meshcat, which draws ``.obj``, ``.gltf`` and ``.dae``."""
+    data = path.read_bytes()
+    digest = hashlib.sha1(data).hexdigest()[:16]
+    out = Path(tempfile.gettempdir()) / f"panther_drake_mesh_{path.stem}_{digest}.obj"
+    if not out.is_file():
+        triangles = _read_stl(path)
+        vertices, faces = np.unique(triangles.reshape(-1, 3), axis=0, return_inverse=True)
+        lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices]
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces.reshape(-1, 3)]
+        tmp = out.with_suffix(f".{digest}.tmp")
+        tmp.write_text("\n".join(lines) + "\n")
+        tmp.replace(out)
+    return out
+
+
+def _mesh_file(d: QuadrupedDescription, filename: str) -> Path | None:
+    """The file a mesh's (absolute or ``package://``) filename names, if it exists."""
+    if filename.startswith("package://"):
+        package, _, rest = filename[len("package://"):].partition("/")
+        root = package_paths(d).get(package)
+        path = Path(root) / rest if root else None
+    else:
+        path = Path(filename)
+    return path if path is not None and path.is_file() else None
+
+
 def _urdf_mass(robot: ET.Element) -> float:
     total = 0.0
     for mass in robot.iter("mass"):
@@ -238,6 +286,18 @@ def mend_urdf(description: QuadrupedDescription, text: str, directory: Path) -> 
         if filename and "://" not in filename and not Path(filename).is_absolute():
             mesh.set("filename", str((directory / filename).resolve()))
             changed = True
+
+    # Visual .stl meshes (Meshcat draws .obj, .gltf, .dae), converted to .obj.
+    for link in links.values():
+        for visual in link.findall("visual"):
+            for mesh in visual.iter("mesh"):
+                filename = mesh.get("filename", "")
+                if Path(filename).suffix.lower() != ".stl":
+                    continue
+                path = _mesh_file(d, filename)
+                if path is not None:
+                    mesh.set("filename", str(stl_to_obj(path)))
+                    changed = True
 
     # Collision geometry: usable meshes, or replaced by foot spheres and a body box.
     if d.replace_collisions:

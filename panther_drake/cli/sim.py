@@ -32,6 +32,10 @@ def add_parser(subparsers) -> None:
                      help="drive a locomotion scenario from Meshcat (gamepad sticks; keys "
                           "W/S, A/D, Q/E, Space; or the sliders); implies --meshcat")
     sim.add_argument("--config", metavar="FILE.yaml", help="scenario overrides (YAML)")
+    sim.add_argument("--robot", metavar="NAME|FILE.yaml",
+                     help=f"locomotion scenarios: the robot, a shipped one "
+                          f"({', '.join(catalog.ROBOTS)}) or a robot description YAML file "
+                          "(default panther; check it first with 'panther robot check')")
     lo, hi = catalog.STAGE_HEIGHT_RANGE
     sim.add_argument("--stage-height", metavar="M", type=_in_range("stage height", lo, hi,
                                                                   "m"),
@@ -109,6 +113,8 @@ def summary(name: str, metrics: dict) -> list[str]:
                    if metrics["degraded"] else "inside the health envelope")
         rows = [("outcome", outcome, ""), *(r for r in rows if r[0] != "fell")]
     head = f"panther sim {name}"
+    if metrics.get("robot", "panther") != "panther":
+        head += f" --robot {metrics['robot']}"
     if "sim_time_s" in metrics:
         head += f": {metrics['sim_time_s']:g} s simulated"
     return [head, *table(rows)]
@@ -130,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--stage-height is only for backflip, not {args.scenario!r}")
     if args.slope_deg is not None and args.scenario != "twist-jump":
         raise CliError(f"--slope-deg is only for twist-jump, not {args.scenario!r}")
+    if args.robot is not None and not locomotion:
+        raise CliError(f"--robot is only for the locomotion scenarios, not {args.scenario!r}")
 
     from panther_drake.sim.run import make_meshcat, run_scenario
 
@@ -145,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
     metrics = run_scenario(args.scenario, config=args.config, duration=args.duration,
                            record=args.record, meshcat=meshcat,
                            realtime_rate=1.0 if args.meshcat else 0.0, plot=args.plot,
-                           teleop=args.teleop, stage_height=args.stage_height,
+                           teleop=args.teleop, robot=args.robot,
+                           stage_height=args.stage_height,
                            slope_deg=args.slope_deg)
     report(args, metrics, summary(args.scenario, metrics),
            {"recording": args.record, "plot": args.plot})

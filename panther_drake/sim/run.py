@@ -10,9 +10,11 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
+from panther_drake.catalog import LOCOMOTION_SCENARIOS
 from panther_drake.estimation.complementary import body_state_from_plant_state
 from panther_drake.progress import advance
 from panther_drake.robots.loading import state_layout
+from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.sim import metrics as metrics_mod
 from panther_drake.sim.locomotion import LocomotionDiagram, make_locomotion_diagram
 from panther_drake.sim.planar import PlanarDiagram, make_planar_diagram
@@ -100,8 +102,8 @@ def _limits(handles) -> np.ndarray:
 
 
 def simulate_stand(scenario: StandScenario | None = None, meshcat: Meshcat | None = None,
-                   record: str | Path | None = None,
-                   realtime_rate: float = 0.0) -> tuple[dict, StandDiagram]:
+                   record: str | Path | None = None, realtime_rate: float = 0.0,
+                   robot: QuadrupedModel | None = None) -> tuple[dict, StandDiagram]:
     """Builds and runs the stand diagram; returns ``(metrics, handles)``.
 
     Args:
@@ -109,10 +111,11 @@ def simulate_stand(scenario: StandScenario | None = None, meshcat: Meshcat | Non
         meshcat: draw live in this Meshcat; one is created when ``record`` is set.
         record: write Meshcat's static HTML recording to this file.
         realtime_rate: 0 runs as fast as possible, 1 paces to wall-clock time.
+        robot: the robot (default Panther).
     """
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_stand_diagram(scenario, meshcat=meshcat)
+    handles = make_stand_diagram(scenario, meshcat=meshcat, robot=robot)
     wall = simulate(handles, meshcat, record, realtime_rate)
     times, states = _log(handles.state_logger, handles.last_context)
     _, torques = _log(handles.torque_logger, handles.last_context)
@@ -176,11 +179,13 @@ def locomotion_logs(handles: LocomotionDiagram) -> dict:
 
 def simulate_locomotion(scenario: LocomotionScenario | None = None,
                         meshcat: Meshcat | None = None, record: str | Path | None = None,
-                        realtime_rate: float = 0.0,
-                        teleop: bool = False) -> tuple[dict, LocomotionDiagram]:
-    """Builds and runs the robot on the full control stack with the RF-MPC; returns
-    ``(metrics, handles)`` (see :func:`simulate_stand` for the arguments; ``handles.logs``:
-    :func:`locomotion_logs`).  With ``teleop`` the command comes from ``meshcat``.
+                        realtime_rate: float = 0.0, teleop: bool = False,
+                        robot: QuadrupedModel | None = None,
+                        ) -> tuple[dict, LocomotionDiagram]:
+    """Builds and runs the robot (default Panther) on the full control stack with the
+    RF-MPC; returns ``(metrics, handles)`` (see :func:`simulate_stand` for the arguments;
+    ``handles.logs``: :func:`locomotion_logs`).  With ``teleop`` the command comes from
+    ``meshcat``.
 
     A ``meshcat`` passed in is taken to be watched live: its camera follows the body.  The
     recording's camera frames the whole path.  With ``teleop`` the metrics hold the
@@ -189,7 +194,8 @@ def simulate_locomotion(scenario: LocomotionScenario | None = None,
     live = meshcat is not None
     if record is not None and meshcat is None:
         meshcat = make_meshcat()
-    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop, follow=live)
+    handles = make_locomotion_diagram(scenario, meshcat=meshcat, teleop=teleop, follow=live,
+                                      robot=robot)
     wall = simulate(handles, meshcat, record, realtime_rate, path=base_path)
     logs = handles.logs = locomotion_logs(handles)
     times = logs["t"]
@@ -519,7 +525,7 @@ TELEOP_DURATION = 300.0
 def run_scenario(name: str, config: str | Path | None = None, duration: float | None = None,
                  record: str | Path | None = None, meshcat: Meshcat | None = None,
                  realtime_rate: float = 0.0, plot: str | Path | None = None,
-                 teleop: bool = False, **fields) -> dict:
+                 teleop: bool = False, robot: str | None = None, **fields) -> dict:
     """Loads scenario ``name`` (with YAML overrides from ``config``), runs it, returns the
     metrics.
 
@@ -531,14 +537,25 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
         teleop: take the velocity command from ``meshcat`` (gamepad, keys, sliders)
             instead of the scenario's ramp (locomotion scenarios; needs ``meshcat``);
             without ``duration`` it runs :data:`TELEOP_DURATION`.
+        robot: a shipped robot's name or a robot description YAML file
+            (:func:`panther_drake.robots.loading.robot_model`) for the locomotion
+            scenarios, whose settings are scaled to it
+            (:func:`panther_drake.sim.scaling.scale_to_robot`); default Panther.
         fields: top-level scenario fields to set (``stage_height``, ``slope_deg``).
 
     Raises:
         ScenarioError: unknown name, bad config file or bad values.
     """
+    model = None
+    if robot is not None:
+        if name not in LOCOMOTION_SCENARIOS:
+            raise ScenarioError(f"--robot is only for the locomotion scenarios, not {name!r}")
+        from panther_drake.robots.loading import robot_model
+
+        model = robot_model(str(robot))
     scenario = named_scenario(name, config,
                               TELEOP_DURATION if teleop and duration is None else duration,
-                              **fields)
+                              robot=model, **fields)
     locomotion = isinstance(scenario, LocomotionScenario)
     if isinstance(scenario, TwistJumpScenario):
         if teleop:
@@ -579,7 +596,8 @@ def run_scenario(name: str, config: str | Path | None = None, duration: float | 
                             f"{name!r}" + ("" if meshcat is not None else " without one"))
     if locomotion:
         metrics, handles = simulate_locomotion(scenario, meshcat=meshcat, record=record,
-                                               realtime_rate=realtime_rate, teleop=teleop)
+                                               realtime_rate=realtime_rate, teleop=teleop,
+                                               robot=model)
     elif isinstance(scenario, PlanarScenario):
         metrics, handles = simulate_planar(scenario, meshcat, record, realtime_rate)
     else:

@@ -31,11 +31,13 @@ from panther_drake.planning.terrain import Region, Terrain, TerrainSegment, load
 __all__ = [
     "HYBRID_TERRAINS",
     "MICP_TERRAINS",
+    "R2_TERRAINS",
     "benchmark_terrain",
     "experiment",
     "hybrid_terrain",
     "micp_terrain",
     "mirrored",
+    "r2_terrain",
 ]
 
 
@@ -104,6 +106,62 @@ def step_up() -> Terrain:
         ],
         goal=Region.box(0.50, 0.80, 0.30, 0.48, "goal"),
         start=[0.0, 0.18],
+    ).validate()
+
+
+# --- Chapter 4: the R2 planner -----------------------------------------------------------
+#: The platform of the jumps of Section 4.4.5: "a 0.2 m high platform (80% of robot
+#: height)".
+R2_PLATFORM_HEIGHT = 0.2
+#: R2's start: CoM height above the ground at rest in double stance (m).  Chosen.
+R2_START_HEIGHT = 0.17
+
+
+def r2_platform_forward() -> Terrain:
+    """Section 4.4.5, Fig. 4.9: R2 jumps forward and up onto a 0.2 m platform.
+
+    Chosen: R2 starts at rest at x = 0 (feet at +-0.15 m, Table 2.1's body length); the
+    platform's wall is 0.10 m ahead of the front foot (x = 0.25 m), room for the front foot
+    to tuck after lift-off without touching it; the goal is the CoM 0.13-0.22 m above the
+    platform, x 0.45-0.70 m (the back foot at least 0.05 m past the wall)."""
+    h = R2_PLATFORM_HEIGHT
+    return Terrain(
+        name="platform-forward",
+        segments=[TerrainSegment(-0.60, 0.25, 0.0, 0.0, "ground", mu=0.8),
+                  TerrainSegment(0.25, 1.05, h, h, "platform", mu=0.8)],
+        goal=Region.box(0.45, 0.70, h + 0.13, h + 0.22, "goal"),
+        start=[0.0, R2_START_HEIGHT],
+    ).validate()
+
+
+def r2_platform_backward() -> Terrain:
+    """Section 4.4.5, Fig. 4.10: R2 jumps backward onto the 0.2 m platform: the forward
+    jump's terrain mirrored about x = 0 (the robot still faces +x)."""
+    return mirrored(r2_platform_forward(), "platform-backward")
+
+
+def r2_parkour() -> Terrain:
+    """Section 4.4.5, Fig. 4.11: "the robot cannot reach the goal region on the high
+    platform with a single jump due to actuator limitations"; the MICP "exploits the left
+    platform as a stepping stone towards the goal region by making two consecutive jumps".
+
+    The thesis gives the terrain as a picture; the dimensions are chosen so that, for this
+    R2 (2.56 kg, Table 2.1's limbs and torque limit), one jump from the ground to the goal
+    is infeasible and two via the left platform are not (``benchmarks/README.md``,
+    ``micp``):
+
+    - ``ground``: x in [-0.60, 0.25] m, R2 starts at rest at x = 0;
+    - ``left_platform``: the stepping stone, 0.20 m high, x in [0.25, 0.85] m;
+    - ``high_platform``: 0.40 m high, x in [0.95, 1.75] m, beyond a 0.10 m gap; the goal is
+      the CoM 0.13-0.22 m above it, x 1.15-1.40 m.
+    """
+    return Terrain(
+        name="parkour",
+        segments=[TerrainSegment(-0.60, 0.25, 0.0, 0.0, "ground", mu=0.8),
+                  TerrainSegment(0.25, 0.85, 0.20, 0.20, "left_platform", mu=0.8),
+                  TerrainSegment(0.95, 1.75, 0.40, 0.40, "high_platform", mu=0.8)],
+        goal=Region.box(1.15, 1.40, 0.40 + 0.13, 0.40 + 0.22, "goal"),
+        start=[0.0, R2_START_HEIGHT],
     ).validate()
 
 
@@ -229,6 +287,13 @@ MICP_TERRAINS: dict[str, Callable[[], Terrain]] = {
     "step_up": step_up,
 }
 
+#: ``panther plan r2 --terrain NAME`` (Section 4.4.5).
+R2_TERRAINS: dict[str, Callable[[], Terrain]] = {
+    "platform-forward": r2_platform_forward,
+    "platform-backward": r2_platform_backward,
+    "parkour": r2_parkour,
+}
+
 #: ``panther plan hybrid --terrain NAME``: the five terrains of Figs. 5.4-5.5 (benchmarked,
 #: Fig. 5.6); :func:`experiment` (Fig. 5.1) and :func:`benchmark_terrain` are not in it.
 HYBRID_TERRAINS: dict[str, Callable[[], Terrain]] = {
@@ -257,6 +322,21 @@ def micp_terrain(name: str) -> Terrain:
     if _is_yaml(name):
         return load_terrain(name)
     raise ValueError(f"unknown terrain {name!r}; choose one of {', '.join(MICP_TERRAINS)} "
+                     f"or give a YAML file")
+
+
+def r2_terrain(name: str) -> Terrain:
+    """A terrain of the R2 planner: a name of :data:`R2_TERRAINS` or a YAML file.
+
+    Raises:
+        ValueError: for an unknown name that is not a YAML file (``TerrainError`` for a
+            missing or malformed file).
+    """
+    if name in R2_TERRAINS:
+        return R2_TERRAINS[name]()
+    if _is_yaml(name):
+        return load_terrain(name)
+    raise ValueError(f"unknown terrain {name!r}; choose one of {', '.join(R2_TERRAINS)} "
                      f"or give a YAML file")
 
 

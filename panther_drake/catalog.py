@@ -56,8 +56,11 @@ BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "startup
 #: ``panther plan r1 --terrain NAME`` (Chapter 4).
 MICP_TERRAINS: tuple[str, ...] = ("parkour", "gap", "step_up")
 
+#: ``panther plan r2 --terrain NAME`` (Section 4.4.5).
+R2_TERRAINS: tuple[str, ...] = ("platform-forward", "platform-backward", "parkour")
+
 #: ``panther plan hybrid --terrain NAME`` (Chapter 5).
 HYBRID_TERRAINS: tuple[str, ...] = ("flat", "stairs_lrr", "gap", "stairs_lrl", "nine_jump")
 
 #: ``panther plan r1 --solver NAME``: the mixed-integer back ends.
-MIP_SOLVERS: tuple[str, ...] = ("auto", "bnb", "scip", "mosek", "gurobi")
+MIP_SOLVERS: tuple[str, ...] = ("auto", "bnb", "scip", "highs", "mosek", "gurobi")

@@ -11,6 +11,9 @@ costs) with one of:
   bindings (cones become SOC-detectable quadratic constraints on auxiliary variables,
   quadratic and norm costs become epigraph variables).  Native time limit, incumbent and
   gap.
+- ``"highs"``: HiGHS through ``scipy.optimize.milp`` (:func:`to_milp`), for MILPs only
+  (binaries, linear constraints, bounding boxes, linear costs).  Native time limit, gap,
+  best bound and node count; no start solution.
 - ``"mosek"`` / ``"gurobi"``: Drake's own interfaces, when Drake reports them available
   and enabled (licence).
 - ``"auto"``: Mosek, else Gurobi, else B&B for conic programs and SCIP for MILPs.
@@ -40,7 +43,7 @@ from pydrake.solvers import (
 )
 from pydrake.symbolic import Variable
 
-SOLVERS: tuple[str, ...] = ("auto", "bnb", "scip", "mosek", "gurobi")
+SOLVERS: tuple[str, ...] = ("auto", "bnb", "scip", "highs", "mosek", "gurobi")
 
 #: Convergence tolerances of Drake's MixedIntegerBranchAndBound (C++ defaults
 #: ``absolute_gap_tol_ = 1E-2``, ``relative_gap_tol_ = 1E-2``; pydrake exposes only
@@ -115,9 +118,15 @@ def available_solvers() -> dict[str, bool]:
         scip = True
     except ImportError:
         scip = False
+    try:
+        from scipy.optimize import milp  # noqa: F401
+        highs = True
+    except ImportError:
+        highs = False
     return {
         "bnb": True,
         "scip": scip,
+        "highs": highs,
         "mosek": bool(MosekSolver().available() and MosekSolver().enabled()),
         "gurobi": bool(GurobiSolver().available() and GurobiSolver().enabled()),
     }
@@ -189,6 +198,8 @@ def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float
         result = _solve_bnb(prog, time_limit, memory_limit_gb)
     elif name == "scip":
         result = _solve_scip(prog, time_limit, rel_gap, verbose, scip)
+    elif name == "highs":
+        result = _solve_highs(prog, time_limit, rel_gap, verbose)
     else:
         result = _solve_commercial(prog, name, time_limit, rel_gap)
     if name != "bnb":  # B&B runs in a child process
@@ -418,6 +429,98 @@ def _solve_scip(prog: MathematicalProgram, time_limit: float, rel_gap: float,
         bound = 0.0
     return MipResult("scip", st, obj, bound, _gap(obj, bound), nodes, elapsed, x,
                      message=f"SCIP status {status!r}")
+
+
+# --- HiGHS (scipy.optimize.milp) --------------------------------------------------------
+def to_milp(prog: MathematicalProgram) -> dict:
+    """The MILP ``prog`` in ``scipy.optimize.milp`` form: ``c`` (and the constant ``c0``),
+    ``integrality``, ``bounds`` (lb, ub), one sparse ``LinearConstraint``.
+
+    Raises:
+        ValueError: for a binding that is not linear (cones, quadratic costs, ...).
+    """
+    from scipy.optimize import Bounds, LinearConstraint
+    from scipy.sparse import coo_array
+
+    dvars = prog.decision_variables()
+    idx = _index(prog)
+    n = len(dvars)
+    lb, ub = np.full(n, -np.inf), np.full(n, np.inf)
+    integrality = np.zeros(n)
+    for i, v in enumerate(dvars):
+        if v.get_type() == Variable.Type.BINARY:
+            integrality[i], lb[i], ub[i] = 1, 0.0, 1.0
+        elif v.get_type() != Variable.Type.CONTINUOUS:
+            raise ValueError(f"to_milp: unsupported variable type {v.get_type()} of {v}")
+    for b in prog.bounding_box_constraints():
+        for v, lo, hi in zip(b.variables(), b.evaluator().lower_bound(),
+                             b.evaluator().upper_bound(), strict=True):
+            i = idx[v.get_id()]
+            lb[i], ub[i] = max(lb[i], lo), min(ub[i], hi)
+    rows, cols, data, lo_all, hi_all, r0 = [], [], [], [], [], 0
+    bindings = list(prog.linear_constraints()) + list(prog.linear_equality_constraints())
+    for b in bindings:
+        e = b.evaluator()
+        A = e.GetDenseA()
+        vi = np.array([idx[v.get_id()] for v in b.variables()])
+        rr, cc = np.nonzero(A)
+        rows.append(rr + r0)
+        cols.append(vi[cc])
+        data.append(A[rr, cc])
+        lo_all.append(e.lower_bound())
+        hi_all.append(e.upper_bound())
+        r0 += A.shape[0]
+    handled = len(prog.bounding_box_constraints()) + len(bindings)
+    if handled != len(prog.GetAllConstraints()):
+        raise ValueError("to_milp: the program has non-linear constraints (HiGHS takes "
+                         "MILPs only)")
+    if len(prog.GetAllCosts()) != len(prog.linear_costs()):
+        raise ValueError("to_milp: the program has non-linear costs (HiGHS takes MILPs "
+                         "only)")
+    c, c0 = np.zeros(n), 0.0
+    for b in prog.linear_costs():
+        e = b.evaluator()
+        for v, a in zip(b.variables(), e.a(), strict=True):
+            c[idx[v.get_id()]] += a
+        c0 += e.b()
+
+    def cat(xs):
+        return np.concatenate(xs) if xs else np.zeros(0)
+
+    A = coo_array((cat(data), (cat(rows).astype(int), cat(cols).astype(int))),
+                  shape=(r0, n)).tocsc()
+    return {"c": c, "c0": c0, "integrality": integrality, "bounds": Bounds(lb, ub),
+            "constraints": LinearConstraint(A, cat(lo_all), cat(hi_all))}
+
+
+def _solve_highs(prog: MathematicalProgram, time_limit: float, rel_gap: float,
+                 verbose: bool) -> MipResult:
+    from scipy.optimize import milp
+
+    start = time.perf_counter()
+    m = to_milp(prog)
+    res = milp(m["c"], integrality=m["integrality"], bounds=m["bounds"],
+               constraints=m["constraints"],
+               options={"time_limit": float(max(time_limit - (time.perf_counter() - start),
+                                                1.0)),
+                        "mip_rel_gap": float(rel_gap), "disp": bool(verbose)})
+    elapsed = time.perf_counter() - start
+    nodes = getattr(res, "mip_node_count", None)
+    bound = getattr(res, "mip_dual_bound", None)
+    bound = None if bound is None else float(bound) + m["c0"]
+    if res.status == 2:
+        return MipResult("highs", INFEASIBLE, nodes=nodes, time_s=elapsed, certificate={
+            "method": "HiGHS proved infeasibility (branch and bound with LP relaxations; "
+                      "scipy.optimize.milp status 2)",
+            "solver": "highs", "nodes": nodes, "time_s": elapsed}, message=res.message)
+    if res.x is None:
+        st = TIME_LIMIT if res.status == 1 else ERROR
+        return MipResult("highs", st, best_bound=bound, nodes=nodes, time_s=elapsed,
+                         message=f"HiGHS: {res.message}, no incumbent")
+    obj = float(res.fun) + m["c0"]
+    st = OPTIMAL if res.status == 0 else (TIME_LIMIT if res.status == 1 else FEASIBLE)
+    return MipResult("highs", st, obj, bound, _gap(obj, bound), nodes, elapsed,
+                     np.asarray(res.x, dtype=float), message=f"HiGHS: {res.message}")
 
 
 # --- Mosek / Gurobi through Drake ---------------------------------------------------------

@@ -274,21 +274,87 @@ def shrink_factor(cell: Cell, A: np.ndarray, b: np.ndarray, config: R2CSpaceConf
     Scaling about the origin keeps the zero wrench, which every FWP contains."""
     V = polytope_vertices3(A, b, cell.region)
     Q = cell.check_points(rng, n)
+    if cell.region == DS:
+        return _ds_scale(V, Q, config, mu)
+    leg = 0 if cell.region == FS else 1
+    W = V[:, :2]
     t = 1.0
     for q in Q:
-        if cell.region == DS:
-            At, bt = fwp_ds(q, config, mu)
-            W = V
-        else:
-            leg = 0 if cell.region == FS else 1
-            J = cs.leg_jacobians(q, config, (leg,))[0]
-            At, bt = _normalize(*ffp(J, config.params.torque_limit, mu))
-            W = V[:, :2]
+        J = cs.leg_jacobians(q, config, (leg,))[0]
+        At, bt = _normalize(*ffp(J, config.params.torque_limit, mu))
         av = W @ At.T
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(av > 1e-12, bt[None, :] / av, np.inf)
         t = min(t, float(ratio.min()))
     return t
+
+
+def _ds_scale(V: np.ndarray, Q: np.ndarray, config: R2CSpaceConfig, mu: float) -> float:
+    """The largest ``t <= 1`` with ``t conv(V)`` inside the double-stance FWP at every
+    configuration of ``Q``."""
+    t = 1.0
+    for q in Q:
+        At, bt = fwp_ds(q, config, mu)
+        av = V @ At.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(av > 1e-12, bt[None, :] / av, np.inf)
+        t = min(t, float(ratio.min()))
+    return t
+
+
+@dataclass(frozen=True)
+class BoxPolytope:
+    """A box of local configurations ``lo <= q <= hi`` inside ``Omega_ds`` with one wrench
+    polytope ``A u <= b`` for all of it (a single cell for a stance planned without cell
+    binaries, e.g. the landing): the intersection of the double-stance FWPs (4.25) on a
+    grid of the box, scaled by :attr:`shrink_factor` so that it lies in the true FWP at
+    random samples of the box too."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    shrink_factor: float
+    from_cache: bool = False
+
+
+def box_polytope(config: R2CSpaceConfig, mu: float, lo, hi, n_grid: int = 4,
+                 shrink: int = 200, seed: int = 0, cache: str | Path | None = None,
+                 use_cache: bool = True) -> BoxPolytope:
+    """The :class:`BoxPolytope` of the box ``[lo, hi]`` (3 each, m, m, rad), cached on
+    disk like :func:`cell_polytopes`.
+
+    Raises:
+        ValueError: if a grid point or sample of the box is not in ``Omega_ds``.
+    """
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    if lo.shape != (3,) or hi.shape != (3,) or not np.all(lo < hi):
+        raise ValueError(f"box needs lo < hi (3 entries each), got {lo}, {hi}")
+    key = json.dumps({"v": CACHE_VERSION, "config": dataclasses.asdict(config), "mu": mu,
+                      "lo": lo.tolist(), "hi": hi.tolist(), "n": n_grid, "shrink": shrink,
+                      "seed": seed}, sort_keys=True, default=float)
+    path = (Path(cache) if cache else cache_dir()) / \
+        f"r2_box_{hashlib.sha256(key.encode()).hexdigest()[:16]}.npz"
+    if use_cache and path.is_file():
+        d = np.load(path, allow_pickle=False)
+        return BoxPolytope(lo, hi, d["A"], d["b"], float(d["shrink_factor"]), True)
+    rng = np.random.default_rng(seed)
+    grid = np.array(np.meshgrid(*[np.linspace(a, c, n_grid) for a, c in zip(lo, hi,
+                                                                             strict=True)])
+                    ).reshape(3, -1).T
+    samples = lo + (hi - lo) * rng.random((shrink, 3))
+    if not np.all(cs.stance_region(np.vstack([grid, samples]), config) == DS):
+        raise ValueError(f"the box {lo.tolist()} - {hi.tolist()} is not inside the "
+                         f"double-stance region")
+    A, b = intersection([fwp_ds(q, config, mu) for q in grid])
+    t = min(1.0, _ds_scale(hrep_vertices(A, b), samples, config, mu)) * (1.0 - SHRINK_MARGIN)
+    out = BoxPolytope(lo, hi, A, t * b, t)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, A=out.A, b=out.b, shrink_factor=t)
+    except OSError:
+        pass
+    return out
 
 
 def _compute(config: R2CSpaceConfig, mu: float, samples: str, shrink: int, seed: int

@@ -84,7 +84,7 @@ class R2CSpaceConfig:
     lean_bottom: tuple[float, float] = (-0.75, 0.75)
     lean_top: tuple[float, float] = (-0.75, 0.75)
     #: Vertices of the leg polygon on the circle ``|h| = r_ub`` between its top corners.
-    n_arc: int = 0
+    n_arc: int = 1
     #: Cells per region, ``(N_ds, N_fs, N_bs)``; Section 4.4.5: 21, 10, 10.
     n_cells: tuple[int, int, int] = (21, 10, 10)
     params: BipedR2Params = field(default_factory=BipedR2Params)

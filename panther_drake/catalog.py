@@ -31,12 +31,34 @@ SCENARIOS: dict[str, str] = {
     "balance": "Panther stands on a platform pivoted on a sphere that tilts in roll and "
                "pitch (0.2 rad) and keeps its body level (Table B.2, Exp. Balance) "
                "(Fig. 3.10)",
+    "squat-jump": "Panther squat-jumps from a crouch (Section 2.6: the point-mass TO's "
+                  "feed-forward, the QP wrench controller, the landing from the contact "
+                  "observer) (Figs. 2.10-2.12)",
+    "backflip": "Panther tumbles backward off an 80 mm stage through the upright pose "
+                "(the Euler singularity) and lands upside down: a collocation TO's "
+                "reference tracked by the RF-MPC (Table B.2, Exp. Backflip) (Section 3.5.4, "
+                "Figs. 3.14-3.16)",
+    "twist-jump": "Panther jumps off a 45 deg slope with a backflip and a half twist: the "
+                  "24-variable TO's reference tracked by the RF-MPC (Table B.1, Acro. "
+                  "Mnvr.) on the full plant (Section 3.3.3, Fig. 3.5)",
 }
 
 #: The scenarios that run the full control stack (``--plot`` and ``--teleop`` apply).
 LOCOMOTION_SCENARIOS: tuple[str, ...] = (
     "trot-walk", "trot-walk-sideways", "trot-walk-turn", "trot-run", "bound", "pose",
     "balance")
+
+#: The maneuver scenarios (``--plot`` applies; their figures are Figs. 2.11-2.12, 3.5 and
+#: 3.16).
+MANEUVER_SCENARIOS: tuple[str, ...] = ("squat-jump", "backflip", "twist-jump")
+
+#: ``panther sim backflip --stage-height M``: the stages it accepts (m), chosen up to 0.2,
+#: where the front legs still reach the stage with the hind feet on the ground (the body is
+#: 0.301 m long, Table 2.1).
+STAGE_HEIGHT_RANGE: tuple[float, float] = (0.0, 0.2)
+#: ``panther sim twist-jump --slope-deg D``: the slopes it accepts (deg), chosen 30-60,
+#: around the thesis' 45 deg and its 53.6 deg perturbation.
+SLOPE_RANGE_DEG: tuple[float, float] = (30.0, 60.0)
 
 #: ``panther study NAME``: name -> one-line description.
 STUDIES: dict[str, str] = {
@@ -48,10 +70,18 @@ STUDIES: dict[str, str] = {
                   "first (about a minute; cached on disk)",
     "robustness": "full-stack trot-walk, 20 seeded trials with a random lateral push of up "
                   "to 27 N and a +-10 % mass error (minutes)",
+    "backflip-trials": "controlled tumble on the full stack: --runs seeded trials (default "
+                       "10) as mean and std tube, the 130 mm stage and the EA-MPC (Fig. "
+                       "3.16; minutes)",
 }
 
+#: The largest ``panther study backflip-trials --runs`` (each run simulates 2 s of the
+#: full stack).
+MAX_STUDY_RUNS = 50
+
 #: ``panther bench NAME``.
-BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "startup")
+BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "maneuvers",
+                               "startup")
 
 #: ``panther plan r1 --terrain NAME`` (Chapter 4).
 MICP_TERRAINS: tuple[str, ...] = ("parkour", "gap", "step_up")

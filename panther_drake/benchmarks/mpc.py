@@ -12,9 +12,16 @@ beside it.
 
 For the default back end a second pass times the stages of the step separately
 (CPU medians): linearize + assemble (:meth:`RfMpc.build`), condense
-(:func:`~panther_drake.control.mpc_qp.condense`), the QP solve, and the whole step;
-``step_over_qp`` is the ratio of the medians of the whole step and of the QP solve
-alone, both measured in that pass (the figure of merit of the step's overhead).
+(:func:`~panther_drake.control.mpc_qp.condense`), the QP solve
+(:meth:`~panther_drake.control.qp.QpSolver.solve` of the condensed problem), DAQP's own
+``daqp.solve`` on the arrays the back end hands it (prepared beforehand; the second solve
+of the problem, its data in cache), and the whole step; ``step_over_qp`` and
+``step_over_daqp`` are the ratios of the medians of the whole step and of those two, all
+measured in that pass (the figures of merit of the step's overhead).
+
+The robot is Panther's model (:func:`~panther_drake.robots.loading.panther_model`): its
+single rigid body (:meth:`~panther_drake.dynamics.srb.SrbParams.from_model`) and nominal
+CoM height (:func:`~panther_drake.studies.common.nominal_com`).
 
 ``compile`` times the first MPC step and the first SRB integrator step of a fresh
 process, once with an empty numba cache (everything compiles, as after deleting the
@@ -40,7 +47,7 @@ from panther_drake.control.rf_mpc import RfMpc, table_b1
 from panther_drake.dynamics.srb import SrbParams
 from panther_drake.reference.trot import TrotReference
 from panther_drake.robots.loading import panther_model
-from panther_drake.studies.common import rest_state
+from panther_drake.studies.common import nominal_com, rest_state
 from panther_drake.studies.srb_runner import SrbRunConfig, nominal_feet, run_srb
 
 __all__ = ["bench_mpc", "first_step_times", "record_trot_problems"]
@@ -60,10 +67,10 @@ class _Recorder:
 
 
 def record_trot_problems(horizon: int, steps: int = 500) -> list:
-    """MPC problems of a trot rollout (``steps`` MPC ticks at 100 Hz)."""
-    prm = SrbParams.panther()
-    p0 = np.array([0.0, 0.0, 0.2])
+    """MPC problems of Panther's trot rollout (``steps`` MPC ticks at 100 Hz)."""
     model = panther_model()
+    prm = SrbParams.from_model(model)
+    p0 = nominal_com(model)
     rec = _Recorder(RfMpc(table_b1("trot", horizon=horizon), prm))  # Table B.1, Sim. TrotWalk
     log = run_srb(rec, TrotReference(mass=prm.mass, p0=tuple(p0)), GaitSchedule.trot(),
                   rest_state(p0), nominal_feet(model, p0), model,
@@ -81,7 +88,7 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
     all ``runs * steps`` solves.  ``compile_time`` adds the first-step times of a
     cold and a warm numba cache (two subprocesses; see the module docstring).
     """
-    prm = SrbParams.panther()
+    prm = SrbParams.from_model(panther_model())
     results: dict = {"steps": steps, "runs": runs, "machine": platform.machine(),
                      "python": platform.python_version()}
     for N in horizons:
@@ -122,10 +129,12 @@ def bench_mpc(runs: int = 1, steps: int = 500, horizons: tuple[int, ...] = (6, 1
 
 
 def _stage_times(N: int, problems: list, runs: int) -> dict:
-    """CPU medians (ms) of the stages of the default step, in their usual order, and
-    the ratio of the whole step to the QP solve."""
-    mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.panther())
-    stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "total": []}
+    """CPU medians (ms) of the stages of the default step, in their usual order, DAQP's
+    own solve, and the ratios of the whole step to the QP solve and to DAQP's."""
+    mpc = RfMpc(table_b1("trot", horizon=N), SrbParams.from_model(panther_model()))
+    daqp_solve, daqp_arguments = mpc.qp_solver.daqp.solve, mpc.qp_solver.daqp_arguments
+    stages: dict[str, list[float]] = {"build": [], "condense": [], "qp": [], "daqp": [],
+                                      "total": []}
     clock = time.process_time
     for _ in range(runs):
         for x, u_op, ref in problems:
@@ -136,14 +145,21 @@ def _stage_times(N: int, problems: list, runs: int) -> dict:
             c2 = clock()
             mpc.qp_solver.solve(cq.qp)
             c3 = clock()
+            q = cq.qp
+            args = daqp_arguments(q.H, q.f, q.A, q.lb, q.ub)
+            c4 = clock()
+            daqp_solve(*args)
+            c5 = clock()
             mpc.solve(x, u_op, ref)  # the whole step once more
             stages["build"].append(c1 - c0)
             stages["condense"].append(c2 - c1)
             stages["qp"].append(c3 - c2)
-            stages["total"].append(clock() - c3)
+            stages["daqp"].append(c5 - c4)
+            stages["total"].append(clock() - c5)
     med = {k: float(np.median(v) * 1e3) for k, v in stages.items()}
     med["rest"] = med["total"] - med["build"] - med["condense"] - med["qp"]
     med["step_over_qp"] = med["total"] / med["qp"]
+    med["step_over_daqp"] = med["total"] / med["daqp"]
     return med
 
 
@@ -156,15 +172,16 @@ def first_step_times() -> dict:
 
     model = panther_model()
     t1 = time.perf_counter()
-    prm = SrbParams.panther()
+    prm = SrbParams.from_model(model)
     cfg = table_b1("trot")
-    N, feet = cfg.horizon, nominal_feet(model, np.array([0.0, 0.0, 0.2]))
+    p0 = nominal_com(model)
+    N, feet = cfg.horizon, nominal_feet(model, p0)
     weight = np.tile([0.0, 0.0, prm.mass * prm.gravity / 4], 4)
-    ref = MpcReference(p=np.tile([0.0, 0.0, 0.2], (N + 1, 1)), v=np.zeros((N + 1, 3)),
+    ref = MpcReference(p=np.tile(p0, (N + 1, 1)), v=np.zeros((N + 1, 3)),
                        R=np.tile(np.eye(3), (N + 1, 1, 1)), w=np.zeros((N + 1, 3)),
                        u=np.tile(weight, (N, 1)), contact=np.ones((N, 4), bool),
                        p_feet=np.tile(feet, (N, 1, 1)))
-    x = rest_state(np.array([0.0, 0.0, 0.2]))
+    x = rest_state(p0)
     out = {}
     t2 = time.perf_counter()
     mpc = RfMpc(cfg, prm)  # looks its compiled calls up (compiles them on a cold cache)

@@ -10,31 +10,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
-from pathlib import Path
 
 from panther_drake import catalog
+from panther_drake.cli.common import add_output_options, positive_float, positive_int, report
 from panther_drake.cli.plan import terrain_type
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return v
 
 
 def add_parser(plan_subparsers) -> None:
@@ -42,35 +21,38 @@ def add_parser(plan_subparsers) -> None:
     p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)")
     p.add_argument("--terrain", default="parkour", type=terrain_type(catalog.MICP_TERRAINS),
                    help=f"one of {', '.join(catalog.MICP_TERRAINS)} or a terrain YAML file")
-    p.add_argument("--jumps", type=_count, default=2, help="number of jumps (default 2)")
+    p.add_argument("--jumps", type=positive_int, default=2, help="number of jumps (default 2)")
     p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",
                    help="cell disjunction: thesis big-M or convex hull (default)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
-    p.add_argument("--time-limit", type=_positive, default=600.0,
+    p.add_argument("--time-limit", type=positive_float, default=600.0,
                    help="wall clock (s, default 600)")
-    p.add_argument("--cells", type=_count, default=None,
+    p.add_argument("--cells", type=positive_int, default=None,
                    help="angular sectors of the C-space grid (N_d = 2 x this x rings)")
-    p.add_argument("--rings", type=_count, default=None, help="radial rings of the grid")
-    p.add_argument("--nodes", type=_count, default=None, help="nodes N_t per stance")
+    p.add_argument("--rings", type=positive_int, default=None, help="radial rings of the grid")
+    p.add_argument("--nodes", type=positive_int, default=None, help="nodes N_t per stance")
     p.add_argument("--polygon", type=int, default=12,
                    help="torque ellipses as inscribed polygons with this many sides (a MILP, "
                         "which auto sends to SCIP); 0 keeps the cones (default 12)")
     p.add_argument("--prioritize", action="store_true",
                    help="SCIP branches on footholds, then flight times, then cells (faster; "
                         "may pick another plan of equal objective)")
+    p.add_argument("--flight-samples", type=int, default=None, metavar="N",
+                   help="flight clearance: CoM and swing foot above the terrain at N "
+                        "samples per flight and between them (default 9); 0: none, the "
+                        "thesis' (4.19)")
     p.add_argument("--small", action="store_true",
                    help="test-size program: 6 cells, 4 nodes, Bezier order 3, T_air grid 0.1 s")
     p.add_argument("--plot", metavar="FILE.png", help="terrain, CoM path, GRFs, torques")
     p.add_argument("--record", metavar="FILE.html",
                    help="Meshcat HTML recording: of the simulation with --execute, else of "
                         "the planned motion (kinematic playback)")
-    p.add_argument("--metrics", metavar="FILE.json", help="solver report (+ tracking)")
     p.add_argument("--execute", action="store_true", help="run the plan on the Drake plant")
+    add_output_options(p)
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from panther_drake.outputs import write_metrics
     from panther_drake.planning.micp.cspace import CSpaceConfig
     from panther_drake.planning.micp.r1 import R1PlanConfig, plan_r1
     from panther_drake.planning.terrains import micp_terrain
@@ -88,47 +70,49 @@ def run(args: argparse.Namespace) -> int:
         cs = dataclasses.replace(cs, n_angle=3, n_radius=1)
     if args.nodes:
         extra["n_nodes"] = args.nodes
+    if args.flight_samples is not None:
+        if args.flight_samples < 0:
+            raise ValueError(f"--flight-samples must be >= 0, got {args.flight_samples}")
+        extra["flight_samples"] = args.flight_samples
     cfg = R1PlanConfig(n_jumps=args.jumps, formulation=args.formulation, cspace=cs,
                        objective="goal_l1", torque_polygon=args.polygon or None, **extra)
     plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
                            prioritize=args.prioritize)
     mip = result.mip
-    print(f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
-          f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
-          f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)")
+    lines = [f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
+             f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
+             f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)"]
     metrics = {"terrain": terrain.name, "plan": result.report()}
     if plan is None:
         if mip.status == "infeasible":
-            print(f"infeasible: {mip.certificate['method']}")
+            lines.append(f"infeasible: {mip.certificate['method']}")
         else:
-            print(f"no plan: {mip.message}")
+            lines.append(f"no plan: {mip.message}")
     else:
         v = result.verification
-        print(f"plan: footholds on {v['foothold_segments']}, max |tau| at nodes "
-              f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final CoM "
-              f"{[round(x, 3) for x in v['final_com']]} in goal: {v['final_in_goal']}")
+        lines.append(f"plan: footholds on {v['foothold_segments']}, max |tau| at nodes "
+                     f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final "
+                     f"CoM {[round(x, 3) for x in v['final_com']]} in goal: "
+                     f"{v['final_in_goal']}")
         ex = None
         if args.execute:
             from panther_drake.sim.r1_execute import execute_plan
             ex = execute_plan(plan, terrain, cfg.params, record=args.record)
             metrics["execution"] = {k: v for k, v in ex.items()
                                     if k not in ("times", "com", "com_plan")}
-            print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
-                  f"{ex['com_max_deviation_m']:.3f} m, max |tau| {ex['max_abs_torque']:.2f} "
-                  f"N m, stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
-                  f"{[round(x, 3) for x in ex['final_com']]}, reached goal: "
-                  f"{ex['reached_goal']}")
+            lines.append(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m, max "
+                         f"{ex['com_max_deviation_m']:.3f} m, max |tau| "
+                         f"{ex['max_abs_torque']:.2f} N m, stances {ex['stances_reached']}/"
+                         f"{ex['n_stances']}, final CoM {[round(x, 3) for x in ex['final_com']]}"
+                         f", reached goal: {ex['reached_goal']}")
         if args.plot:
             from panther_drake.viz.planning_plots import plot_micp_plan
             plot_micp_plan(plan, terrain, cfg, args.plot, executed=ex)
-            print(f"plot: {Path(args.plot).resolve()}")
         if args.record and not args.execute:
             from panther_drake.sim.r1_execute import record_plan_motion
             rec = record_plan_motion(plan, terrain, args.record, cfg.params)
             metrics["recording"] = rec
-        if args.record:
-            print(f"recording: {Path(args.record).resolve()}")
-    if args.metrics:
-        write_metrics(metrics, args.metrics)
-        print(f"metrics: {Path(args.metrics).resolve()}")
-    return 0 if plan is not None or mip.status == "infeasible" else 1
+    written = plan is not None
+    report(args, metrics, lines, {"plot": args.plot if written else None,
+                                  "recording": args.record if written else None})
+    return 0 if plan is not None else 1  # 1: proven infeasible or no plan in the time limit

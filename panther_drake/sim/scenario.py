@@ -29,9 +29,13 @@ from panther_drake.robots.actuator import FrictionParams
 from panther_drake.sim.balance import PlatformConfig
 from panther_drake.systems.contact_observer import MomentumObserverConfig
 from panther_drake.systems.gait import GaitSchedulerConfig, check_bound
+from panther_drake.systems.maneuver import ManeuverSchedulerConfig
+from panther_drake.systems.maneuver_mpc import ManeuverMpcConfig
+from panther_drake.systems.posture import PostureControllerConfig
 from panther_drake.systems.push import PushConfig
 from panther_drake.systems.rf_mpc import F_MPC_TABLE_B2, RfMpcControllerConfig
 from panther_drake.systems.state_estimator import StateEstimatorConfig
+from panther_drake.systems.wrench_qp import WrenchQpControllerConfig
 
 #: The discrete contact approximations a scenario may ask for.
 CONTACT_APPROXIMATIONS = ("sap", "tamsi", "similar", "lagged")
@@ -362,6 +366,313 @@ class LocomotionScenario:
         return self
 
 
+def _maneuver_stack() -> ControlStackConfig:
+    """The stack of the maneuvers: that of the locomotion scenarios
+    (:func:`_locomotion_stack`, the friction compensation's ``|tau|`` load term)."""
+    return ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True))
+
+
+def _validate_common(s, systems) -> None:
+    """The checks every maneuver scenario shares."""
+    _positive(s, "duration", s.duration)
+    _nonnegative(s, "t_start", s.t_start)
+    _positive(s, "log_period", s.log_period)
+    s.plant.validate(s)
+    try:
+        s.stack.validate()
+        for system in systems:
+            system.validate()
+    except ValueError as e:
+        _fail(s.name, str(e))
+
+
+#: The TO back ends of the maneuvers.
+TO_SOLVERS = ("snopt", "ipopt")
+
+
+@dataclass
+class SquatJumpConfig:
+    """The squat jump of Section 2.6.
+
+    Attributes:
+        apex_height: the wanted apex of the CoM above the ground (m): Section 2.6.2's
+            0.7 m "jumping height", read as the CoM's (see :mod:`panther_drake.sim.
+            maneuvers` and the metrics).
+        crouch_height: CoM height of the crouched start (m): chosen 0.06 ("a crouched
+            position to maximize its jumping stroke", Section 2.6.2; the knees at
+            -2.67 rad against their -2.8 rad limit, the body 35 mm above the ground).
+        torque_fraction, speed_fraction: the fractions of Table 2.1's knee torque and
+            speed the TO may use: chosen 0.85 and 1 (:mod:`panther_drake.reference.
+            squat_jump`).
+        landing_leg_length: hip-to-foot distance of the aerial and landing posture, feet
+            below the hips (m): chosen 0.21, 2 cm longer than the nominal stance's, for
+            stroke to stop in.
+        solver: the TO's NLP solver (:data:`TO_SOLVERS`).
+    """
+
+    apex_height: float = 0.7  # Section 2.6.2
+    crouch_height: float = 0.06  # chosen
+    torque_fraction: float = 0.85  # chosen
+    speed_fraction: float = 1.0  # chosen
+    landing_leg_length: float = 0.21  # chosen
+    solver: str = "snopt"
+
+    def validate(self, s) -> None:
+        for name in ("apex_height", "crouch_height", "landing_leg_length"):
+            _positive(s, f"jump.{name}", getattr(self, name))
+        for name in ("torque_fraction", "speed_fraction"):
+            value = getattr(self, name)
+            if not (_finite(value) and 0.0 < value <= 1.0):
+                _fail(s.name, f"jump.{name} must be in (0, 1], got {value!r}")
+        if not self.apex_height > self.crouch_height:
+            _fail(s.name, "jump.apex_height must be above jump.crouch_height")
+        if self.solver not in TO_SOLVERS:
+            _fail(s.name, f"jump.solver must be one of {TO_SOLVERS}, got {self.solver!r}")
+
+
+def _squat_scheduler() -> ManeuverSchedulerConfig:
+    return ManeuverSchedulerConfig()
+
+
+@dataclass
+class SquatJumpScenario:
+    """Panther's squat jump (Section 2.6, Figs. 2.10-2.12) on the full control stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        t_start: the jumping phase starts here (s); before it the QP holds the crouch.
+        jump: the jump and its TO.
+        plant: how the MultibodyPlant is built.
+        stack: sensors, estimator, contact observer, joint controller, joint friction
+            (the locomotion stack's systems; its gait settings are unused).
+        scheduler: the phases' event guard and the landing reference.
+        qp: the wrench QP controller (2.22)-(2.24) and its phases' gains.
+        posture: the aerial phase's swing-leg law.
+        ground_truth: the controllers read the plant's true body state (debugging).
+        log_period: period of the loggers (s).
+        settle_window: the x-y velocity must stay below ``settle_speed`` from a time
+            within this long after the touchdown (s): Fig. 2.12's landing, chosen 1 s.
+        settle_speed: (m/s), chosen 0.1.
+    """
+
+    name: str = "squat-jump"
+    duration: float = 2.5
+    t_start: float = 0.5
+    jump: SquatJumpConfig = field(default_factory=SquatJumpConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=_maneuver_stack)
+    scheduler: ManeuverSchedulerConfig = field(default_factory=_squat_scheduler)
+    qp: WrenchQpControllerConfig = field(default_factory=WrenchQpControllerConfig)
+    posture: PostureControllerConfig = field(default_factory=PostureControllerConfig)
+    ground_truth: bool = False
+    log_period: float = 1e-3
+    settle_window: float = 1.0  # chosen
+    settle_speed: float = 0.1  # chosen
+
+    def validate(self) -> "SquatJumpScenario":
+        _validate_common(self, (self.scheduler, self.qp, self.posture))
+        self.jump.validate(self)
+        _positive(self, "settle_window", self.settle_window)
+        _positive(self, "settle_speed", self.settle_speed)
+        if self.posture.mode != "foot":
+            _fail(self.name, "posture.mode must be 'foot' (the swing-leg law, Section 2.6.2)")
+        return self
+
+
+#: The stage heights ``panther sim backflip`` accepts (m) (:data:`panther_drake.catalog.
+#: STAGE_HEIGHT_RANGE`).
+STAGE_HEIGHT_RANGE = catalog.STAGE_HEIGHT_RANGE
+#: The MPCs a maneuver can run.
+MANEUVER_CONTROLLERS = ("rf-mpc", "ea-mpc")
+
+
+@dataclass
+class TumbleConfig:
+    """The tumble's TO (:mod:`panther_drake.reference.tumble`).
+
+    Attributes:
+        stage_height: the stage the reference is solved for (m): 0.08 (Section 3.5.4).
+        landing_height: CoM height at touchdown (m): chosen 0.21.
+        over_rotation: the reference's rotation beyond upside down (rad)
+            (:mod:`panther_drake.reference.tumble`).
+        solver: the NLP solver (:data:`TO_SOLVERS`).
+    """
+
+    stage_height: float = 0.08  # Section 3.5.4
+    landing_height: float = 0.21  # chosen
+    over_rotation: float = 0.4  # chosen
+    solver: str = "snopt"
+
+    def validate(self, s) -> None:
+        if not (_finite(self.over_rotation) and 0.0 <= self.over_rotation < 1.0):
+            _fail(s.name, f"tumble.over_rotation must be in [0, 1) rad, got "
+                          f"{self.over_rotation!r}")
+        lo, hi = STAGE_HEIGHT_RANGE
+        if not (_finite(self.stage_height) and lo <= self.stage_height <= hi):
+            _fail(s.name, f"tumble.stage_height must be in [{lo}, {hi}] m, got "
+                          f"{self.stage_height!r}")
+        _positive(s, "tumble.landing_height", self.landing_height)
+        if self.solver not in TO_SOLVERS:
+            _fail(s.name, f"tumble.solver must be one of {TO_SOLVERS}, got {self.solver!r}")
+
+
+def _backflip_stack() -> ControlStackConfig:
+    """The maneuvers' stack with the estimator latching the feet's heights from its
+    estimate (the front feet stand on the stage, not on the flat ground)."""
+    from panther_drake.estimation.complementary import ComplementaryFilterConfig
+
+    stack = _maneuver_stack()
+    stack.estimator = StateEstimatorConfig(filter=ComplementaryFilterConfig(ground_height=None))
+    return stack
+
+
+def _backflip_mpc() -> ManeuverMpcConfig:
+    """Table B.1's Acro. Mnvr. weights (the thesis' simulation column for its acrobatic
+    maneuver: N 7, T_pred 0.01 s, f_MPC 100 Hz), normal forces within 80 N a foot (the
+    TO's bound).  Table B.2's Exp. Backflip column (``table: b2-backflip``) leaves the
+    pitch unweighted (``Q_Ry = Q_wy = 0``, the pitch left to the feed-forward forces); on
+    the plant the front legs' swing after their lift-off then slows the body's rotation
+    unopposed: it is 0.37 rad behind the reference at the hind lift-off and lands 1 rad
+    short of upside down (measured), where Table B.1's weights keep |e_R| below 0.01 rad
+    through the hind stance."""
+    return ManeuverMpcConfig(table="acro", rate=100.0, fz_max=80.0)  # Table B.1
+
+
+def _joint_posture() -> PostureControllerConfig:
+    """The tumble's impedance: joint mode, the legs turned over in 0.2 s (chosen: a pi
+    turn of the hips then peaks near 24 rad/s, within Table 2.1's 33.4 rad/s), stiffness
+    12 N m/rad and damping 0.4 N m s/rad (:class:`~panther_drake.systems.posture.
+    PostureControllerConfig`'s; stiffer legs, 15 and 0.6, stop the body on its hind feet
+    when it lands short of upside down and hold it there, measured)."""
+    return PostureControllerConfig(mode="joint", t_blend=0.2)
+
+
+@dataclass
+class BackflipScenario:
+    """Panther's controlled tumble (Section 3.5.4, Figs. 3.14-3.16) on the full control
+    stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        t_start: the tumble starts here (s); before it the MPC holds the start pose.
+        stage_height: the plant's stage under the front feet (m): 0.08 (Section 3.5.4);
+            0.13 is the thesis' perturbed case (the reference stays the 80 mm one).
+        tumble: the reference's TO.
+        controller: ``"rf-mpc"`` or ``"ea-mpc"`` (the Euler-angle MPC, same weights).
+        plant, stack, scheduler: as :class:`SquatJumpScenario`'s.
+        mpc: the MPC (Table B.1, Acro. Mnvr., see :func:`_backflip_mpc`; normal forces
+            within 80 N a foot, the TO's bound).
+        posture: the flight's and landing's impedance (joint mode).
+        centroidal: the MPC reads the centroidal rate (``w_B + I^-1 L_legs``,
+            :mod:`panther_drake.dynamics.centroidal`) instead of the body's: chosen, so
+            that it gives the robot the angular momentum the reference's flight needs
+            while the front legs swing over in the hind stance.
+        ground_truth: the controllers read the plant's true body state (debugging).
+        log_period: period of the loggers (s).
+    """
+
+    name: str = "backflip"
+    duration: float = 2.0
+    t_start: float = 0.3
+    stage_height: float = 0.08  # Section 3.5.4
+    tumble: TumbleConfig = field(default_factory=TumbleConfig)
+    controller: str = "rf-mpc"
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=_backflip_stack)
+    scheduler: ManeuverSchedulerConfig = field(default_factory=ManeuverSchedulerConfig)
+    mpc: ManeuverMpcConfig = field(default_factory=_backflip_mpc)
+    posture: PostureControllerConfig = field(default_factory=_joint_posture)
+    centroidal: bool = True  # chosen
+    ground_truth: bool = False
+    log_period: float = 2e-3
+
+    def validate(self) -> "BackflipScenario":
+        _validate_common(self, (self.scheduler, self.mpc, self.posture))
+        lo, hi = STAGE_HEIGHT_RANGE
+        if not (_finite(self.stage_height) and lo <= self.stage_height <= hi):
+            _fail(self.name, f"stage_height must be in [{lo}, {hi}] m, got "
+                             f"{self.stage_height!r}")
+        self.tumble.validate(self)
+        if self.controller not in MANEUVER_CONTROLLERS:
+            _fail(self.name, f"controller must be one of {MANEUVER_CONTROLLERS}, got "
+                             f"{self.controller!r}")
+        if self.posture.mode != "joint":
+            _fail(self.name, "posture.mode must be 'joint' (the impedance of Section 3.5.4)")
+        return self
+
+
+#: The slopes ``panther sim twist-jump`` accepts (deg) (:data:`panther_drake.catalog.
+#: SLOPE_RANGE_DEG`).
+SLOPE_RANGE_DEG = catalog.SLOPE_RANGE_DEG
+
+
+def _twist_mpc() -> ManeuverMpcConfig:
+    """Table B.1's Acro. Mnvr. column (the thesis' twist-jump simulation: N 7, T_pred
+    0.01 s, f_MPC 100 Hz), normal forces within the TO's 150 N a foot."""
+    return ManeuverMpcConfig(table="acro", rate=100.0, fz_max=150.0)  # Table B.1
+
+
+@dataclass
+class TwistJumpScenario:
+    """Panther's twisting jump off a slope (Section 3.3.3, Fig. 3.5) on the full control
+    stack.
+
+    Attributes:
+        name: label.
+        duration: simulated time (s).
+        t_start: the jump starts here (s): 0, at rest on the slope (the thesis' start).
+        slope_deg: the plant's slope (deg): 45 (Section 3.3.3); 53.6 is the thesis'
+            perturbation (the start pose parallel to the slope, the 45 deg reference).
+        reference_slope_deg: the slope the TO is solved for (deg): 45.
+        slope_mu: the slope's friction coefficient: chosen 1.0 (with the feet's 0.6 the
+            plant's contact has 0.75, above the TO's pyramid of 0.6).
+        solver: the TO's NLP solver (``snopt``, ``ipopt``).
+        controller: ``"rf-mpc"`` or ``"ea-mpc"``.
+        plant, stack, scheduler: as :class:`BackflipScenario`'s.
+        mpc: the MPC (:func:`_twist_mpc`).
+        posture: the flight's and landing's impedance (joint mode, to the nominal stance).
+        centroidal: the MPC reads the centroidal rate (as :class:`BackflipScenario`).
+        ground_truth: the controllers read the plant's true body state (debugging).
+        log_period: period of the loggers (s).
+    """
+
+    name: str = "twist-jump"
+    duration: float = 1.2
+    t_start: float = 0.0
+    slope_deg: float = 45.0  # Section 3.3.3
+    reference_slope_deg: float = 45.0  # Section 3.3.3
+    slope_mu: float = 1.0  # chosen
+    solver: str = "snopt"
+    controller: str = "rf-mpc"
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    stack: ControlStackConfig = field(default_factory=_backflip_stack)
+    scheduler: ManeuverSchedulerConfig = field(default_factory=ManeuverSchedulerConfig)
+    mpc: ManeuverMpcConfig = field(default_factory=_twist_mpc)
+    posture: PostureControllerConfig = field(default_factory=_joint_posture)
+    centroidal: bool = True  # chosen
+    ground_truth: bool = False
+    log_period: float = 2e-3
+
+    def validate(self) -> "TwistJumpScenario":
+        _validate_common(self, (self.scheduler, self.mpc, self.posture))
+        lo, hi = SLOPE_RANGE_DEG
+        for name in ("slope_deg", "reference_slope_deg"):
+            value = getattr(self, name)
+            if not (_finite(value) and lo <= value <= hi):
+                _fail(self.name, f"{name} must be in [{lo:g}, {hi:g}] deg, got {value!r}")
+        _positive(self, "slope_mu", self.slope_mu)
+        if self.solver not in TO_SOLVERS:
+            _fail(self.name, f"solver must be one of {TO_SOLVERS}, got {self.solver!r}")
+        if self.controller not in MANEUVER_CONTROLLERS:
+            _fail(self.name, f"controller must be one of {MANEUVER_CONTROLLERS}, got "
+                             f"{self.controller!r}")
+        if self.posture.mode != "joint":
+            _fail(self.name, "posture.mode must be 'joint'")
+        return self
+
+
 T = TypeVar("T")
 
 
@@ -539,16 +850,22 @@ SCENARIOS: dict[str, Callable[[], object]] = {
     "bound": bound,
     "pose": pose,
     "balance": balance,
+    "squat-jump": SquatJumpScenario,
+    "backflip": BackflipScenario,
+    "twist-jump": TwistJumpScenario,
 }
 assert tuple(SCENARIOS) == tuple(catalog.SCENARIOS)
 
 
 def named_scenario(name: str, config: str | Path | None = None,
-                   duration: float | None = None):
-    """Scenario ``name`` with the YAML overrides of ``config`` and the ``duration`` (s).
+                   duration: float | None = None, **fields):
+    """Scenario ``name`` with the YAML overrides of ``config``, the ``duration`` (s) and
+    top-level ``fields`` (e.g. ``stage_height`` of the backflip, ``slope_deg`` of the
+    twist jump; ``None`` values are skipped).
 
     Raises:
-        ScenarioError: unknown name, bad config file or bad values.
+        ScenarioError: unknown name, bad config file, bad values, or a field the
+            scenario does not have.
     """
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
@@ -556,4 +873,10 @@ def named_scenario(name: str, config: str | Path | None = None,
     scenario = load_scenario(type(defaults), config, defaults=defaults)
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration).validate()
+    fields = {k: v for k, v in fields.items() if v is not None}
+    for key in fields:
+        if key not in {f.name for f in dataclasses.fields(scenario)}:
+            raise ScenarioError(f"scenario {name!r} has no {key.replace('_', '-')}")
+    if fields:
+        scenario = dataclasses.replace(scenario, **fields).validate()
     return scenario

@@ -1,4 +1,5 @@
-"""``panther bench micp``: MIQCP (4.19) solve times per terrain x formulation x solver.
+"""``panther bench micp``: MIQCP (4.19) solve times per terrain x formulation x solver, and
+R2's MICP (4.31) on its three experiments of Section 4.4.5 (``r2``).
 
 Each back end gets the program form it is good at: Drake's branch and bound (``bnb``,
 Clarabel relaxations) the thesis' MIQCP with torque ellipses as Lorentz cones; SCIP
@@ -10,6 +11,12 @@ entry reports both the wall-clock and the CPU time of the solve.
 The problem size is ``size`` (``"small"`` by default, the test-suite size; ``"full"`` is
 Fig. 4.2's 24 cells), or the environment variable ``PANTHER_MICP_SIZE`` when ``size`` is
 None (``panther bench micp`` passes only ``--runs``).
+
+R2 (``r2_cases``): the full programs of Section 4.4.5 (cells 21/10/10, the platform jumps in
+double stance, the parkour in all three regions), hull formulation, on SCIP (CPU-second
+limit, branching priorities as ``panther plan r2``) and HiGHS (wall-clock limit), each
+beside the thesis' Gurobi time (Section 4.4.5: 0.84 s forward, 5.94 s backward, 27 s the
+parkour; :data:`R2_THESIS_S`).  The FWP cells are computed once and cached before timing.
 """
 
 from __future__ import annotations
@@ -32,6 +39,13 @@ SIZES = {
     "full": {},
 }
 CASES = (("step_up", 1), ("gap", 1), ("parkour", 2), ("parkour", 1))
+#: R2's cases: terrain, jumps, regions.  The one-jump parkour is the infeasibility proof.
+R2_CASES = (("platform-forward", 1, "ds"), ("platform-backward", 1, "ds"),
+            ("parkour", 2, "all"), ("parkour", 1, "all"))
+#: The thesis' solve times with Gurobi (s), Section 4.4.5 (text beside Table 4.2 and
+#: Fig. 4.11); no time is given for the one-jump parkour.
+R2_THESIS_S = {("platform-forward", 1): 0.84, ("platform-backward", 1): 5.94,
+               ("parkour", 2): 27.0}
 #: Torque-constraint form per back end: None keeps the cones, an int is a polygon.
 POLYGON = {"bnb": None, "scip": 12, "mosek": None, "gurobi": None}
 
@@ -39,10 +53,13 @@ POLYGON = {"bnb": None, "scip": 12, "mosek": None, "gurobi": None}
 def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0,
                solvers: tuple[str, ...] | None = None,
                cases: tuple[tuple[str, int], ...] = CASES,
-               formulations: tuple[str, ...] = ("bigm", "hull")) -> dict:
+               formulations: tuple[str, ...] = ("bigm", "hull"),
+               r2_cases: tuple[tuple[str, int, str], ...] = R2_CASES,
+               r2_solvers: tuple[str, ...] = ("scip", "highs")) -> dict:
     """Solves every case with each formulation and each usable solver (``runs`` times,
     median times).  Each entry: status, objective, gap, nodes, wall and CPU time (s),
-    binaries, torque form, and the footholds' segments of the plan.
+    binaries, torque form, and the footholds' segments of the plan.  ``r2``: the same per
+    R2 case and solver (of ``r2_solvers`` that are usable), with the thesis' time.
 
     Raises:
         ValueError: unknown size.
@@ -79,5 +96,41 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
                               "binaries": last.program_stats["binaries"],
                               "segments": ver.get("foothold_segments")})
     return {"size": size, "time_limit_s": time_limit, "results": table,
+            "r2": _bench_r2(runs, time_limit, r2_cases,
+                            tuple(s for s in r2_solvers if avail.get(s))),
             "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
             "load_average": list(os.getloadavg())}
+
+
+def _bench_r2(runs: int, time_limit: float, cases, solvers: tuple[str, ...]) -> list[dict]:
+    from panther_drake.planning.micp import fwp
+    from panther_drake.planning.micp.r2 import R2PlanConfig, plan_r2
+    from panther_drake.planning.terrains import r2_terrain
+
+    rows = []
+    if not cases or not solvers:
+        return rows
+    polys = fwp.cell_polytopes()  # the default cells (cached), outside the timing
+    for terrain_name, jumps, regions in cases:
+        terrain = r2_terrain(terrain_name)
+        cfg = R2PlanConfig(n_jumps=jumps, formulation="hull", objective="goal_l1",
+                           regions=("ds",) if regions == "ds" else ("ds", "fs", "bs"))
+        for solver in solvers:
+            scip = ScipOptions(params={"timing/clocktype": 1}) if solver == "scip" else None
+            walls, cpus, last = [], [], None
+            for _ in range(max(1, runs)):
+                _, res = plan_r2(terrain, cfg, solver=solver, time_limit=time_limit,
+                                 scip=scip, prioritize=solver == "scip", polys=polys)
+                walls.append(res.mip.time_s)
+                cpus.append(res.mip.cpu_s if res.mip.cpu_s is not None else np.nan)
+                last = res
+            ver = last.verification or {}
+            rows.append({"terrain": terrain_name, "jumps": jumps, "regions": regions,
+                         "solver": solver, "status": last.mip.status,
+                         "objective": last.mip.objective, "gap": last.mip.gap,
+                         "nodes": last.mip.nodes, "time_s": float(np.median(walls)),
+                         "cpu_s": float(np.median(cpus)),
+                         "thesis_gurobi_s": R2_THESIS_S.get((terrain_name, jumps)),
+                         "binaries": last.program_stats["binaries"],
+                         "segments": ver.get("foothold_segments")})
+    return rows

@@ -56,11 +56,12 @@ _DURATION = _Option("--duration", "duration", positive_float, "simulated time pe
 BENCHES: dict[str, _Bench] = {
     "stand": _Bench("realtime factor of the stand scenario", (_RUNS, _DURATION),
                     {"runs": 1, "duration": 1.0}, ("realtime_factor_median",)),
-    "micp": _Bench("MIQCP (4.19) solve times per terrain, formulation and solver",
+    "micp": _Bench("MIQCP (4.19) solve times per terrain, formulation and solver; R2's "
+                   "MICP (4.31) on its platform jumps and parkour",
                    (_RUNS, _Option("--time-limit", "time_limit", positive_float,
                                    "CPU seconds per solve")),
                    {"runs": 1, "time_limit": 20.0, "cases": (("step_up", 1),),
-                    "formulations": ("hull",)}),
+                    "formulations": ("hull",), "r2_cases": ()}),
     "mpc": _Bench("the RF-MPC step (N = 6, 10) against its QP alone",
                   (_RUNS, _Option("--steps", "steps", positive_int,
                                   "recorded trot problems per pass")),

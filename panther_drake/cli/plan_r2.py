@@ -14,10 +14,9 @@ that did not reach the goal; 2 bad input (one line).
 from __future__ import annotations
 
 import argparse
-import math
-from pathlib import Path
 
 from panther_drake import catalog
+from panther_drake.cli.common import add_output_options, positive_float, positive_int, report
 from panther_drake.cli.plan import terrain_type
 
 #: Per named terrain: jumps and stance regions by default.  The platform jumps are
@@ -30,26 +29,6 @@ DEFAULTS: dict[str, tuple[int, str]] = {
 }
 #: Table 4.2's experiment of each platform terrain.
 TABLE_4_2_ROWS = {"platform-forward": "forward", "platform-backward": "backward"}
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return v
 
 
 def _cells(text: str) -> tuple[int, int, int]:
@@ -71,14 +50,14 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--terrain", default="platform-forward",
                    type=terrain_type(catalog.R2_TERRAINS),
                    help=f"one of {', '.join(catalog.R2_TERRAINS)} or a terrain YAML file")
-    p.add_argument("--jumps", type=_count, default=None,
+    p.add_argument("--jumps", type=positive_int, default=None,
                    help="number of jumps (default: 1 on the platforms, 2 on the parkour)")
     p.add_argument("--regions", choices=("ds", "all"), default=None,
                    help="stance regions: double stance only (the platforms' default) or "
                         "all three (the parkour's)")
     p.add_argument("--cells", type=_cells, default=None, metavar="N_DS,N_FS,N_BS",
                    help="cells per region (default 21,10,10 as Section 4.4.5)")
-    p.add_argument("--nodes", type=_count, default=None, help="nodes N_t per stance")
+    p.add_argument("--nodes", type=positive_int, default=None, help="nodes N_t per stance")
     p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",
                    help="cell disjunction: thesis big-M or convex hull (default)")
     p.add_argument("--objective", choices=("goal_l1", "goal_l2", "feasibility"),
@@ -89,21 +68,21 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--no-prioritize", action="store_true",
                    help="no SCIP branching priorities (footholds, flights, then cells)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
-    p.add_argument("--time-limit", type=_positive, default=600.0,
+    p.add_argument("--time-limit", type=positive_float, default=600.0,
                    help="SCIP: CPU seconds; other back ends: wall clock (default 600)")
     p.add_argument("--plot", metavar="FILE.png", help="terrain, poses, wrenches, torques")
     p.add_argument("--record", metavar="FILE.html",
                    help="Meshcat HTML recording: of the simulation with --execute, else of "
                         "the planned motion (kinematic playback)")
-    p.add_argument("--metrics", metavar="FILE.json", help="plan, solver report (+ tracking)")
     p.add_argument("--execute", action="store_true", help="run the plan on the Drake plant")
+    add_output_options(p)
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from panther_drake.outputs import write_metrics
+    from panther_drake.cli.common import table
     from panther_drake.planning.micp.r2 import TABLE_4_2, R2PlanConfig, plan_r2
     from panther_drake.planning.micp.r2_cspace import R2CSpaceConfig
     from panther_drake.planning.solvers import ScipOptions
@@ -125,62 +104,56 @@ def run(args: argparse.Namespace) -> int:
                            scip=scip, prioritize=not args.no_prioritize)
     mip, stats = result.mip, result.program_stats
     cpu = f"{mip.cpu_s:.2f} s CPU, " if mip.cpu_s is not None else ""
-    print(f"{terrain.name}: {jumps} jump(s), {regions} regions, {args.formulation}, "
-          f"{mip.solver}: {mip.status} in {cpu}{mip.time_s:.2f} s wall (objective "
-          f"{mip.objective}, gap {mip.gap}, nodes {mip.nodes}; {stats['variables']} "
-          f"variables: {stats['continuous']} continuous, {stats['binaries']} binaries)")
+    lines = [f"{terrain.name}: {jumps} jump(s), {regions} regions, {args.formulation}, "
+             f"{mip.solver}: {mip.status} in {cpu}{mip.time_s:.2f} s wall (objective "
+             f"{mip.objective}, gap {mip.gap}, nodes {mip.nodes}; {stats['variables']} "
+             f"variables: {stats['continuous']} continuous, {stats['binaries']} binaries)"]
     metrics = {"terrain": terrain.name, "plan": result.report()}
-    status = 0
+    ex = None
     if plan is None:
         if mip.status == "infeasible":
-            print(f"no plan: infeasible ({mip.certificate['method']})")
+            lines.append(f"no plan: infeasible ({mip.certificate['method']})")
         else:
-            print(f"no plan: {mip.status} ({mip.message})")
-        status = 1
+            lines.append(f"no plan: {mip.status} ({mip.message})")
     else:
         v = result.verification
         metrics["plan"]["trajectory"] = plan.to_dict()
-        print(f"plan: footholds on {v['foothold_segments']}, node regions "
-              f"{v['node_regions']}, max |tau| at the nodes {v['max_abs_torque_nodes']:.2f} "
-              f"N m (dense {v['max_abs_torque_dense']:.2f}; limit {v['torque_limit']}), "
-              f"final q {np.round(v['final_q'], 3).tolist()} in goal: {v['final_in_goal']}")
+        lines.append(f"plan: footholds on {v['foothold_segments']}, max |tau| at the nodes "
+                     f"{v['max_abs_torque_nodes']:.2f} N m (dense "
+                     f"{v['max_abs_torque_dense']:.2f}; limit {v['torque_limit']}), final q "
+                     f"{np.round(v['final_q'], 3).tolist()} in goal: {v['final_in_goal']}")
         alpha = plan.stances[0].wrench_bezier
         row = TABLE_4_2_ROWS.get(args.terrain)
-        print("take-off wrench Bezier coefficients (N, N, N m)"
-              + (f" beside Table 4.2 (jump {row}):" if row else ":"))
+        lines.append("take-off wrench Bezier coefficients (N, N, N m)"
+                     + (f", Table 4.2 (jump {row}) below:" if row else ":"))
+        rows = []
         for d, name in enumerate(("alpha_fx", "alpha_fz", "alpha_tau_y")):
-            here = ", ".join(f"{a:.1f}" for a in alpha[:, d])
-            line = f"  {name:12s} here   {here}"
+            rows.append((name, ", ".join(f"{a:.1f}" for a in alpha[:, d])))
             if row:
-                line += "\n" + f"  {'':12s} thesis " + ", ".join(
-                    f"{a:.1f}" for a in TABLE_4_2[row][:, d])
-            print(line)
+                rows.append(("  thesis", ", ".join(f"{a:.1f}" for a in TABLE_4_2[row][:, d])))
+        lines += table(rows)
         metrics["table_4_2"] = {"here": alpha.tolist(),
                                 "thesis": TABLE_4_2[row].tolist() if row else None}
-        ex = None
         if args.execute:
             from panther_drake.sim.r2_execute import execute_plan
             ex = execute_plan(plan, terrain, record=args.record)
             metrics["execution"] = {k: val for k, val in ex.items()
                                     if not isinstance(val, np.ndarray)}
-            print(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m (max "
-                  f"{ex['com_max_deviation_m']:.3f}), pitch RMS "
-                  f"{ex['pitch_rms_deviation_rad']:.3f} rad, max |tau| "
-                  f"{ex['max_abs_torque']:.2f} N m, stances {ex['stances_reached']}/"
-                  f"{ex['n_stances']}, final q {np.round(ex['final_q'], 3).tolist()}, "
-                  f"reached goal: {ex['reached_goal']}")
-            if not ex["reached_goal"]:
-                status = 1
+            lines.append(f"execution: CoM RMS {ex['com_rms_deviation_m']:.3f} m (max "
+                         f"{ex['com_max_deviation_m']:.3f}), pitch RMS "
+                         f"{ex['pitch_rms_deviation_rad']:.3f} rad, max |tau| "
+                         f"{ex['max_abs_torque']:.2f} N m, stances {ex['stances_reached']}/"
+                         f"{ex['n_stances']}, final q {np.round(ex['final_q'], 3).tolist()}, "
+                         f"reached goal: {ex['reached_goal']}")
         if args.plot:
             from panther_drake.viz.r2_plots import plot_r2_plan
             plot_r2_plan(plan, terrain, cfg, args.plot, executed=ex)
-            print(f"plot: {Path(args.plot).resolve()}")
         if args.record and not args.execute:
             from panther_drake.sim.r2_execute import record_plan_motion
             metrics["recording"] = record_plan_motion(plan, terrain, args.record)
-        if args.record:
-            print(f"recording: {Path(args.record).resolve()}")
-    if args.metrics:
-        write_metrics(metrics, args.metrics)
-        print(f"metrics: {Path(args.metrics).resolve()}")
-    return status
+    written = plan is not None
+    report(args, metrics, lines, {"plot": args.plot if written else None,
+                                  "recording": args.record if written else None})
+    if plan is None:
+        return 1  # proven infeasible or no plan in the time limit
+    return 0 if ex is None or ex["reached_goal"] else 1

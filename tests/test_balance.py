@@ -26,7 +26,13 @@ from panther_drake.sim.balance import (
     rotation_from_angles,
 )
 from panther_drake.sim.run import run_scenario
-from panther_drake.sim.scenario import SCENARIOS, PlantConfig, ScenarioError, load_scenario
+from panther_drake.sim.scenario import (
+    CONTACT_APPROXIMATIONS,
+    SCENARIOS,
+    PlantConfig,
+    ScenarioError,
+    load_scenario,
+)
 from panther_drake.sim.terrain import terrain_properties
 
 
@@ -37,6 +43,29 @@ def test_config_validation():
                 dict(roll_frequency=float("nan")), dict(center_xy=[0.0])):
         with pytest.raises(ValueError):
             PlatformConfig(**bad).validate()
+
+
+def test_contact_approximations_are_drakes():
+    # The approximations offered are the installed Drake's; every one builds a plant, and an
+    # unknown one is a one-line error that lists them.
+    assert {"sap", "similar", "lagged"} <= set(CONTACT_APPROXIMATIONS)
+    for name in CONTACT_APPROXIMATIONS:
+        plant, _ = plant_util.add_plant(DiagramBuilder(), PlantConfig(contact_approximation=name))
+        assert plant.time_step() == pytest.approx(1e-3)
+    with pytest.raises(ValueError) as error:
+        plant_util.add_plant(DiagramBuilder(), PlantConfig(contact_approximation="bogus"))
+    message = str(error.value)
+    assert "\n" not in message and "'bogus'" in message
+    assert all(name in message for name in CONTACT_APPROXIMATIONS)
+    sc = dataclasses.replace(SCENARIOS["balance"](), plant=PlantConfig(contact_approximation="x"))
+    with pytest.raises(ScenarioError, match=r"plant\.contact_approximation must be one of"):
+        sc.validate()
+
+
+@pytest.mark.skipif("tamsi" not in CONTACT_APPROXIMATIONS,
+                    reason="this Drake has no TAMSI solver (Drake 1.58 removed it), so every "
+                           "plant it builds uses SAP and there is nothing to refuse")
+def test_platform_refuses_tamsi():
     # The implicit PD actuators need SAP; TAMSI is refused with a clear message.
     builder = DiagramBuilder()
     plant, _ = plant_util.add_plant(builder, PlantConfig(ground=False,

@@ -64,6 +64,22 @@ def test_bad_yaml_values(tmp_path):
     assert result.returncode == 2 and "Traceback" not in result.stderr
 
 
+def test_unknown_contact_approximation_is_one_line_error(tmp_path):
+    # What the installed Drake lacks (on Drake 1.58 TAMSI too) is refused before any plant is
+    # built, naming the approximations it has.
+    from panther_drake.sim.scenario import CONTACT_APPROXIMATIONS
+    for name in ("bogus", *(() if "tamsi" in CONTACT_APPROXIMATIONS else ("tamsi",))):
+        (tmp_path / "c.yaml").write_text(f"plant:\n  contact_approximation: {name}\n")
+        result = panther("sim", "stand", "--config", "c.yaml", cwd=tmp_path)
+        assert result.returncode == 2, result.stderr
+        assert "Traceback" not in result.stderr
+        errors = [line for line in result.stderr.strip().splitlines()
+                  if not line.startswith(("INFO:", "WARNING:"))]
+        assert len(errors) == 1, result.stderr
+        assert f"got {name!r}" in errors[0]
+        assert all(n in errors[0] for n in CONTACT_APPROXIMATIONS)
+
+
 def test_config_overrides_apply(tmp_path):
     (tmp_path / "c.yaml").write_text("duration: 1.8\nstand_height: 0.17\n")
     result = panther("sim", "stand", "--config", "c.yaml", "--metrics", "m.json", cwd=tmp_path)

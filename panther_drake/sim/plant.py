@@ -27,12 +27,14 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, VectorLogSin
 from panther_drake.planning.terrain import TerrainBox
 from panther_drake.robots.loading import load_quadruped
 from panther_drake.robots.quadruped import QuadrupedModel
-from panther_drake.sim.scenario import PlantConfig
+from panther_drake.sim.scenario import PlantConfig, check_contact_approximation
 from panther_drake.sim.terrain import add_ground, add_terrain_boxes
 
 
 def add_plant(builder: DiagramBuilder, config: PlantConfig) -> tuple[MultibodyPlant, SceneGraph]:
-    """A discrete MultibodyPlant with point contact and the configured approximation."""
+    """A discrete MultibodyPlant with point contact and the configured approximation
+    (ValueError if the installed Drake does not have it)."""
+    check_contact_approximation(config.contact_approximation)
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(
             time_step=config.time_step,

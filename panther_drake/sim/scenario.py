@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import NoReturn, TypeVar
 
 import numpy as np
+from pydrake.multibody.plant import DiscreteContactApproximation
 
 from panther_drake import catalog
 from panther_drake.control import gait as gait_mod
@@ -37,8 +38,19 @@ from panther_drake.systems.rf_mpc import F_MPC_TABLE_B2, RfMpcControllerConfig
 from panther_drake.systems.state_estimator import StateEstimatorConfig
 from panther_drake.systems.wrench_qp import WrenchQpControllerConfig
 
-#: The discrete contact approximations a scenario may ask for.
-CONTACT_APPROXIMATIONS = ("sap", "tamsi", "similar", "lagged")
+#: The discrete contact approximations a scenario may ask for: those of the installed Drake,
+#: by the names ``MultibodyPlantConfig.discrete_contact_approximation`` takes (Drake 1.51 has
+#: tamsi, sap, similar and lagged; Drake 1.58 removed TAMSI).
+CONTACT_APPROXIMATIONS = tuple(name.removeprefix("k").lower()
+                               for name in DiscreteContactApproximation.__members__)
+
+
+def check_contact_approximation(name: str) -> None:
+    """Raises ValueError (one line, listing the available ones) unless the installed Drake
+    has the discrete contact approximation ``name``."""
+    if name not in CONTACT_APPROXIMATIONS:
+        raise ValueError(f"plant.contact_approximation must be one of this Drake's "
+                         f"{', '.join(CONTACT_APPROXIMATIONS)}, got {name!r}")
 
 
 class ScenarioError(ValueError):
@@ -88,9 +100,10 @@ class PlantConfig:
     def validate(self, s) -> None:
         _positive(s, "plant.time_step", self.time_step)
         _nonnegative(s, "plant.ground_mu", self.ground_mu)
-        if self.contact_approximation not in CONTACT_APPROXIMATIONS:
-            _fail(s.name, f"plant.contact_approximation must be one of "
-                          f"{CONTACT_APPROXIMATIONS}, got {self.contact_approximation!r}")
+        try:
+            check_contact_approximation(self.contact_approximation)
+        except ValueError as e:
+            _fail(s.name, str(e))
 
 
 def _validate_terrain(s, terrain: list[TerrainBox]) -> None:

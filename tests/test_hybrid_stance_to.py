@@ -103,6 +103,23 @@ def test_to1_start_and_stop_at_rest():
     assert check_stance(stop.phase(0.0), M, PARAMS)["ok"]
 
 
+def test_to1_from_rest_does_not_hang_on_rounding(monkeypatch):
+    """The start at rest from a guess that accelerates into the liftoff: SNOPT's verdict
+    does not depend on the last bits of the guess.  (The former guess, touchdown and
+    liftoff both at c, needed the ground to pull R1 down; SNOPT then failed for 4 of 10
+    relative perturbations of 1e-14 on Drake 1.51.1, and for the unperturbed guess on
+    Drake 1.58 with numpy 2.5's rounding.)"""
+    import panther_drake.planning.hybrid.stance_to as st
+    rng = np.random.default_rng(0)
+    exact = st._initial_guess
+    monkeypatch.setattr(st, "_initial_guess", lambda *a: exact(*a) * (
+        1.0 + 1e-14 * rng.standard_normal((CFG.bezier_order + 1, 2))))
+    spec = StanceSpec(foot=[0.0, 0.0], v_in=None, v_out=[1.0, 2.5])
+    sols = [solve_to1(spec, PARAMS, CFG) for _ in range(6)]
+    assert all(s.success for s in sols), [s.solver_status for s in sols]
+    np.testing.assert_allclose([s.cost for s in sols], sols[0].cost, rtol=1e-3)
+
+
 def test_to1_infeasible_requests_fail():
     quick = StanceTOConfig(max_iterations=60)  # as the map sweep: infeasible NLPs stop early
     # 8 m/s straight up is far beyond 10 N m and 33.4 rad/s through a 0.28 m leg.

@@ -505,6 +505,53 @@ def _initial_guess(model: _StanceModel, spec: StanceSpec, cfg: StanceTOConfig, T
     return (ref_alpha.reshape(-1) + delta).reshape(M + 1, 2)
 
 
+def _guess_violation(model: _StanceModel, alpha, T: float, p0, v0) -> float:
+    """Sum of squared, scaled violations of a stance's nodal constraints (5.1b)-(5.1c) and
+    friction cone (5.1e) at a candidate initial guess (0: it satisfies them all)."""
+    av, ap = model.integrate(alpha[None], np.array([T]), p0[None], v0[None])
+    g, _ = model.node_constraints(alpha[None], ap, av)
+    lo, hi = model.node_bounds()
+    cfg, params = model.cfg, model.params
+    r_ub = cfg.leg_length[1]
+    w = params.speed_limit
+    scale = [model.tau_max, model.tau_max, cfg.box_tangent, r_ub, r_ub, r_ub**2, w, w]
+    if model.k_line is not None:
+        scale += [model.tau_max, model.tau_max]
+    viol = np.maximum(np.maximum(lo - g[0], g[0] - hi), 0.0) / np.tile(scale, model.N)
+    mu = cfg.mu if model.spec.mu is None else model.spec.mu
+    Fn, Ft = alpha @ model.n, alpha @ model.t
+    cone = np.maximum(np.maximum(np.abs(Ft) - mu * Fn, -Fn), 0.0) / (model.m * GRAVITY)
+    return float(np.sum(viol**2) + np.sum(cone**2))
+
+
+def _rest_start_guess(model: _StanceModel, spec: StanceSpec, cfg: StanceTOConfig,
+                      ref: np.ndarray, T_fixed: float | None = None):
+    """Initial guess ``(T, s_LO, p_TD, alpha_F)`` of a stance that starts at rest and lifts
+    off on ``P_out``.
+
+    The touchdown position is free (Section 5.2.1), so it is placed where a constant
+    acceleration from rest reaches the liftoff state ``P_out(s_LO)`` in ``T``:
+    ``p_TD = x_LO - v_LO T / 2``.  Of a grid of ``(T, s_LO)`` within their bounds, the
+    candidate whose least-squares GRF (:func:`_initial_guess`) violates the nodal and
+    friction constraints least is taken.  (Touching down and lifting off at ``c`` itself,
+    the guess of a stance with a given ``v_in``, would need the ground to pull the body
+    down to turn rest into ``v_out`` without moving: SNOPT's result from there depended on
+    the last bits of the guess, benchmarks/README.md, ``hybrid``.)
+    """
+    s_lo, s_hi = spec.s_liftoff or cfg.s_liftoff
+    Ts = [T_fixed] if T_fixed else np.linspace(cfg.stance_time[0], cfg.stance_time[1], 12)
+    best = None
+    for T in Ts:
+        for s in np.linspace(s_lo, s_hi, 9):
+            pT, vT = parabola(ref, spec.v_out, s)
+            p0 = pT - 0.5 * vT * T
+            alpha = _initial_guess(model, spec, cfg, T, p0, np.zeros(2), pT, vT)
+            score = _guess_violation(model, alpha, T, p0, np.zeros(2))
+            if best is None or score < best[0]:
+                best = (score, float(T), float(s), p0, alpha)
+    return best[1:]
+
+
 class _StanceBlock:
     """One stance inside a program: its model, layout and evaluation."""
 
@@ -607,19 +654,21 @@ def solve_to1(spec: StanceSpec, params: HopperR1Params | None = None,
     if cfg.minimize_torque:
         prog.AddCost(lambda x: cache.part(slice(n_eq + n_node, n_eq + n_node + 1))(x)[0], z)
 
-    # Initial guess: touchdown and liftoff at the reference point c.
-    T0 = initial_stance_time or 0.5 * sum(cfg.stance_time) * 0.6
+    # Initial guess: touchdown and liftoff at the reference point c; a start at rest
+    # accelerates into the liftoff instead (_rest_start_guess).
     guess = np.zeros(lay.stop)
-    guess[lay.T] = T0
     if spec.v_in is None:
-        p0, v0 = block.ref.copy(), np.zeros(2)
+        T0, s0, p0, alpha0 = _rest_start_guess(block.model, spec, cfg, block.ref,
+                                               initial_stance_time)
         guess[lay.td] = p0
+        guess[lay.lo] = s0
     else:
+        T0 = initial_stance_time or 0.5 * sum(cfg.stance_time) * 0.6
         p0, v0 = block.ref.copy(), spec.v_in.copy()
-    vT = None if spec.v_out is None else spec.v_out
-    vT = np.zeros(2) if spec.v_out is None else vT
-    guess[lay.alpha] = _initial_guess(block.model, spec, cfg, T0, p0, v0, block.ref,
-                                      vT).reshape(-1)
+        vT = np.zeros(2) if spec.v_out is None else spec.v_out
+        alpha0 = _initial_guess(block.model, spec, cfg, T0, p0, v0, block.ref, vT)
+    guess[lay.T] = T0
+    guess[lay.alpha] = alpha0.reshape(-1)
     prog.SetInitialGuess(z, guess)
     solver, options = _make_solver(cfg)
     result = solver.Solve(prog, guess, options)

@@ -1,10 +1,18 @@
 """The MIP back-end switch: Drake B&B (subprocess) and SCIP agree; infeasible and limits."""
 
+import warnings
+
 import numpy as np
 import pytest
 from pydrake.solvers import MathematicalProgram
 
-from panther_drake.planning.solvers import ScipOptions, solve_mip, to_scip
+from panther_drake.planning.solvers import (
+    ScipOptions,
+    program_data,
+    program_from_data,
+    solve_mip,
+    to_scip,
+)
 
 
 def _knapsack(extra_infeasible: bool = False):
@@ -39,6 +47,42 @@ def test_bnb_and_scip_agree():
     assert r_scip.nodes >= 1
     for key in ("solver", "status", "objective", "best_bound", "gap", "nodes", "time_s"):
         assert key in r_bnb.report()
+
+
+def test_bnb_child_gets_the_program_as_data_without_fork():
+    """B&B's child process rebuilds the program from arrays (no fork of this multi-threaded
+    process: Python 3.12 warns about one); the copy has the same variables, bindings and
+    costs, and B&B on it finds the same optimum."""
+    prog, b, _x = _knapsack()
+    data = program_data(prog)
+    copy = program_from_data(data)
+    assert copy.num_vars() == prog.num_vars()
+    assert [v.get_type() for v in copy.decision_variables()] == [
+        v.get_type() for v in prog.decision_variables()]
+    assert len(copy.GetAllConstraints()) == len(prog.GetAllConstraints())
+    assert len(copy.GetAllCosts()) == len(prog.GetAllCosts())
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        z = rng.uniform(-1.0, 1.0, prog.num_vars())
+        for c, c2 in zip(prog.GetAllConstraints(), copy.GetAllConstraints(), strict=True):
+            i = [prog.FindDecisionVariableIndex(v) for v in c.variables()]
+            i2 = [copy.FindDecisionVariableIndex(v) for v in c2.variables()]
+            assert i == i2
+            np.testing.assert_allclose(c.evaluator().Eval(z[i]), c2.evaluator().Eval(z[i2]))
+        assert sum(float(prog.EvalBinding(c, z)[0]) for c in prog.GetAllCosts()) == (
+            pytest.approx(sum(float(copy.EvalBinding(c, z)[0]) for c in copy.GetAllCosts())))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        r = solve_mip(prog, "bnb", time_limit=30)
+    assert r.status == "optimal"
+    r_scip = solve_mip(prog, "scip", time_limit=30)
+    assert r.objective == pytest.approx(r_scip.objective, abs=1e-4)
+    np.testing.assert_allclose(r.value(b), r_scip.value(b), atol=1e-6)
+    # A binding the copy does not know: no data (B&B then forks the process as before).
+    other = MathematicalProgram()
+    y = other.NewContinuousVariables(1)
+    other.AddConstraint(lambda v: v**3, [0.0], [1.0], y)
+    assert program_data(other) is None
 
 
 def test_infeasible_gives_certificate_not_solution():

@@ -5,8 +5,9 @@ bounding boxes, Lorentz and rotated Lorentz cones, linear / convex quadratic / L
 costs) with one of:
 
 - ``"bnb"``: Drake's ``MixedIntegerBranchAndBound`` with Clarabel relaxations, run in a
-  forked child process with a wall-clock limit and a memory limit (it has neither of its
-  own, and its tree grows without bound).  A killed child has no incumbent to return.
+  child process (forkserver, the program passed as arrays) with a wall-clock limit and a
+  memory limit (it has neither of its own, and its tree grows without bound).  A killed
+  child has no incumbent to return.
 - ``"scip"``: SCIP (pyscipopt) through :func:`to_scip`, a translator from the program's
   bindings (cones become SOC-detectable quadratic constraints on auxiliary variables,
   quadratic and norm costs become epigraph variables).  Native time limit, incumbent and
@@ -198,8 +199,91 @@ def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float
 
 
 # --- Drake branch and bound in a child process -------------------------------------------
-def _bnb_child(prog: MathematicalProgram, memory_limit_gb: float, conn) -> None:
+def _dense(A) -> np.ndarray:
+    return np.asarray(A.todense() if hasattr(A, "todense") else A, dtype=float)
+
+
+def program_data(prog: MathematicalProgram) -> dict | None:
+    """The bindings of ``prog`` as plain arrays (picklable), or None if it has a binding
+    :func:`program_from_data` cannot rebuild (supported: binary and continuous variables,
+    bounding boxes, linear (in)equalities, Lorentz and rotated Lorentz cones, linear,
+    quadratic and L2-norm costs: what :func:`solve_mip` accepts for B&B)."""
+    idx = _index(prog)
+    types = []
+    for v in prog.decision_variables():
+        if v.get_type() == Variable.Type.BINARY:
+            types.append("B")
+        elif v.get_type() == Variable.Type.CONTINUOUS:
+            types.append("C")
+        else:
+            return None
+
+    def ids(b):
+        return np.array([idx[v.get_id()] for v in b.variables()], dtype=int)
+
+    data = {"types": types, "bbox": [], "linear": [], "lorentz": [], "rotated": [],
+            "linear_cost": [], "quadratic_cost": [], "l2_cost": []}
+    for b in prog.bounding_box_constraints():
+        e = b.evaluator()
+        data["bbox"].append((ids(b), e.lower_bound(), e.upper_bound()))
+    for b in list(prog.linear_constraints()) + list(prog.linear_equality_constraints()):
+        e = b.evaluator()
+        data["linear"].append((ids(b), _dense(e.GetDenseA()), e.lower_bound(), e.upper_bound()))
+    for key, bindings in (("lorentz", prog.lorentz_cone_constraints()),
+                          ("rotated", prog.rotated_lorentz_cone_constraints())):
+        for b in bindings:
+            e = b.evaluator()
+            data[key].append((ids(b), _dense(e.A()), np.asarray(e.b(), dtype=float)))
+    for b in prog.linear_costs():
+        e = b.evaluator()
+        data["linear_cost"].append((ids(b), np.asarray(e.a(), dtype=float), float(e.b())))
+    for b in prog.quadratic_costs():
+        e = b.evaluator()
+        data["quadratic_cost"].append((ids(b), _dense(e.Q()), np.asarray(e.b(), dtype=float),
+                                       float(e.c())))
+    for b in prog.l2norm_costs():
+        e = b.evaluator()
+        data["l2_cost"].append((ids(b), _dense(e.get_sparse_A()),
+                                np.asarray(e.b(), dtype=float)))
+    n_constraints = len(data["bbox"]) + len(data["linear"]) + len(data["lorentz"]) + len(
+        data["rotated"])
+    n_costs = len(data["linear_cost"]) + len(data["quadratic_cost"]) + len(data["l2_cost"])
+    if (n_constraints != len(prog.GetAllConstraints())
+            or n_costs != len(prog.GetAllCosts())):
+        return None
+    return data
+
+
+def program_from_data(data: dict) -> MathematicalProgram:
+    """The program of :func:`program_data`, its decision variables in the same order."""
+    prog = MathematicalProgram()
+    x = np.array([prog.NewBinaryVariables(1)[0] if t == "B" else
+                  prog.NewContinuousVariables(1)[0] for t in data["types"]], dtype=object)
+    for i, lo, hi in data["bbox"]:
+        prog.AddBoundingBoxConstraint(lo, hi, x[i])
+    for i, A, lo, hi in data["linear"]:
+        if np.array_equal(lo, hi):
+            prog.AddLinearEqualityConstraint(A, lo, x[i])
+        else:
+            prog.AddLinearConstraint(A, lo, hi, x[i])
+    for i, A, b in data["lorentz"]:
+        prog.AddLorentzConeConstraint(A, b, x[i])
+    for i, A, b in data["rotated"]:
+        prog.AddRotatedLorentzConeConstraint(A, b, x[i])
+    for i, a, b in data["linear_cost"]:
+        prog.AddLinearCost(a, b, x[i])
+    for i, Q, b, c in data["quadratic_cost"]:
+        prog.AddQuadraticCost(Q, b, c, x[i])
+    for i, A, b in data["l2_cost"]:
+        prog.AddL2NormCost(A, b, x[i])
+    return prog
+
+
+def _bnb_child(prog, memory_limit_gb: float, conn) -> None:
+    """Runs Drake's B&B on ``prog`` (a program, or its :func:`program_data`)."""
     try:
+        if isinstance(prog, dict):
+            prog = program_from_data(prog)
         limit = int(memory_limit_gb * 2**30)
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
         bnb = MixedIntegerBranchAndBound(prog, ClarabelSolver().solver_id())
@@ -219,10 +303,20 @@ def _bnb_child(prog: MathematicalProgram, memory_limit_gb: float, conn) -> None:
 
 def _solve_bnb(prog: MathematicalProgram, time_limit: float,
                memory_limit_gb: float) -> MipResult:
-    ctx = mp.get_context("fork")  # the child inherits the program; nothing is pickled
+    # The child gets the program as arrays and rebuilds it (a MathematicalProgram does not
+    # pickle), in a forkserver (else spawn) process: a fork of this multi-threaded process
+    # (Drake, BLAS, numba threads) could deadlock, and Python 3.12 warns about it.  Only a
+    # program with bindings program_data does not know is still forked.
+    data = program_data(prog)
+    if data is None:
+        ctx = mp.get_context("fork")
+    else:
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
     recv, send = ctx.Pipe(duplex=False)
     start = time.perf_counter()
-    child = ctx.Process(target=_bnb_child, args=(prog, memory_limit_gb, send), daemon=True)
+    child = ctx.Process(target=_bnb_child, args=(prog if data is None else data,
+                                                 memory_limit_gb, send), daemon=True)
     child.start()
     send.close()
     got = recv.poll(time_limit)

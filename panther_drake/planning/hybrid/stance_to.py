@@ -535,8 +535,8 @@ def _rest_start_guess(model: _StanceModel, spec: StanceSpec, cfg: StanceTOConfig
     candidate whose least-squares GRF (:func:`_initial_guess`) violates the nodal and
     friction constraints least is taken.  (Touching down and lifting off at ``c`` itself,
     the guess of a stance with a given ``v_in``, would need the ground to pull the body
-    down to turn rest into ``v_out`` without moving: SNOPT's result from there depended on
-    the last bits of the guess, benchmarks/README.md, ``hybrid``.)
+    down to turn rest into ``v_out`` without moving: SNOPT's verdict from there depended
+    on the last bits of the guess, tests/test_hybrid_stance_to.py.)
     """
     s_lo, s_hi = spec.s_liftoff or cfg.s_liftoff
     Ts = [T_fixed] if T_fixed else np.linspace(cfg.stance_time[0], cfg.stance_time[1], 12)

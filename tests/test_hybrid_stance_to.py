@@ -120,6 +120,25 @@ def test_to1_from_rest_does_not_hang_on_rounding(monkeypatch):
     np.testing.assert_allclose([s.cost for s in sols], sols[0].cost, rtol=1e-3)
 
 
+def test_to2_from_rest_does_not_hang_on_rounding(monkeypatch):
+    """TO^2 whose first stance starts at rest takes the same guess (7 of 8 perturbed solves
+    succeeded with touchdown and liftoff at c on Drake 1.51.1)."""
+    import panther_drake.planning.hybrid.stance_to as st
+    rng = np.random.default_rng(0)
+    exact = st._initial_guess
+    monkeypatch.setattr(st, "_initial_guess", lambda *a: exact(*a) * (
+        1.0 + 1e-14 * rng.standard_normal((CFG.bezier_order + 1, 2))))
+    c0, c1 = np.array([0.0, 0.18]), np.array([0.6, 0.18])
+    T = 0.5
+    v_out = (c1 - c0 - 0.5 * A_G * T * T) / T
+    first = StanceSpec(foot=[0, 0], v_in=None, v_out=v_out)
+    second = StanceSpec(foot=[0.6, 0], v_in=v_out + A_G * T, v_out=[1.0, 2.0])
+    for _ in range(4):
+        res = solve_to2(first, second, PARAMS, StanceTOConfig(minimize_torque=False))
+        assert res.success, res.solver_status
+        np.testing.assert_allclose(res.first.vel_touchdown, 0.0)
+
+
 def test_to1_infeasible_requests_fail():
     quick = StanceTOConfig(max_iterations=60)  # as the map sweep: infeasible NLPs stop early
     # 8 m/s straight up is far beyond 10 N m and 33.4 rad/s through a 0.28 m leg.

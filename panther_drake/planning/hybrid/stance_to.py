@@ -762,10 +762,14 @@ def solve_to2(first: StanceSpec, second: StanceSpec, params: HopperR1Params | No
         guess[blk.lay.alpha] = _initial_guess(blk.model, spec, cfg, T0, p0, v0, blk.ref,
                                               vT).reshape(-1)
         guess[blk.lay.T] = T0
-    if first.v_in is None:
-        guess[b1.lay.td] = b1.ref
     dz = second.v_in - first.v_out
     guess[i_air] = air_time_guess if air_time_guess else float(max(-dz[1] / GRAVITY, 0.1))
+    if first.v_in is None:  # accelerate from rest into the flight (as TO^1 does)
+        T1, s1, p1, alpha1 = _rest_start_guess(b1.model, first, cfg, b1.ref)
+        guess[b1.lay.td] = p1
+        guess[b1.lay.T] = T1
+        guess[b1.lay.alpha] = alpha1.reshape(-1)
+        guess[i_air] = float(np.clip(guess[i_air] - s1, *cfg.air_time))
     prog.SetInitialGuess(z, guess)
     solver, options = _make_solver(cfg)
     result = solver.Solve(prog, guess, options)

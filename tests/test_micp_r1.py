@@ -109,6 +109,7 @@ def test_bad_config():
         R1PlanConfig(n_jumps=0)
 
 
+@pytest.mark.long_solve
 @pytest.mark.slow
 def test_parkour_full_size():
     """Fig. 4.5 at full size (24 cells, inscribed 12-gon torque polygons, flight clearance,
@@ -137,6 +138,7 @@ def test_parkour_full_size():
     assert plan1 is None and res1.status == "infeasible"
 
 
+@pytest.mark.long_solve
 @pytest.mark.slow
 def test_parkour_without_slope_hops_on_the_ground():
     """Fig. 4.5 at full size without the sloped obstacle (~5 min): two jumps still reach the

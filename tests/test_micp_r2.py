@@ -133,6 +133,7 @@ def test_parkour_one_jump_is_proven_infeasible():
     assert result.mip.certificate["solver"] == "scip"
 
 
+@pytest.mark.long_solve
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="not reproduced: the two-jump program (602 binaries) "
                    "has no incumbent after 600 s CPU with SCIP (900 s wall with HiGHS); the "

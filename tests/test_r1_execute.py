@@ -280,6 +280,7 @@ def test_execute_rejects_bad_plans(step_plan):
         execute_plan(JumpPlan(plan.mass, []), terrain)
 
 
+@pytest.mark.long_solve
 @pytest.mark.slow
 def test_parkour_executes_to_goal():
     """Fig. 4.5/4.6 at full size (24 cells, flight clearance, two jumps via the slope; SCIP

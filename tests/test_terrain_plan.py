@@ -158,7 +158,7 @@ def test_the_readme_terrain_example_loads_and_is_planned(tmp_path):
     path = tmp_path / "terrain.yaml"
     path.write_text(text)
     terrain = load_terrain(path)
-    assert terrain.name == "step_after_gap" and terrain.segment_index(0.35) is None  # the gap
+    assert terrain.name == "gap_then_step" and terrain.segment_index(0.9) is None  # the gap
     result = plan_hybrid(terrain, seed=1)
     assert result.success, result.message
     verified = verify_plan(result.plan, terrain, HopperR1Params())

@@ -508,6 +508,13 @@ def _input_error(x: np.ndarray, u_op: np.ndarray, reference: np.ndarray,
         return state
     if not all_finite(u_op):
         return 3
+    return _reference_error(reference, contact, N)
+
+
+@njit
+def _reference_error(reference: np.ndarray, contact: np.ndarray, N: int) -> int:
+    """0 if a packed reference and its contacts have horizon ``N`` and are finite, else
+    the :data:`_INPUT_ERRORS` code (4: horizon, 5: not finite)."""
     if reference.size != reference_size(N) or contact.shape[0] != N:
         return 4
     if not all_finite(reference):
@@ -824,10 +831,9 @@ def check_forces(u: np.ndarray, name: str = "u_op") -> np.ndarray:
 def check_reference(ref: MpcReference, horizon: int) -> None:
     """ValueError if ``ref`` is not a finite reference of ``horizon`` steps (the checks
     of :func:`_input_error`)."""
-    if ref.data.size != reference_size(horizon) or ref.horizon != horizon:
-        raise ValueError(_INPUT_ERRORS[4].format(ref.horizon, horizon))
-    if not np.all(np.isfinite(ref.data)):
-        raise ValueError(_INPUT_ERRORS[5])
+    error = _reference_error(ref.data, ref.contact, horizon)
+    if error:
+        raise ValueError(_INPUT_ERRORS[error].format(ref.horizon, horizon))
 
 
 def force_bounds(cfg: RfMpcConfig, contact: np.ndarray, weight: float) -> tuple[np.ndarray,

@@ -1,7 +1,7 @@
 """Slow: every shipped robot trots (walking trot, Table B.2 timing) for 10 s on the full
 stack with its controllers scaled from Panther's (sim/scaling.py) at the speed of
 Panther's Froude number at 0.5 m/s, with and without a lateral push of 10 % of its weight
-for 0.1 s (issue 14's acceptance).  The community robots skip without
+for 0.1 s: does not fall, tracks, keeps roll and pitch small.  The community robots skip without
 example-robot-data."""
 
 from dataclasses import replace

@@ -8,9 +8,11 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
 from panther_drake.reference import gait_reference
+from panther_drake.robots.description import example_robot_data_dir
+from panther_drake.robots.loading import robot_model
 from panther_drake.sim.locomotion import make_locomotion_diagram
 from panther_drake.sim.run import run_scenario
-from panther_drake.sim.scenario import LocomotionScenario, ScenarioError
+from panther_drake.sim.scenario import LocomotionScenario, ScenarioError, named_scenario
 from panther_drake.systems.ghost import GHOST_PATH, reference_pose
 from panther_drake.systems.teleop import (
     CONTROLS,
@@ -148,3 +150,35 @@ def test_ghost_follows_the_reference_in_a_run(meshcat):
     base = handles.plant.GetBodyByName("base", handles.model)
     X_WB = handles.plant.EvalBodyPoseInWorld(handles.plant.GetMyContextFromRoot(context), base)
     assert np.linalg.norm(drawn[:3, 3] - X_WB.translation()) < 0.03
+
+
+@pytest.mark.skipif(example_robot_data_dir() is None,
+                    reason="example-robot-data is not installed")
+def test_teleop_drives_another_robot(meshcat):
+    """``--teleop --robot go1``: the keys drive Go1's trot, at Go1's own standing height,
+    and the robot walks forward without falling."""
+    robot = robot_model("go1")
+    scenario = named_scenario("trot-walk", robot=robot, duration=2.0)
+    handles = make_locomotion_diagram(scenario, meshcat=meshcat, robot=robot, teleop=True)
+    assert handles.nominal_height == pytest.approx(robot.nominal_height)
+    forward = CONTROLS[0][0]
+    for _ in range(2):  # two presses of W: 0.2 m/s
+        inject(meshcat, {"type": "button", "name": f"{forward} + (W)"})
+    simulator = Simulator(handles.diagram)
+    context = simulator.get_mutable_context()
+    handles.set_initial_state(context)
+    x0 = handles.plant.EvalBodyPoseInWorld(
+        handles.plant.GetMyContextFromRoot(context),
+        handles.plant.GetBodyByName(robot.description.base_link, handles.model)).translation()
+    simulator.AdvanceTo(2.0)
+    plant_context = handles.plant.GetMyContextFromRoot(context)
+    base = handles.plant.GetBodyByName(robot.description.base_link, handles.model)
+    X_WB = handles.plant.EvalBodyPoseInWorld(plant_context, base)
+    command = handles.command.get_output_port().Eval(
+        handles.command.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(command[:4], [0.2, 0.0, 0.0, robot.nominal_height], atol=1e-9)
+    # Rising at 0.5 m/s^2 to 0.2 m/s in 0.4 s, then 0.2 m/s: 0.36 m in 2 s when tracked.
+    assert X_WB.translation()[0] - x0[0] > 0.7 * 0.36
+    assert X_WB.translation()[2] > 0.6 * robot.nominal_height
+    assert abs(RollPitchYaw(X_WB.rotation()).pitch_angle()) < 0.1
+    meshcat.DeleteAddedControls()

@@ -154,9 +154,10 @@ def test_ghost_follows_the_reference_in_a_run(meshcat):
 
 @pytest.mark.skipif(example_robot_data_dir() is None,
                     reason="example-robot-data is not installed")
-def test_teleop_drives_another_robot(meshcat):
+def test_teleop_drives_another_robot():
     """``--teleop --robot go1``: the keys drive Go1's trot, at Go1's own standing height,
     and the robot walks forward without falling."""
+    meshcat = Meshcat()  # its own: the module's has a gamepad connected, which overrides keys
     robot = robot_model("go1")
     scenario = named_scenario("trot-walk", robot=robot, duration=2.0)
     handles = make_locomotion_diagram(scenario, meshcat=meshcat, robot=robot, teleop=True)

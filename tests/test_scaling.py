@@ -45,6 +45,15 @@ def test_froude_number_and_gait_timing():
     assert scaled.stack.swing.apex_height == pytest.approx(base.stack.swing.apex_height * LAM)
 
 
+def test_pose_waypoints_scale_their_height_offsets():
+    base = named_scenario("pose")
+    scaled = scale_to_robot(base, _similar_robot())
+    w0, w1 = (np.asarray(s.command.pose_waypoints) for s in (base, scaled))
+    assert np.abs(w0[:, 1]).max() > 0  # the sequence has height steps
+    np.testing.assert_allclose(w1[:, 1], w0[:, 1] * LAM)  # lengths
+    np.testing.assert_allclose(w1[:, [0, 2, 3, 4]], w0[:, [0, 2, 3, 4]])  # times, angles
+
+
 def _problem(lam: float, mu: float, N: int):
     """The SRB, a perturbed state and a trotting reference of Panther scaled by lam, mu:
     lengths x lam, speeds x sqrt(lam), rates / sqrt(lam), forces x mu."""

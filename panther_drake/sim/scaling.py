@@ -52,7 +52,10 @@ def froude_number(speed: float, model: QuadrupedModel, gravity: float = 9.81) ->
 def scale_to_robot(scenario, model: QuadrupedModel, reference: QuadrupedModel | None = None):
     """``scenario`` (a :class:`~panther_drake.sim.scenario.LocomotionScenario` tuned for
     ``reference``, default Panther) made dynamically similar for ``model`` by the rule
-    of the module docstring.  Pose waypoints and pushes are kept as they are."""
+    of the module docstring.  Pose waypoints' height offsets are lengths (by ``lam``);
+    their times and angles are kept (the pose sequence is a slow demonstration schedule,
+    quasi-static for every robot).  Pushes are kept as they are: a scenario's default
+    has none, and a YAML override is read after scaling, in the robot's own newtons."""
     lam, mu = scale_factors(model, reference)
     if lam == 1.0 and mu == 1.0:
         return scenario
@@ -82,6 +85,8 @@ def scale_to_robot(scenario, model: QuadrupedModel, reference: QuadrupedModel | 
     command = replace(scenario.command,
                       velocity=[scenario.command.velocity[0] * t,
                                 scenario.command.velocity[1] * t,
-                                scenario.command.velocity[2] / t])
+                                scenario.command.velocity[2] / t],
+                      pose_waypoints=[[row[0], row[1] * lam, *row[2:]]
+                                      for row in scenario.command.pose_waypoints])
     return replace(scenario, mpc=mpc, stack=stack, command=command,
                    gait_time_scale=scenario.gait_time_scale * t).validate()

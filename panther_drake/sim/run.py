@@ -221,6 +221,11 @@ def simulate_locomotion(scenario: LocomotionScenario | None = None,
             sc.gait_start + float(np.max(gait.period))))
     out.update(metrics_mod.mpc_metrics(logs["status"]))
     out.update(metrics_mod.torque_metrics(logs["torque"], _limits(handles)))
+    # Peak joint speeds against the robot's limits (Table 2.1 for Panther): the plant does
+    # not cap them, so a gait beyond the motors' speed shows here.
+    out.update(metrics_mod.joint_limit_metrics(
+        logs["torque"], _joint_speeds(handles, logs["state"]), _limits(handles),
+        handles.robot.velocity_limit))
     if handles.platform is not None:  # balance: plate-relative contact and metrics
         from panther_drake.sim.balance import balance_logs_and_metrics
 

@@ -84,6 +84,10 @@ STUDIES: dict[str, str] = {
                   "first (about a minute; cached on disk)",
     "robustness": "full-stack trot-walk, 20 seeded trials with a random lateral push of up "
                   "to 27 N and a +-10 % mass error (minutes)",
+    "monte-carlo": "full-stack Monte-Carlo robustness of a locomotion scenario on Dask: "
+                   "--runs seeded trials with drawn plant, sensor, ground, push, terrain "
+                   "and latency perturbations, success inside the health envelope "
+                   "(minutes; resumable with --out)",
     "backflip-trials": "controlled tumble on the full stack: --runs seeded trials (default "
                        "10) as mean and std tube, the 130 mm stage and the EA-MPC (Fig. "
                        "3.16; minutes)",
@@ -92,6 +96,8 @@ STUDIES: dict[str, str] = {
 #: The largest ``panther study backflip-trials --runs`` (each run simulates 2 s of the
 #: full stack).
 MAX_STUDY_RUNS = 50
+#: The largest ``panther study monte-carlo --runs`` and ``robustness --trials``.
+MAX_MONTE_CARLO_RUNS = 10_000
 
 #: ``panther bench NAME``.
 BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "maneuvers",

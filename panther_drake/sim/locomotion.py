@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.multibody.tree import ModelInstanceIndex, RotationalInertia, SpatialInertia
 from pydrake.systems.framework import (
     Context,
     Diagram,
@@ -33,7 +33,12 @@ from pydrake.systems.framework import (
     OutputPort,
     System,
 )
-from pydrake.systems.primitives import MatrixGain, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import (
+    DiscreteTimeDelay,
+    MatrixGain,
+    TrajectorySource,
+    VectorLogSink,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
 from panther_drake.control.gait import GaitParams
@@ -169,6 +174,11 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
     builder.Connect(swing.GetOutputPort("swing_torques"), joint.GetInputPort("swing_torques"))
     torques = joint.GetOutputPort("joint_torques")
     builder.Connect(torques, observer.GetInputPort("joint_torques"))
+    if config.delay_steps() > 0:  # the bus' latency: the plant gets the torques late
+        delay = builder.AddNamedSystem("actuation_delay", DiscreteTimeDelay(
+            1.0 / config.low_level_rate, config.delay_steps(), 12))
+        builder.Connect(torques, delay.get_input_port())
+        torques = delay.get_output_port()
 
     friction = None
     if config.plant_friction:
@@ -271,8 +281,30 @@ class LocomotionDiagram:
             [sc.initial_xy[0], sc.initial_xy[1], robot.nominal_height + 0.002]))
         for name, q in zip(robot.joint_names, robot.nominal_joint_angles, strict=True):
             self.plant.GetJointByName(name, self.model).set_angle(plant_context, q)
-        if sc.mass_error != 0.0:
-            base.SetMass(plant_context, base.default_mass() + sc.mass_error * robot.mass)
+        if sc.mass_error != 0.0 or any(sc.inertia_error) or any(sc.com_offset):
+            base.SetSpatialInertiaInBodyFrame(plant_context, perturbed_inertia(
+                base.default_spatial_inertia(), sc.mass_error * robot.mass,
+                sc.inertia_error, sc.com_offset))
+
+
+def perturbed_inertia(M_BBo_B: SpatialInertia, extra_mass: float, inertia_error,
+                      com_offset) -> SpatialInertia:
+    """The body's spatial inertia (about its origin, body frame) with ``extra_mass`` (kg)
+    distributed like its own (the central inertia scaled with the mass), its second
+    moments along the body axes scaled by ``1 + inertia_error`` (3) and its CoM moved by
+    ``com_offset`` (3, m).  Scaling the second-moment matrix ``J = tr(I)/2 1 - I`` by a
+    positive diagonal keeps the inertia physical."""
+    m0 = M_BBo_B.get_mass()
+    p = M_BBo_B.get_com()
+    I_cm = M_BBo_B.Shift(p).CalcRotationalInertia().CopyToFullMatrix3()
+    J = 0.5 * np.trace(I_cm) * np.eye(3) - I_cm
+    s = np.sqrt(1.0 + np.asarray(inertia_error, dtype=float))
+    m = m0 + extra_mass
+    J = (m / m0) * (s[:, None] * J * s[None, :])
+    I = np.trace(J) * np.eye(3) - J
+    return SpatialInertia.MakeFromCentralInertia(
+        m, p + np.asarray(com_offset, dtype=float),
+        RotationalInertia(I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]))
 
 
 def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
@@ -305,7 +337,7 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
     builder = DiagramBuilder()
     plant, scene_graph = plant_util.add_plant(builder, scenario.plant)
     reach = reachable_distance(scenario, robot, teleop)
-    plant_util.add_environment(plant, scenario.plant, [], reach)
+    plant_util.add_environment(plant, scenario.plant, scenario.terrain, reach)
     platform = add_platform(plant, scenario.platform) if scenario.platform.enabled else None
     instance = load_quadruped(plant, robot.description)
     plant.Finalize()

@@ -317,6 +317,9 @@ class ControlStackConfig:
             rad/s); the defaults are those of FrictionParams (not thesis values).
         low_level_rate: rate of the swing controller's and the observer's updates (Hz):
             chosen 1 kHz, the plant's step.
+        actuation_delay: the joint torques reach the plant this late (s; a whole number
+            of ``1 / low_level_rate`` samples, a Drake ``DiscreteTimeDelay``): the
+            latency of the bus and the motor drivers (0: none).
     """
 
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -330,6 +333,11 @@ class ControlStackConfig:
     friction_c2: float = FrictionParams.c2
     friction_omega_thr: float = FrictionParams.omega_thr
     low_level_rate: float = 1000.0  # chosen
+    actuation_delay: float = 0.0
+
+    def delay_steps(self) -> int:
+        """:attr:`actuation_delay` in samples of ``1 / low_level_rate``."""
+        return round(self.actuation_delay * self.low_level_rate)
 
     def validate(self) -> "ControlStackConfig":
         for sub in (self.sensors, self.estimator, self.scheduler, self.swing, self.observer,
@@ -338,6 +346,10 @@ class ControlStackConfig:
         self.friction()
         if not (np.isfinite(self.low_level_rate) and self.low_level_rate > 0.0):
             raise ValueError("ControlStackConfig.low_level_rate must be positive")
+        steps = self.actuation_delay * self.low_level_rate
+        if not (np.isfinite(steps) and steps >= 0 and abs(steps - round(steps)) < 1e-6):
+            raise ValueError(f"ControlStackConfig.actuation_delay must be a non-negative "
+                             f"multiple of 1/low_level_rate, got {self.actuation_delay!r} s")
         return self
 
     def friction(self) -> FrictionParams:
@@ -372,6 +384,11 @@ class LocomotionScenario:
         health: the envelope outside which a run that did not fall is ``degraded``.
         gait_time_scale: the gait's stance, swing and offset times multiplied by this
             (another robot's gait: :func:`panther_drake.sim.scaling.scale_to_robot`).
+        inertia_error: the plant's base second moments along its x, y, z axes are
+            ``(1 + inertia_error[i])`` times the model's (about the base's CoM; the
+            inertia stays physical), the controllers keep the nominal model.
+        com_offset: the plant's base CoM is moved by this (m, base frame).
+        terrain: static boxes on the ground (e.g. small unevenness).
     """
 
     name: str = "trot-walk"
@@ -391,6 +408,9 @@ class LocomotionScenario:
     platform: PlatformConfig = field(default_factory=PlatformConfig)
     health: HealthEnvelope = field(default_factory=HealthEnvelope)
     gait_time_scale: float = 1.0
+    inertia_error: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    com_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    terrain: list[TerrainBox] = field(default_factory=list)
 
     def gait_params(self) -> gait_mod.GaitParams:
         """The gait named by :attr:`gait`, its times scaled by :attr:`gait_time_scale`."""
@@ -415,6 +435,13 @@ class LocomotionScenario:
         _vector(self, "initial_xy", self.initial_xy, 2)
         if not (_finite(self.mass_error) and -0.5 < self.mass_error < 1.0):
             _fail(self.name, f"mass_error must be in (-0.5, 1), got {self.mass_error}")
+        _vector(self, "inertia_error", self.inertia_error, 3)
+        if not all(-0.5 < e < 1.0 for e in self.inertia_error):
+            _fail(self.name, f"inertia_error must be in (-0.5, 1), got {self.inertia_error}")
+        _vector(self, "com_offset", self.com_offset, 3)
+        if not all(abs(c) <= 0.05 for c in self.com_offset):
+            _fail(self.name, f"com_offset must be within +-0.05 m, got {self.com_offset}")
+        _validate_terrain(self, self.terrain)
         try:
             for push in self.pushes:
                 push.validate()

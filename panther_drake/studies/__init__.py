@@ -73,6 +73,17 @@ def _robustness(fast: bool, plot: str | Path | None) -> dict:
     return m
 
 
+def _monte_carlo(fast: bool, plot: str | Path | None, runs: int | None = None) -> dict:
+    from panther_drake.parallel import default_workers
+    from panther_drake.sim import monte_carlo
+
+    runs = runs if runs is not None else (2 if fast else 50)
+    config = monte_carlo.study_config("trot-walk", runs=runs,
+                                      duration=5.0 if fast else None)
+    return monte_carlo.run_study(config, workers=min(default_workers(), runs),
+                                 plot_path=plot)
+
+
 def _backflip_trials(fast: bool, plot: str | Path | None, runs: int | None = None) -> dict:
     from panther_drake.parallel import default_workers
     from panther_drake.sim import backflip_trials
@@ -86,7 +97,7 @@ def _backflip_trials(fast: bool, plot: str | Path | None, runs: int | None = Non
 
 
 #: The studies that take ``--runs``.
-RUNS_STUDIES = ("backflip-trials",)
+RUNS_STUDIES = ("monte-carlo", "backflip-trials")
 
 #: name -> function(fast, plot_path) -> metrics; the names and their descriptions are
 #: :data:`panther_drake.catalog.STUDIES`.
@@ -97,6 +108,7 @@ STUDIES: dict[str, Callable[[bool, str | Path | None], dict]] = {
     "linearization": _linearization,
     "twist-jump": _twist_jump,
     "robustness": _robustness,
+    "monte-carlo": _monte_carlo,
     "backflip-trials": _backflip_trials,
 }
 assert tuple(STUDIES) == tuple(catalog.STUDIES)

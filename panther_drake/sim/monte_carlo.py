@@ -266,7 +266,7 @@ def _dask_executor(workers: int, scheduler: str | None):
     if scheduler is not None:
         return Client(scheduler), None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR,
+                           dashboard_address=":0", silence_logs=logging.ERROR,
                            memory_limit=0)
     return Client(cluster), cluster
 
@@ -410,10 +410,12 @@ def rerun_trial(out: str | Path, index: int) -> dict:
 
 def config_from_dict(data: dict) -> StudyConfig:
     """A :class:`StudyConfig` from its :meth:`StudyConfig.as_dict`."""
-    from pydrake.common.yaml import yaml_dump, yaml_load_typed
-
     data = dict(data)
-    return yaml_load_typed(schema=StudyConfig, data=yaml_dump(data))
+    terms = {f.name: f.default_factory for f in dataclasses.fields(PerturbationConfig)}
+    pert = PerturbationConfig(**{k: terms[k]().__class__(**v)
+                                 for k, v in data.pop("perturbations").items()})
+    envelope = HealthEnvelope(**data.pop("envelope"))
+    return StudyConfig(**data, perturbations=pert, envelope=envelope)
 
 
 def plot(summary: dict, path: str | Path) -> Path:
@@ -458,15 +460,13 @@ def plot(summary: dict, path: str | Path) -> Path:
     axes[0, 1].set_xlabel("push force (N)")
     axes[0, 1].set_ylabel("peak |roll| or |pitch| (rad)")
     axes[0, 1].set_title("push vs peak tilt (red: failed)")
-    mu = [r["draw"].get("ground_mu") for r in rows]
-    if rows and all(m is not None for m in mu):
-        axes[0, 2].scatter(mu, [r["velocity_rms_error_mps"] for r in rows], c=colors, s=18)
-        axes[0, 2].set_xlabel("ground friction coefficient")
-    else:
-        axes[0, 2].scatter([r["draw"]["mass_error"] for r in rows],
-                           [r["velocity_rms_error_mps"] for r in rows], c=colors, s=18)
-        axes[0, 2].set_xlabel("mass error (fraction of the robot's mass)")
-    axes[0, 2].set_ylabel("velocity RMS error (m/s)")
+    # The stack is most sensitive to a lateral CoM offset (no integral term on the
+    # attitude): the mean roll against it.
+    axes[0, 2].scatter([1e3 * r["draw"]["com_offset"][1] for r in rows],
+                       [r["mean_roll_error_after_ramp_rad"] for r in rows], c=colors, s=18)
+    axes[0, 2].set_xlabel("plant's lateral CoM offset, base y (mm)")
+    axes[0, 2].set_ylabel("mean roll offset after the ramp (rad)")
+    axes[0, 2].set_title("CoM offset vs lean")
     speed = max([r.get("command_speed_mps", 0.0) for r in rows] or [0.0])
     v_bound = max(env["velocity_error_abs"], env["velocity_error_rel"] * speed)
     for ax, values, bound, label in (

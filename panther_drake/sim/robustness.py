@@ -8,8 +8,10 @@ total mass is off by ``U(-mass_error, +mass_error)`` of the robot's nominal mass
 0.5 s after the ramp and 2 s before the end.  27 N is the push of the thesis' Section 3.3.4
 study; the acceptance is that at least 19 of 20 such trials do not fall.
 
-The trials are independent: :func:`run_trials` fans them out with
-:func:`panther_drake.parallel.run_tasks` (local processes or Dask).
+The study is a preset of the Monte-Carlo study (:func:`preset`,
+:mod:`panther_drake.sim.monte_carlo`): only its mass and lateral push terms, drawn as this
+study always drew them; the trials fan out on Dask (or run in this process with
+``workers=1``).
 """
 
 from __future__ import annotations
@@ -20,9 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from panther_drake.parallel import run_tasks, task_seeds
+from panther_drake.parallel import task_seeds
+from panther_drake.sim.perturbations import MAX_PUSH_N, PerturbationConfig
 
-MAX_PUSH_N = 27.0  # N, the push of Section 3.3.4 (Fig. 3.6)
+__all__ = ["MAX_PUSH_N", "RobustnessConfig", "Trial", "draw_trials", "plot", "preset",
+           "run_trial", "run_trials", "trial_scenario"]
 
 
 @dataclass(frozen=True)
@@ -67,28 +71,42 @@ class Trial:
     push_duration: float
 
 
-def draw_trials(config: RobustnessConfig = RobustnessConfig()) -> list[Trial]:
-    """The seeded trials of ``config`` (the same list for the same config)."""
-    from panther_drake.sim.scenario import trot_walk
+def preset(config: RobustnessConfig = RobustnessConfig()):
+    """The Monte-Carlo study of ``config``: ``trot-walk`` with only the mass error and
+    the lateral push of ``U(0, max_push)`` N at the base origin
+    (:class:`~panther_drake.sim.monte_carlo.StudyConfig`)."""
+    from panther_drake.sim.monte_carlo import StudyConfig
 
     config.validate()
-    base = trot_walk()
-    first = base.command.ramp_end() + 0.5
-    last = config.duration - 2.0
-    if last <= first:
-        raise ValueError(f"duration {config.duration} s leaves no time for a push after the "
-                         f"ramp (ends {base.command.ramp_end()} s) and 2 s of recovery")
-    trials = []
-    for i, s in enumerate(task_seeds(config.seed, config.trials)):
-        rng = np.random.default_rng(s)
-        magnitude = rng.uniform(0.0, config.max_push)
-        sign = rng.choice([-1.0, 1.0])
-        trials.append(Trial(index=i, push_start=float(rng.uniform(first, last)),
-                            push_force_y=float(sign * magnitude),
-                            mass_error=float(rng.uniform(-config.mass_error,
-                                                         config.mass_error)),
-                            duration=config.duration, push_duration=config.push_duration))
-    return trials
+    p = PerturbationConfig.none()
+    p.mass = dataclasses.replace(p.mass, enabled=True, mass=config.mass_error, inertia=0.0,
+                                 com_offset=0.0)
+    p.push = dataclasses.replace(p.push, enabled=True, max_force=config.max_push,
+                                 duration=config.push_duration, direction="lateral",
+                                 point_fraction=0.0, start_after_ramp=0.5, recovery=2.0)
+    return StudyConfig(scenario="trot-walk", runs=config.trials, seed=config.seed,
+                       duration=config.duration, perturbations=p)
+
+
+def _trial(index: int, d, config: RobustnessConfig) -> Trial:
+    return Trial(index=index, push_start=float(d.push_start),
+                 push_force_y=float(d.push_force[1]), mass_error=float(d.mass_error),
+                 duration=config.duration, push_duration=config.push_duration)
+
+
+def draw_trials(config: RobustnessConfig = RobustnessConfig()) -> list[Trial]:
+    """The seeded trials of ``config`` (the same list for the same config).
+
+    Raises:
+        ValueError: the duration leaves no time for a push after the ramp and 2 s of
+            recovery.
+    """
+    from panther_drake.sim.monte_carlo import TrialTask, _trial_draw
+
+    study = preset(config)
+    nominal = study.nominal()
+    return [_trial(i, _trial_draw(TrialTask(i, s, study), nominal), config)
+            for i, s in enumerate(task_seeds(config.seed, config.trials))]
 
 
 def trial_scenario(trial: Trial):
@@ -103,41 +121,52 @@ def trial_scenario(trial: Trial):
                                mass_error=trial.mass_error).validate()
 
 
-def run_trial(trial: Trial) -> dict:
-    """Simulates one trial (a pure function of ``trial``, for process pools); returns
-    the trial's data and its main metrics."""
-    from panther_drake.sim.run import simulate_locomotion
+def _legacy_row(row: dict, config: RobustnessConfig) -> dict:
+    """A Monte-Carlo result line with this study's keys first."""
+    d = row["draw"]
+    return {"index": row["index"], "push_start": d["push_start"],
+            "push_force_y": d["push_force"][1], "mass_error": d["mass_error"],
+            "duration": config.duration, "push_duration": config.push_duration, **row}
 
-    metrics, handles = simulate_locomotion(trial_scenario(trial))
-    x = handles.logs["true_body"]
-    t = handles.logs["t"][:len(x)]
-    after = t >= trial.push_start
-    return {
-        **dataclasses.asdict(trial),
-        "fell": metrics["fell"],
-        "max_abs_roll_rad": metrics["max_abs_roll_rad"],
-        "max_abs_pitch_rad": metrics["max_abs_pitch_rad"],
-        "velocity_rms_error_mps": metrics["velocity_rms_error_mps"],
-        "max_lateral_speed_after_push_mps": float(np.max(np.abs(x[after, 4]))),
-        "final_base_height_m": metrics["final_base_height_m"],
-        "realtime_factor": metrics["realtime_factor"],
-    }
+
+def run_trial(trial: Trial) -> dict:
+    """Simulates one trial; returns the trial's data and its main metrics (the
+    Monte-Carlo result line, :func:`panther_drake.sim.monte_carlo.run_trial`)."""
+    from panther_drake.sim.monte_carlo import TrialTask
+    from panther_drake.sim.monte_carlo import run_trial as mc_trial
+    from panther_drake.sim.perturbations import Draw
+
+    config = RobustnessConfig(duration=trial.duration, push_duration=trial.push_duration)
+    d = Draw(seed=0, mass_error=trial.mass_error, push_start=trial.push_start,
+             push_duration=trial.push_duration, push_force=[0.0, trial.push_force_y, 0.0],
+             push_point=[0.0, 0.0, 0.0])
+    study = dataclasses.replace(preset(config), runs=trial.index + 1)
+    return _legacy_row(mc_trial(TrialTask(trial.index, 0, study), d), config)
 
 
 def run_trials(config: RobustnessConfig = RobustnessConfig(), workers: int | None = 1,
-               scheduler: str | None = None, progress: bool | None = None) -> dict:
-    """Runs every trial of ``config``; returns the summary and the per-trial rows."""
-    trials = draw_trials(config)
-    rows = run_tasks(run_trial, trials, workers=workers, scheduler=scheduler,
-                     progress=progress, desc="trot-walk push trials")
-    fell = [r["index"] for r in rows if r["fell"]]
+               scheduler: str | None = None, progress: bool | None = None,
+               out: str | Path | None = None) -> dict:
+    """Runs every trial of ``config`` (``workers=1``: in this process; more: a Dask
+    LocalCluster; ``out``: stream and resume there); returns the summary and the
+    per-trial rows (with the Monte-Carlo summary's success rate and criteria)."""
+    from panther_drake.parallel import default_workers
+    from panther_drake.sim.monte_carlo import run_study
+
+    workers = default_workers() if workers is None else workers
+    inline = workers == 1 and scheduler is None
+    summary = run_study(preset(config), out=out, workers=workers, scheduler=scheduler,
+                        backend="inline" if inline else "dask", progress=progress)
+    rows = [_legacy_row(r, config) for r in summary.pop("rows")]
+    fell = [r["index"] for r in rows if r.get("fell", True)]
     return {
+        **summary,
         "config": dataclasses.asdict(config),
         "trials": len(rows),
         "not_fallen": len(rows) - len(fell),
         "fallen_trials": fell,
-        "max_abs_roll_rad": max(r["max_abs_roll_rad"] for r in rows),
-        "max_abs_pitch_rad": max(r["max_abs_pitch_rad"] for r in rows),
+        "max_abs_roll_rad": max(r.get("max_abs_roll_rad", np.nan) for r in rows),
+        "max_abs_pitch_rad": max(r.get("max_abs_pitch_rad", np.nan) for r in rows),
         "rows": rows,
     }
 

@@ -101,7 +101,7 @@ MAX_MONTE_CARLO_RUNS = 10_000
 
 #: ``panther bench NAME``.
 BENCHMARKS: tuple[str, ...] = ("stand", "micp", "mpc", "hybrid", "sim", "maneuvers",
-                               "startup")
+                               "startup", "monte-carlo")
 
 #: ``panther plan r1 --terrain NAME`` (Chapter 4).
 MICP_TERRAINS: tuple[str, ...] = ("parkour", "gap", "step_up")

@@ -21,6 +21,7 @@ _FUNCTIONS: dict[str, tuple[str, str]] = {
     "sim": ("panther_drake.benchmarks.sim", "bench_sim"),
     "maneuvers": ("panther_drake.benchmarks.maneuvers", "bench_maneuvers"),
     "startup": ("panther_drake.benchmarks.startup", "bench_startup"),
+    "monte-carlo": ("panther_drake.benchmarks.monte_carlo", "bench_monte_carlo"),
 }
 assert tuple(_FUNCTIONS) == catalog.BENCHMARKS
 

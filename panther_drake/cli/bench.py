@@ -80,6 +80,15 @@ BENCHES: dict[str, _Bench] = {
                         {"runs": 1, "problems": 100, "quick": True}),
     "startup": _Bench("'panther --help' and a rejected argument against 'import numpy'",
                       (_RUNS,), {"runs": 3}, ("help_over_numpy", "rejected_over_numpy")),
+    "monte-carlo": _Bench("Monte-Carlo trials per CPU-hour on Dask at 1, 2 (and --workers) "
+                          "LocalCluster workers, and the scaling efficiency",
+                          (_Option("--trials", "trials", positive_int, "trials per worker "
+                                   "count"), _DURATION,
+                           _Option("--workers", "workers", positive_int,
+                                   "a third worker count besides 1 and 2")),
+                          {"trials": 4, "duration": 2.0},
+                          ("workers_1.trials_per_cpu_hour", "workers_2.trials_per_cpu_hour",
+                           "workers_2.efficiency")),
 }
 assert tuple(BENCHES) == catalog.BENCHMARKS
 

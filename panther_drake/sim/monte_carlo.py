@@ -53,6 +53,15 @@ __all__ = ["CRITERIA", "StudyConfig", "failed_criteria", "plot", "rerun_trial", 
 CRITERIA = ("fell", "height", "roll", "pitch", "velocity", "torque_saturation",
             "mpc_fallbacks", "error")
 TRIALS_FILE, CONFIG_FILE = "trials.jsonl", "config.json"
+#: The success envelope of a scenario whose nominal run sits off the command: the bound's
+#: reference height and pitch oscillate (Section 3.3.5), and its unperturbed 10 s run at
+#: 1 m/s has mean offsets of -0.033 m and -0.123 rad after the ramp (measured), which the
+#: health envelope's 0.02 m and 0.1 rad flag.  Its bounds are those plus the trot's
+#: (0.033 + 0.02 m, 0.123 + 0.1 rad, rounded up: chosen); the other scenarios use
+#: :class:`HealthEnvelope`'s.
+SCENARIO_ENVELOPES: dict[str, HealthEnvelope] = {
+    "bound": HealthEnvelope(height_error=0.055, tilt=0.225),  # chosen, see above
+}
 #: z of the two-sided 95 % normal quantile.
 Z95 = 1.959963984540054
 
@@ -81,7 +90,8 @@ class StudyConfig:
         speed: commanded planar speed (m/s) along the scenario's command direction;
             None: the scenario's.
         perturbations: the perturbation model.
-        envelope: the success envelope.
+        envelope: the success envelope (:func:`study_config`: the scenario's,
+            :data:`SCENARIO_ENVELOPES`).
     """
 
     scenario: str = "trot-walk"
@@ -494,9 +504,10 @@ def plot(summary: dict, path: str | Path) -> Path:
 
 def study_config(scenario: str = "trot-walk", runs: int = 50, seed: int = 0,
                  duration: float | None = None, speed: float | None = None,
-                 perturbations: str | Path | PerturbationConfig | None = None
-                 ) -> StudyConfig:
-    """A validated :class:`StudyConfig`; ``perturbations`` a YAML file or a config.
+                 perturbations: str | Path | PerturbationConfig | None = None,
+                 envelope: HealthEnvelope | None = None) -> StudyConfig:
+    """A validated :class:`StudyConfig`; ``perturbations`` a YAML file or a config;
+    ``envelope`` None: the scenario's (:data:`SCENARIO_ENVELOPES`, else the default).
 
     Raises:
         ValueError (ScenarioError, PerturbationError): bad input, one line.
@@ -505,8 +516,10 @@ def study_config(scenario: str = "trot-walk", runs: int = 50, seed: int = 0,
 
     if not isinstance(perturbations, PerturbationConfig):
         perturbations = load_perturbations(perturbations)
+    if envelope is None:
+        envelope = SCENARIO_ENVELOPES.get(scenario, HealthEnvelope())
     config = StudyConfig(scenario=scenario, runs=runs, seed=seed, duration=duration,
-                         speed=speed, perturbations=perturbations)
+                         speed=speed, perturbations=perturbations, envelope=envelope)
     try:
         nominal = config.validate().nominal()
         draw(perturbations, nominal, 0, [0.3, 0.2, 0.1])  # the push window fits

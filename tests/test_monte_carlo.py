@@ -14,6 +14,9 @@ from panther_drake.sim.locomotion import make_locomotion_diagram, perturbed_iner
 from panther_drake.sim.scenario import ScenarioError, trot_walk
 
 BODY = [0.301, 0.088, 0.05]  # m, Table 2.1
+#: The acceptance study's numbers (README, "The Monte-Carlo study").
+MC_XFAIL_REASON = ("measured: trot-walk, 50 trials of 10 s with the default perturbations, "
+                   "PLACEHOLDER")
 
 
 def short_perturbations() -> pert.PerturbationConfig:
@@ -164,11 +167,13 @@ def test_dask_and_in_process_give_the_same_trials_and_a_study_resumes(tmp_path):
     assert first["ran"] == [0, 1] and first["skipped"] == [] and first["trials"] == 2
     lines = (inline_dir / "trials.jsonl").read_text().splitlines()
     assert len(lines) == 2
+    with open(inline_dir / "trials.jsonl", "a") as f:
+        f.write('{"index": 2, "seed": ')  # a write interrupted mid-line
     second = mc.run_study(config, out=inline_dir, backend="inline", progress=False)
     assert second["ran"] == [2, 3] and second["skipped"] == [0, 1]
     lines2 = (inline_dir / "trials.jsonl").read_text().splitlines()
-    assert lines2[:2] == lines and len(lines2) == 4  # the finished ones were not re-run
-    assert sorted(json.loads(x)["index"] for x in lines2) == [0, 1, 2, 3]
+    assert lines2[:2] == lines and len(lines2) == 5  # the finished ones were not re-run
+    assert sorted(json.loads(x)["index"] for x in lines2[:2] + lines2[3:]) == [0, 1, 2, 3]
     # A finished study re-run does nothing.
     third = mc.run_study(config, out=inline_dir, backend="inline", progress=False)
     assert third["ran"] == [] and third["trials"] == 4
@@ -212,3 +217,24 @@ def test_cli_runs_resumes_and_reruns_one_trial(tmp_path, capsys):
     # A different config on the same directory: one line, exit 2.
     assert main([*argv, "--seed", "1"]) == 2
     assert "another study's config" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_small_trot_study_without_the_com_offset_stays_in_the_envelope():
+    """8 seeded 6 s walking-trot trials with every default perturbation but the CoM
+    offset, on 2 Dask workers: at least 7 stay inside the health envelope."""
+    p = pert.PerturbationConfig()
+    p.mass.com_offset = 0.0
+    summary = mc.run_study(mc.study_config("trot-walk", runs=8, duration=6.0,
+                                           perturbations=p), workers=2, progress=False)
+    assert summary["successes"] >= 7, summary["failures_by_criterion"]
+    assert summary["failures_by_criterion"]["fell"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=MC_XFAIL_REASON)
+def test_small_trot_study_with_the_default_perturbations_reaches_95_percent():
+    """The first 8 trials of the 50-trial acceptance study (seed 0, 10 s): all inside the
+    envelope would be the 95 % acceptance on 8 trials."""
+    summary = mc.run_study(mc.study_config("trot-walk", runs=8), workers=2, progress=False)
+    assert summary["successes"] == 8, summary["failures_by_criterion"]

@@ -317,7 +317,13 @@ def run_study(config: StudyConfig, out: str | Path | None = None, workers: int =
     todo = [TrialTask(i, s, config) for i, s in enumerate(seeds) if i not in done]
     if max_new is not None:
         todo = todo[:max_new]
-    handle = open(trials_path, "a") if trials_path is not None else None
+    handle = None
+    if trials_path is not None:
+        torn = trials_path.exists() and trials_path.stat().st_size > 0 and \
+            not trials_path.read_bytes().endswith(b"\n")
+        handle = open(trials_path, "a")  # closed below
+        if torn:  # an interrupted write: end it, so the next line stands alone
+            handle.write("\n")
 
     def on_result(k: int, row: dict) -> None:
         done[row["index"]] = row

@@ -40,7 +40,6 @@ from panther_drake.sim.metrics import HealthEnvelope
 from panther_drake.sim.perturbations import (
     Draw,
     PerturbationConfig,
-    PerturbationError,
     apply,
     draw,
     draw_from_dict,
@@ -526,9 +525,5 @@ def study_config(scenario: str = "trot-walk", runs: int = 50, seed: int = 0,
         envelope = SCENARIO_ENVELOPES.get(scenario, HealthEnvelope())
     config = StudyConfig(scenario=scenario, runs=runs, seed=seed, duration=duration,
                          speed=speed, perturbations=perturbations, envelope=envelope)
-    try:
-        nominal = config.validate().nominal()
-        draw(perturbations, nominal, 0, [0.3, 0.2, 0.1])  # the push window fits
-    except PerturbationError:
-        raise
+    _trial_draw(TrialTask(0, 0, config), config.validate().nominal())  # the push fits
     return config

@@ -481,7 +481,9 @@ def plot(summary: dict, path: str | Path) -> Path:
                        [r["mean_roll_error_after_ramp_rad"] for r in rows], c=colors, s=18)
     axes[0, 2].set_xlabel("plant's lateral CoM offset, base y (mm)")
     axes[0, 2].set_ylabel("mean roll offset after the ramp (rad)")
-    axes[0, 2].set_title("CoM offset vs lean")
+    for sign in (-1.0, 1.0):
+        axes[0, 2].axhline(sign * env["tilt"], color="tab:red", ls="--")
+    axes[0, 2].set_title("CoM offset vs lean (dashed: envelope)")
     speed = max([r.get("command_speed_mps", 0.0) for r in rows] or [0.0])
     v_bound = max(env["velocity_error_abs"], env["velocity_error_rel"] * speed)
     for ax, values, bound, label in (

@@ -238,3 +238,16 @@ def test_small_trot_study_with_the_default_perturbations_reaches_95_percent():
     envelope would be the 95 % acceptance on 8 trials."""
     summary = mc.run_study(mc.study_config("trot-walk", runs=8), workers=2, progress=False)
     assert summary["successes"] == 8, summary["failures_by_criterion"]
+
+
+def test_robustness_cli_takes_trials_workers_and_seed(capsys):
+    """``study robustness`` (the Monte-Carlo preset) with one 5 s trial in this process:
+    its draw is the preset's (a lateral push, a mass error, nothing else)."""
+    assert main(["study", "robustness", "--fast", "--trials", "1", "--workers", "1",
+                 "--seed", "2", "--json", "--quiet"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["trials"] == 1 and m["config"]["seed"] == 2 and m["not_fallen"] == 1
+    (row,) = m["rows"]
+    assert row["draw"]["push_force"][0] == 0.0 and abs(row["push_force_y"]) > 0
+    assert row["draw"]["terrain"] == [] and row["draw"]["actuation_delay"] == 0.0
+    assert row["draw"]["com_offset"] == [0.0, 0.0, 0.0] and row["draw"]["ground_mu"] is None

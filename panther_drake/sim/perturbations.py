@@ -369,7 +369,8 @@ def draw(config: PerturbationConfig, scenario, seed: int, body_size) -> Draw:
             f"perturbations: a {scenario.duration:g} s run leaves no time for a push "
             f"between {p.start_after_ramp:g} s after the ramp (ends "
             f"{scenario.command.ramp_end():g} s) and {p.recovery:g} s of recovery")
-    start = rng.uniform(first, last)  # drawn even when off: the mass error's draw follows
+    # Drawn even when off (or without a window): the mass error's draw follows.
+    start = rng.uniform(min(first, last), max(first, last))
     mass_error = rng.uniform(-config.mass.mass, config.mass.mass)
     if p.enabled:
         half = 0.5 * np.asarray(body_size, dtype=float) * p.point_fraction

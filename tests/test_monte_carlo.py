@@ -15,8 +15,10 @@ from panther_drake.sim.scenario import ScenarioError, trot_walk
 
 BODY = [0.301, 0.088, 0.05]  # m, Table 2.1
 #: The acceptance study's numbers (README, "The Monte-Carlo study").
-MC_XFAIL_REASON = ("measured: trot-walk, 50 trials of 10 s with the default perturbations, "
-                   "PLACEHOLDER")
+MC_XFAIL_REASON = ("measured: trot-walk, 50 trials of 10 s with the default perturbations: "
+                   "23 inside the envelope (46 %, Wilson 95 % 33.0-59.6 %), none fell, 26 "
+                   "leaned beyond 0.1 rad of roll: every trial with a lateral CoM offset "
+                   "over 2.6 mm (-43 rad/m); trials 0, 2, 5, 6 of the first 8 fail")
 
 
 def short_perturbations() -> pert.PerturbationConfig:

@@ -12,6 +12,7 @@ from pydrake.systems.analysis import Simulator
 from panther_drake.estimation.sensors import (
     ENCODER_STREAM,
     IMU_STREAM,
+    AttitudeFilterConfig,
     SensorConfig,
     encoder_measurement,
     imu_measurement,
@@ -194,8 +195,13 @@ def test_sample_and_hold_at_the_configured_rate(floating):
     s.GetInputPort("plant_state").FixValue(ctx, x)
     s.GetInputPort("generalized_acceleration").FixValue(ctx, vdot)
     sim.Initialize()  # sampled at initialization: never the placeholder default
-    np.testing.assert_array_equal(s.GetOutputPort("imu").Eval(ctx),
-                                  sample_sensors(x, vdot, layout, cfg.noise(), 0)[0])
+    raw = sample_sensors(x, vdot, layout, cfg.noise(), 0)[0]
+    held = s.GetOutputPort("imu").Eval(ctx)
+    np.testing.assert_array_equal(held[4:], raw[4:])
+    # The attitude filter starts at the true orientation.
+    q_true = x[layout.base_q[:4]]
+    np.testing.assert_allclose(held[IMU_QUATERNION], q_true / np.linalg.norm(q_true),
+                               rtol=0, atol=1e-15)
     values = []
     for t in np.arange(1, 40) * 1e-3 + 5e-4:
         sim.AdvanceTo(t)
@@ -205,7 +211,7 @@ def test_sample_and_hold_at_the_configured_rate(floating):
     assert np.array_equal(changes, [8, 18, 28])  # new samples at 10, 20, 30 ms only
     # The sample at 30 ms is number 3 of the noise: k = round(t * rate).
     imu, enc = sample_sensors(x, vdot, layout, cfg.noise(), 3)
-    np.testing.assert_array_equal(s.GetOutputPort("imu").Eval(ctx), imu)
+    np.testing.assert_array_equal(s.GetOutputPort("imu").Eval(ctx)[4:], imu[4:])
     np.testing.assert_array_equal(s.GetOutputPort("joint_state").Eval(ctx), enc)
 
 
@@ -235,3 +241,88 @@ def test_bad_state_raises(floating):
     s.GetInputPort("generalized_acceleration").FixValue(ctx, vdot)
     with pytest.raises(ValueError, match="NaN"):
         Simulator(s, ctx).Initialize()
+
+
+def _run_attitude_filter(gyro_bias, seconds, w_W=(0.0, 0.0, 0.0), config=None):
+    """The IMU's attitude filter (its compiled kernel, stepped at 1 kHz) on a body that
+    stands still or spins at the constant world rate ``w_W``, from a tilted start, with
+    a biased and noisy gyro and a noisy accelerometer reading gravity: the true and the
+    estimated orientations, per second."""
+    from pydrake.math import RotationMatrix as Rm
+
+    from panther_drake.estimation.sensors import ATTITUDE_STATE_SIZE, attitude_update
+
+    cfg = config or SensorConfig(gyro_bias=list(gyro_bias), seed=2)
+    noise, gains, dt = cfg.noise(), cfg.attitude.gains(), 1.0 / cfg.rate
+    R0 = RotationMatrix(RollPitchYaw(0.1, -0.05, 0.3))
+    w_W = np.asarray(w_W, dtype=float)
+    state = np.zeros(ATTITUDE_STATE_SIZE)
+    imu = np.empty(10)
+    true, est = [], []
+    for k in range(int(seconds * cfg.rate) + 1):
+        R_true = Rm(RollPitchYaw(0.0, 0.0, float(w_W[2]) * k * dt).ToRotationMatrix().matrix()
+                    @ R0.matrix())
+        imu_measurement(R_true.ToQuaternion().wxyz(), w_W, np.zeros(3), noise, k, imu)
+        attitude_update(state, R_true.ToQuaternion().wxyz(), imu[IMU_GYRO], imu[IMU_ACCEL],
+                        gains, dt)
+        if k % int(cfg.rate) == 0:
+            true.append(R_true.matrix())
+            est.append(RotationMatrix(Quaternion(state[0:4])).matrix())
+    return np.array(true), np.array(est)
+
+
+def test_a_gyro_bias_drifts_the_yaw_and_not_the_tilt():
+    """The orientation the IMU reports integrates the biased gyro: the yaw (unobservable
+    from gravity) drifts at the bias' z component, ``b_z t``; roll and pitch are pulled back
+    by the accelerometer, their error bounded by about ``b / k_p`` and shrinking once the
+    integral term has learnt the bias."""
+    b = np.array([0.01, -0.01, 0.02])  # rad/s, 10x the default bias
+    for w_W in ((0.0, 0.0, 0.0), (0.0, 0.0, 0.5)):  # standing, turning at 0.5 rad/s
+        R_true, R_est = _run_attitude_filter(b, 40.0, w_W)
+        err = np.einsum("nji,njk->nik", R_est, R_true)  # R_est^T R_true
+        yaw_err = np.arctan2(err[:, 1, 0], err[:, 0, 0])  # true minus estimated yaw
+        t = np.arange(len(R_true))
+        # Estimated minus true yaw is +b_z t (the estimate turns with the bias).
+        np.testing.assert_allclose(-yaw_err[10:], b[2] * t[10:], rtol=0.05)
+        tilt_err = np.arccos(np.clip(np.einsum("ni,ni->n", R_est[:, 2], R_true[:, 2]), -1, 1))
+        k_p = SensorConfig().attitude.k_p
+        assert tilt_err.max() < 1.5 * np.linalg.norm(b[:2]) / k_p, tilt_err.max()
+        assert tilt_err[-1] < 0.3 * np.linalg.norm(b[:2]) / k_p, tilt_err[-1]
+    # Without the accelerometer's correction the tilt drifts with the bias too.
+    open_loop = SensorConfig(gyro_bias=list(b), seed=2,
+                             attitude=AttitudeFilterConfig(k_p=0.0, k_i=0.0))
+    R_true, R_est = _run_attitude_filter(b, 40.0, config=open_loop)
+    tilt = np.arccos(np.clip(R_est[-1, 2] @ R_true[-1, 2], -1, 1))
+    assert tilt == pytest.approx(40.0 * np.linalg.norm(b[:2]), rel=0.05)
+
+
+def test_ideal_sensors_report_the_true_orientation_and_the_default_drifts(floating):
+    """SensorModel held on a still, tilted body for 3 s: with the ideal config (no attitude
+    filter) the ``imu`` quaternion is the plant's, bit for bit; with the default config it
+    is the filter's, which started at the truth and whose heading has drifted by the
+    default gyro bias' component along the vertical times ``t``, while the tilt stays
+    within ``|b| / k_p``."""
+    _, _, _, layout, x, _ = floating
+    still = x.copy()
+    still[layout.nq:] = 0.0
+    q_true = still[layout.base_q[:4]]
+    R_true = RotationMatrix(Quaternion(q_true / np.linalg.norm(q_true))).matrix()
+    quats = {}
+    for name, cfg in (("ideal", SensorConfig.ideal()), ("default", SensorConfig())):
+        s = SensorModel(layout, cfg)
+        sim = Simulator(s)
+        ctx = sim.get_mutable_context()
+        s.GetInputPort("plant_state").FixValue(ctx, still)
+        s.GetInputPort("generalized_acceleration").FixValue(ctx, np.zeros(layout.nv))
+        sim.AdvanceTo(3.0)
+        quats[name] = s.GetOutputPort("imu").Eval(ctx)[IMU_QUATERNION]
+    np.testing.assert_array_equal(quats["ideal"], q_true / np.linalg.norm(q_true))
+    cfg = SensorConfig()
+    R_est = RotationMatrix(Quaternion(quats["default"])).matrix()
+    err = R_est @ R_true.T  # the estimate's error, in W
+    yaw_drift = np.arctan2(err[1, 0], err[0, 0])  # about the world's vertical
+    # Unobservable from gravity: the bias' component along the up direction (in B).
+    b_up = np.dot(cfg.gyro_bias, R_true[2])
+    assert yaw_drift == pytest.approx(b_up * 3.0, rel=0.1)
+    tilt = np.arccos(np.clip(R_est[2] @ R_true[2], -1, 1))
+    assert tilt < np.linalg.norm(cfg.gyro_bias) / cfg.attitude.k_p

@@ -10,7 +10,29 @@ in W) it measures::
     gyro         R^T w_W + b_w + n_w                       (rad/s, B)
     accelerometer R^T (a_W - g_W) + b_a + n_a              (the specific force, m/s^2, B)
 
-and the encoders the 12 joint angles and rates plus noise.  The noise of sample ``k`` is
+and the encoders the 12 joint angles and rates plus noise.
+
+The orientation the IMU reports.  Section 2.4.1: "the torso orientation and angular
+velocity are directly measured using the IMU data": Panther's IMU unit reports its
+attitude, which an IMU computes on board (an AHRS) from its own gyro and accelerometer.
+So the attitude filter lives here, in the sensor, and the estimator keeps reading the
+packet's quaternion as the thesis' does.  With ``SensorConfig.attitude.enabled`` (the
+default) the quaternion is that of a Mahony filter on SO(3) (:func:`attitude_update`)::
+
+    e      = a x (R_hat^T e_z)          a = f_B / |f_B|, the measured "up" in B
+    b_hat <- b_hat - k_i e dt
+    R_hat <- R_hat exp(hat(w_gyro - b_hat + k_p e) dt)
+
+run on the biased, noisy gyro and accelerometer samples: roll and pitch are pulled to the
+accelerometer's gravity direction (a gyro bias leaves a bounded tilt error, removed by
+the ``k_i`` term), the yaw is unobservable from gravity and drifts with the gyro's z bias
+(``b_z t``).  The correction is skipped when ``| |f_B| - g |`` exceeds the gate (flight,
+impacts: the specific force is then no gravity reading).  The filter starts at the true
+orientation (the robot powers up standing still and the heading is the start's).
+Disabled (``SensorConfig.ideal()``), the quaternion is the plant's, rotated by the white
+``orientation_noise``.
+
+The noise of sample ``k`` is
 a pure function of ``(seed, stream, k)`` (:func:`standard_normal`: a counter-based
 generator, splitmix64 hashing and the Box-Muller transform), so a run is reproducible and
 no generator state is kept anywhere.
@@ -35,6 +57,59 @@ IMU_STREAM, ENCODER_STREAM = 0, 1
 
 
 @dataclass
+class AttitudeFilterConfig:
+    """The IMU's on-board attitude filter (module docstring).  The thesis gives none of its
+    numbers.
+
+    Attributes:
+        enabled: the orientation comes from the filter (True) or is the plant's plus
+            ``SensorConfig.orientation_noise`` (False).
+        k_p: proportional gain on the accelerometer's tilt error (rad/s per unit error):
+            chosen 0.2.  A gyro bias ``b`` leaves a transient tilt error ``b / k_p``; a
+            horizontal acceleration ``a`` held ``T`` seconds tilts the estimate by about
+            ``(a / g) k_p T``: for 1 mrad/s and the ramp's 0.5 m/s^2 over 1 s the sum of
+            the two is least near ``sqrt(b g / (a T)) = 0.14``, rounded up to 0.2.
+        k_i: integral gain (rad/s^2): chosen 0.01 = ``k_p^2 / 4``, the critically damped
+            second-order loop, which learns the roll and pitch components of the bias in
+            ~``2 / k_p`` = 10 s.
+        accel_gate: the tilt correction is skipped when ``| |f_B| - g | > accel_gate g``:
+            chosen 0.5 (free fall, take-off pushes and impacts excluded, the walking
+            trot's +-30 % included).
+    """
+
+    enabled: bool = True
+    k_p: float = 0.2  # chosen
+    k_i: float = 0.01  # chosen
+    accel_gate: float = 0.5  # chosen
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> "AttitudeFilterConfig":
+        for name in ("k_p", "k_i", "accel_gate"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"AttitudeFilterConfig.{name} must be >= 0, got {value}")
+        return self
+
+    def gains(self) -> "AttitudeGains":
+        return AttitudeGains(float(self.k_p), float(self.k_i), float(self.accel_gate))
+
+
+class AttitudeGains(NamedTuple):
+    """:class:`AttitudeFilterConfig`'s gains as numbers (for numba)."""
+
+    k_p: float
+    k_i: float
+    accel_gate: float
+
+
+#: Layout of the attitude filter's state: ``q_hat`` (wxyz, 4), the gyro bias estimate
+#: ``b_hat`` (B, rad/s, 3) and an initialized flag (1).
+ATTITUDE_STATE_SIZE = 8
+
+
+@dataclass
 class SensorConfig:
     """Rates, noise and bias of the sensors (SI units).  The thesis gives the rates only.
 
@@ -45,14 +120,16 @@ class SensorConfig:
         accel_noise, gyro_noise: white-noise standard deviations per sample (m/s^2,
             rad/s): chosen 0.05 and 0.005, a MEMS IMU of the thesis' class (about
             0.14 mg/sqrt(Hz) and 0.0035 deg/s/sqrt(Hz) at 1 kHz, rounded up).
-        orientation_noise: rotation-vector noise std of the IMU's orientation (rad):
-            chosen 0.002.
+        orientation_noise: rotation-vector noise std of the IMU's orientation (rad) when
+            the attitude filter is off: chosen 0.002.
         accel_bias, gyro_bias: constant biases (B) (m/s^2, rad/s): chosen 0.02 and 0.001
             per axis.
         encoder_noise, encoder_velocity_noise: joint angle and rate noise std (rad,
             rad/s): chosen 1e-4 (conservative for a 14-bit encoder behind the 23.36:1
             gearbox) and 0.02 (a differentiated and filtered encoder).
         seed: seed of the noise.
+        attitude: the on-board attitude filter that makes the orientation
+            (:class:`AttitudeFilterConfig`).
     """
 
     rate: float = 1000.0  # Section 3.4.2
@@ -64,11 +141,13 @@ class SensorConfig:
     encoder_noise: float = 1e-4  # chosen
     encoder_velocity_noise: float = 0.02  # chosen
     seed: int = 0
+    attitude: AttitudeFilterConfig = field(default_factory=AttitudeFilterConfig)
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> "SensorConfig":
+        self.attitude.validate()
         if not (np.isfinite(self.rate) and self.rate > 0.0):
             raise ValueError(f"SensorConfig.rate must be positive (Hz), got {self.rate}")
         for name in ("accel_noise", "gyro_noise", "orientation_noise", "encoder_noise",
@@ -87,10 +166,12 @@ class SensorConfig:
 
     @staticmethod
     def ideal() -> "SensorConfig":
-        """No noise, no bias."""
+        """No noise, no bias: the plant's truth (the orientation too: no attitude
+        filter)."""
         return SensorConfig(accel_noise=0.0, gyro_noise=0.0, orientation_noise=0.0,
                             accel_bias=[0.0] * 3, gyro_bias=[0.0] * 3, encoder_noise=0.0,
-                            encoder_velocity_noise=0.0)
+                            encoder_velocity_noise=0.0,
+                            attitude=AttitudeFilterConfig(enabled=False))
 
     def noise(self) -> "SensorNoise":
         """The numbers of this configuration for the compiled measurement functions."""
@@ -229,3 +310,54 @@ def sample_sensors(x: np.ndarray, vdot: np.ndarray, layout: StateLayout, noise: 
     imu, joints = np.empty(10), np.empty(24)
     sample_sensors_into(x, vdot, layout, noise, k, imu, joints)
     return imu, joints
+
+
+@njit
+def attitude_update(state: np.ndarray, quat_WB: np.ndarray, gyro: np.ndarray,
+                    accel: np.ndarray, gains: AttitudeGains, dt: float) -> None:
+    """One step of the IMU's Mahony attitude filter (module docstring), in place on
+    ``state`` (:data:`ATTITUDE_STATE_SIZE`: ``q_hat`` wxyz, ``b_hat`` (rad/s, B), flag).
+
+    Args:
+        quat_WB: the plant's true orientation (wxyz): taken only at the first update,
+            when the flag is 0 (the filter starts at the truth, with no bias estimate).
+        gyro: the gyro sample ``w_B`` (rad/s), biased and noisy.
+        accel: the accelerometer sample ``f_B`` (m/s^2).
+        gains: ``k_p`` (rad/s), ``k_i`` (rad/s^2), ``accel_gate`` (fraction of g).
+        dt: sample period (s).
+    """
+    if state[7] < 0.5:
+        n = math.sqrt(np.sum(quat_WB * quat_WB))
+        state[0:4] = quat_WB / n
+        state[4:7] = 0.0
+        state[7] = 1.0
+        return
+    q = state[0:4].copy()
+    R = rotation_from_quaternion(q)
+    e = np.zeros(3)
+    nf = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+    if nf > 0.0 and abs(nf - GRAVITY) <= gains.accel_gate * GRAVITY:
+        a = accel / nf
+        up = R[2, :]  # R_hat^T e_z: the estimated up, in B
+        e[0] = a[1] * up[2] - a[2] * up[1]
+        e[1] = a[2] * up[0] - a[0] * up[2]
+        e[2] = a[0] * up[1] - a[1] * up[0]
+    state[4:7] -= gains.k_i * e * dt
+    w = gyro - state[4:7] + gains.k_p * e
+    q = _quat_multiply(q, _quat_exp(w * dt))
+    state[0:4] = q / math.sqrt(np.sum(q * q))
+
+
+@njit
+def sample_imu_attitude_into(x: np.ndarray, vdot: np.ndarray, layout: StateLayout,
+                             noise: SensorNoise, attitude_on: bool, gains: AttitudeGains,
+                             dt: float, k: int, imu: np.ndarray, joints: np.ndarray,
+                             attitude: np.ndarray) -> None:
+    """:func:`sample_sensors_into`, then, with ``attitude_on``, the attitude filter's step
+    on the sample's gyro and accelerometer (:func:`attitude_update`, its state
+    ``attitude`` in place) whose estimate replaces the packet's quaternion."""
+    sample_sensors_into(x, vdot, layout, noise, k, imu, joints)
+    if attitude_on:
+        attitude_update(attitude, x[:layout.nq][layout.base_q[:4]], imu[4:7], imu[7:10],
+                        gains, dt)
+        imu[0:4] = attitude[0:4]

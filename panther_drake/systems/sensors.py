@@ -10,7 +10,12 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from panther_drake.estimation.sensors import GRAVITY_W, SensorConfig, sample_sensors_into
+from panther_drake.estimation.sensors import (
+    ATTITUDE_STATE_SIZE,
+    GRAVITY_W,
+    SensorConfig,
+    sample_imu_attitude_into,
+)
 from panther_drake.jit import specialize
 from panther_drake.robots.quadruped import StateLayout
 
@@ -34,8 +39,11 @@ class SensorModel(LeafSystem):
         ``joint_state`` (24): encoders ``[q, q_dot]`` (rad, rad/s), in the controllers'
             joint order.
 
-    Discrete state: one group per output, updated periodically at ``config.rate`` and at
-    initialization (so that no controller sees a placeholder).
+    Discrete state: one group per output and the IMU's attitude filter (8: ``q_hat``,
+    ``b_hat``, initialized flag; :func:`~panther_drake.estimation.sensors.attitude_update`),
+    updated periodically at ``config.rate`` and at initialization (so that no controller
+    sees a placeholder).  With ``config.attitude.enabled`` false (``SensorConfig.ideal()``)
+    the filter's group stays untouched and the orientation is the plant's plus noise.
     """
 
     def __init__(self, layout: StateLayout, config: SensorConfig | None = None):
@@ -50,9 +58,15 @@ class SensorModel(LeafSystem):
         imu0[0], imu0[IMU_ACCEL] = 1.0, -GRAVITY_W
         self._imu = self.DeclareDiscreteState(imu0)
         self._joints = self.DeclareDiscreteState(24)
-        self._sample_law = specialize(sample_sensors_into, np.zeros(layout.nq + layout.nv),
-                                      np.zeros(layout.nv), layout, self._noise, 0,
-                                      np.zeros(IMU_SIZE), np.zeros(24))
+        self._attitude = self.DeclareDiscreteState(np.zeros(ATTITUDE_STATE_SIZE))
+        self._attitude_on = bool(self._config.attitude.enabled)
+        self._gains = self._config.attitude.gains()
+        self._dt = 1.0 / self._rate
+        self._sample_law = specialize(sample_imu_attitude_into,
+                                      np.zeros(layout.nq + layout.nv), np.zeros(layout.nv),
+                                      layout, self._noise, True, self._gains, self._dt, 0,
+                                      np.zeros(IMU_SIZE), np.zeros(24),
+                                      np.zeros(ATTITUDE_STATE_SIZE))
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / self._rate, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclareStateOutputPort("imu", self._imu)
@@ -63,8 +77,11 @@ class SensorModel(LeafSystem):
         return self._config
 
     def _update(self, context: Context, state: DiscreteValues) -> None:
-        """Sample ``k = round(t rate)``, written straight into the two groups."""
+        """Sample ``k = round(t rate)``, written straight into the groups (the attitude
+        filter's state stepped in place)."""
         self._sample_law(self._x.Eval(context), self._a.Eval(context), self._layout,
-                         self._noise, round(context.get_time() * self._rate),
+                         self._noise, self._attitude_on, self._gains, self._dt,
+                         round(context.get_time() * self._rate),
                          state.get_mutable_value(self._imu),
-                         state.get_mutable_value(self._joints))
+                         state.get_mutable_value(self._joints),
+                         state.get_mutable_value(self._attitude))

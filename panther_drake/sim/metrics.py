@@ -105,6 +105,28 @@ def torque_metrics(torques: np.ndarray, limits: np.ndarray) -> dict:
     }
 
 
+def orientation_error_metrics(true_body: np.ndarray, estimate: np.ndarray) -> dict:
+    """How far the estimator's orientation is from the plant's, per sample (T, 18 each:
+    ``vec(R_WB)`` column-major in columns 6:15): the angle (rad) of ``R_est^T R_true``,
+    its RMS and maximum, and the heading drift at the end, the yaw (about W's z, rad) of
+    ``R_est R_true^T``, estimated minus true (an IMU's gyro bias drifts it: gravity does
+    not observe it)."""
+    n = min(len(true_body), len(estimate))
+    if n == 0:
+        raise ValueError("orientation_error_metrics: empty logs")
+    # vec(R) column-major: reshape to (3, 3) gives R^T.
+    Rt = np.asarray(true_body, dtype=float)[:n, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    Re = np.asarray(estimate, dtype=float)[:n, 6:15].reshape(-1, 3, 3).transpose(0, 2, 1)
+    rel = np.einsum("nji,njk->nik", Re, Rt)  # R_est^T R_true
+    angle = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    world = np.einsum("nij,nkj->nik", Re[-1:], Rt[-1:])[0]  # R_est R_true^T at the end
+    return {
+        "orientation_error_rms_rad": float(np.sqrt(np.mean(angle ** 2))),
+        "orientation_error_max_rad": float(np.max(angle)),
+        "final_yaw_drift_rad": float(np.arctan2(world[1, 0], world[0, 0])),
+    }
+
+
 def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.ndarray,
                        command: np.ndarray, nominal_height: float, tracking_start: float,
                        fall_height_fraction: float = 0.5, fall_tilt: float = 0.8) -> dict:
@@ -162,6 +184,7 @@ def locomotion_metrics(times: np.ndarray, true_body: np.ndarray, estimate: np.nd
         "mean_height_error_after_ramp_m": float(np.mean(x[judged, 2] - c[judged, 3])),
         "mean_roll_error_after_ramp_rad": float(np.mean(roll[judged] - c[judged, 4])),
         "mean_pitch_error_after_ramp_rad": float(np.mean(pitch[judged] - c[judged, 5])),
+        **orientation_error_metrics(x, e),
     }
 
 

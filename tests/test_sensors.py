@@ -274,23 +274,35 @@ def _run_attitude_filter(gyro_bias, seconds, w_W=(0.0, 0.0, 0.0), config=None):
 def test_a_gyro_bias_drifts_the_yaw_and_not_the_tilt():
     """The orientation the IMU reports integrates the biased gyro: the yaw (unobservable
     from gravity) drifts at the bias' z component, ``b_z t``; roll and pitch are pulled back
-    by the accelerometer, their error bounded by about ``b / k_p`` and shrinking once the
-    integral term has learnt the bias."""
+    by the accelerometer, their error bounded by ``b / k_p``, and removed by the optional
+    integral term."""
     b = np.array([0.01, -0.01, 0.02])  # rad/s, 10x the default bias
+    k_p = SensorConfig().attitude.k_p
+    with_k_i = AttitudeFilterConfig(k_p=k_p, k_i=k_p**2 / 4)
     for w_W in ((0.0, 0.0, 0.0), (0.0, 0.0, 0.5)):  # standing, turning at 0.5 rad/s
-        R_true, R_est = _run_attitude_filter(b, 40.0, w_W)
-        err = np.einsum("nji,njk->nik", R_est, R_true)  # R_est^T R_true
-        yaw_err = np.arctan2(err[:, 1, 0], err[:, 0, 0])  # true minus estimated yaw
-        t = np.arange(len(R_true))
-        # Estimated minus true yaw is +b_z t (the estimate turns with the bias).
-        np.testing.assert_allclose(-yaw_err[10:], b[2] * t[10:], rtol=0.05)
-        tilt_err = np.arccos(np.clip(np.einsum("ni,ni->n", R_est[:, 2], R_true[:, 2]), -1, 1))
-        k_p = SensorConfig().attitude.k_p
-        assert tilt_err.max() < 1.5 * np.linalg.norm(b[:2]) / k_p, tilt_err.max()
-        assert tilt_err[-1] < 0.3 * np.linalg.norm(b[:2]) / k_p, tilt_err[-1]
+        for attitude in (AttitudeFilterConfig(), with_k_i):
+            cfg = SensorConfig(gyro_bias=list(b), seed=2, attitude=attitude)
+            R_true, R_est = _run_attitude_filter(b, 40.0, w_W, cfg)
+            err = np.einsum("nji,njk->nik", R_est, R_true)  # R_est^T R_true
+            yaw_err = np.arctan2(err[:, 1, 0], err[:, 0, 0])  # true minus estimated yaw
+            t = np.arange(len(R_true))
+            # Estimated minus true yaw is +b_z t (the estimate turns with the bias).
+            np.testing.assert_allclose(-yaw_err[10:], b[2] * t[10:], rtol=0.05)
+            tilt_err = np.arccos(np.clip(np.einsum("ni,ni->n", R_est[:, 2], R_true[:, 2]),
+                                         -1, 1))
+            bound = np.linalg.norm(b[:2]) / k_p
+            assert tilt_err.max() < 1.2 * bound, tilt_err.max()
+            if attitude.k_i == 0.0:
+                # The steady error |b_xy| / k_p; turning, the bias' direction turns in W
+                # at w_z and the error is |b_xy| / |k_p + i w_z|.  The accelerometer's
+                # bias (2.9 mrad of tilt) adds to it.
+                steady = np.linalg.norm(b[:2]) / np.hypot(k_p, w_W[2])
+                assert tilt_err[-1] == pytest.approx(steady, rel=0.15), tilt_err[-1]
+            else:  # the integral learnt the gyro bias: left, the accelerometer's bias
+                floor = np.linalg.norm(cfg.accel_bias[:2]) / 9.81
+                assert tilt_err[-1] < floor + 0.05 * bound, (tilt_err[-1], floor)
     # Without the accelerometer's correction the tilt drifts with the bias too.
-    open_loop = SensorConfig(gyro_bias=list(b), seed=2,
-                             attitude=AttitudeFilterConfig(k_p=0.0, k_i=0.0))
+    open_loop = SensorConfig(gyro_bias=list(b), seed=2, attitude=AttitudeFilterConfig(k_p=0.0))
     R_true, R_est = _run_attitude_filter(b, 40.0, config=open_loop)
     tilt = np.arccos(np.clip(R_est[-1, 2] @ R_true[-1, 2], -1, 1))
     assert tilt == pytest.approx(40.0 * np.linalg.norm(b[:2]), rel=0.05)

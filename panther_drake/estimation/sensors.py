@@ -19,23 +19,26 @@ So the attitude filter lives here, in the sensor, and the estimator keeps readin
 packet's quaternion as the thesis' does.  With ``SensorConfig.attitude.enabled`` (the
 default) the quaternion is that of a Mahony filter on SO(3) (:func:`attitude_update`)::
 
-    e      = a x (R_hat^T e_z)          a = f_B / |f_B|, the measured "up" in B
+    e      = (f_B / g) x (R_hat^T e_z)  f_B / g: the measured "up" in B, scaled
     b_hat <- b_hat - k_i e dt
     R_hat <- R_hat exp(hat(w_gyro - b_hat + k_p e) dt)
 
-run on the biased, noisy gyro and accelerometer samples: roll and pitch are pulled to the
-accelerometer's gravity direction (a gyro bias leaves a bounded tilt error, removed by
-the ``k_i`` term), the yaw is unobservable from gravity and drifts with the gyro's z bias
-(``b_z t``).  The correction is skipped when ``| |f_B| - g |`` exceeds the gate (flight,
-impacts: the specific force is then no gravity reading).  The filter starts at the true
-orientation (the robot powers up standing still and the heading is the start's).
-Disabled (``SensorConfig.ideal()``), the quaternion is the plant's, rotated by the white
-``orientation_noise``.
+run on the biased, noisy gyro and accelerometer samples: roll and pitch are pulled to
+the accelerometer's gravity direction (a gyro bias leaves a bounded tilt error
+``b / k_p``, which the optional ``k_i`` term removes); the yaw is unobservable from
+gravity and drifts with the gyro bias' component along the vertical (``b_z t`` when
+level).  Unlike Mahony's filter, the specific force is not normalized: the walking
+trot's ``|f_B|`` swings between about 0.5 and 2 g in step with its fore-aft forces, so
+the mean of ``f_B / |f_B|`` is tilted from gravity (measured: 11 mrad of steady pitch
+error at ``k_p = 1``), while the mean of ``f_B`` is gravity whenever the mean
+acceleration vanishes (0.9 mrad off on the same run).  In free fall ``f_B`` and the
+correction vanish.  The filter starts at the true orientation (the robot powers up
+standing still; the heading is the start's).  Disabled (``SensorConfig.ideal()``), the
+quaternion is the plant's, rotated by the white ``orientation_noise``.
 
-The noise of sample ``k`` is
-a pure function of ``(seed, stream, k)`` (:func:`standard_normal`: a counter-based
-generator, splitmix64 hashing and the Box-Muller transform), so a run is reproducible and
-no generator state is kept anywhere.
+The noise of sample ``k`` is a pure function of ``(seed, stream, k)``
+(:func:`standard_normal`: a counter-based generator, splitmix64 hashing and the
+Box-Muller transform), so a run is reproducible and no generator state is kept anywhere.
 """
 
 import math
@@ -65,35 +68,34 @@ class AttitudeFilterConfig:
         enabled: the orientation comes from the filter (True) or is the plant's plus
             ``SensorConfig.orientation_noise`` (False).
         k_p: proportional gain on the accelerometer's tilt error (rad/s per unit error):
-            chosen 0.2.  A gyro bias ``b`` leaves a transient tilt error ``b / k_p``; a
-            horizontal acceleration ``a`` held ``T`` seconds tilts the estimate by about
-            ``(a / g) k_p T``: for 1 mrad/s and the ramp's 0.5 m/s^2 over 1 s the sum of
-            the two is least near ``sqrt(b g / (a T)) = 0.14``, rounded up to 0.2.
-        k_i: integral gain (rad/s^2): chosen 0.01 = ``k_p^2 / 4``, the critically damped
-            second-order loop, which learns the roll and pitch components of the bias in
-            ~``2 / k_p`` = 10 s.
-        accel_gate: the tilt correction is skipped when ``| |f_B| - g | > accel_gate g``:
-            chosen 0.5 (free fall, take-off pushes and impacts excluded, the walking
-            trot's +-30 % included).
+            chosen 0.5.  A gyro bias ``b`` leaves a steady tilt error ``|b_xy| / k_p``
+            (2.8 mrad for the default bias); a horizontal acceleration ``a`` tilts the
+            estimate towards ``a / g`` at the rate ``k_p`` (the walking trot's start ramp,
+            0.25 m/s^2 for 2 s: 19 mrad at its end, measured) and the error decays in
+            ``1 / k_p`` = 2 s afterwards.  Measured on the 10 s walking trot: 0.2 leaves
+            8.4 mrad of pitch error at the end, 0.5 4.7 mrad (both mostly the biases).
+        k_i: integral gain (rad/s^2), the roll and pitch components of the gyro bias
+            learnt: chosen 0, because it learns every sustained acceleration too (the
+            start ramp) as a bias and keeps it for ``~1 / sqrt(k_i)``; ``k_p^2 / 4``
+            gives a critically damped loop.
     """
 
     enabled: bool = True
-    k_p: float = 0.2  # chosen
-    k_i: float = 0.01  # chosen
-    accel_gate: float = 0.5  # chosen
+    k_p: float = 0.5  # chosen
+    k_i: float = 0.0  # chosen
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> "AttitudeFilterConfig":
-        for name in ("k_p", "k_i", "accel_gate"):
+        for name in ("k_p", "k_i"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"AttitudeFilterConfig.{name} must be >= 0, got {value}")
         return self
 
     def gains(self) -> "AttitudeGains":
-        return AttitudeGains(float(self.k_p), float(self.k_i), float(self.accel_gate))
+        return AttitudeGains(float(self.k_p), float(self.k_i))
 
 
 class AttitudeGains(NamedTuple):
@@ -101,7 +103,6 @@ class AttitudeGains(NamedTuple):
 
     k_p: float
     k_i: float
-    accel_gate: float
 
 
 #: Layout of the attitude filter's state: ``q_hat`` (wxyz, 4), the gyro bias estimate
@@ -323,7 +324,7 @@ def attitude_update(state: np.ndarray, quat_WB: np.ndarray, gyro: np.ndarray,
             when the flag is 0 (the filter starts at the truth, with no bias estimate).
         gyro: the gyro sample ``w_B`` (rad/s), biased and noisy.
         accel: the accelerometer sample ``f_B`` (m/s^2).
-        gains: ``k_p`` (rad/s), ``k_i`` (rad/s^2), ``accel_gate`` (fraction of g).
+        gains: ``k_p`` (rad/s), ``k_i`` (rad/s^2).
         dt: sample period (s).
     """
     if state[7] < 0.5:
@@ -334,14 +335,12 @@ def attitude_update(state: np.ndarray, quat_WB: np.ndarray, gyro: np.ndarray,
         return
     q = state[0:4].copy()
     R = rotation_from_quaternion(q)
-    e = np.zeros(3)
-    nf = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
-    if nf > 0.0 and abs(nf - GRAVITY) <= gains.accel_gate * GRAVITY:
-        a = accel / nf
-        up = R[2, :]  # R_hat^T e_z: the estimated up, in B
-        e[0] = a[1] * up[2] - a[2] * up[1]
-        e[1] = a[2] * up[0] - a[0] * up[2]
-        e[2] = a[0] * up[1] - a[1] * up[0]
+    e = np.empty(3)
+    a = accel / GRAVITY  # not normalized (module docstring)
+    up = R[2, :]  # R_hat^T e_z: the estimated up, in B
+    e[0] = a[1] * up[2] - a[2] * up[1]
+    e[1] = a[2] * up[0] - a[0] * up[2]
+    e[2] = a[0] * up[1] - a[1] * up[0]
     state[4:7] -= gains.k_i * e * dt
     w = gyro - state[4:7] + gains.k_p * e
     q = _quat_multiply(q, _quat_exp(w * dt))

@@ -54,6 +54,7 @@ from panther_drake.systems.contact_observer import ContactObserver
 from panther_drake.systems.gait import GaitScheduler
 from panther_drake.systems.joint import JointController
 from panther_drake.systems.leg_kinematics import LegKinematics
+from panther_drake.systems.model_error import ModelErrorIntegral
 from panther_drake.systems.push import PushForce
 from panther_drake.systems.rf_mpc import RfMpcController
 from panther_drake.systems.sensors import SensorModel
@@ -164,7 +165,16 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                     scheduler.GetInputPort("contact_detected"))
     builder.Connect(scheduler.GetOutputPort("contact_schedule"),
                     mpc.GetInputPort("contact_schedule"))
-    builder.Connect(scheduler.GetOutputPort("reference"), mpc.GetInputPort("reference"))
+    reference = scheduler.GetOutputPort("reference")
+    if config.model_error.enabled:
+        integral = builder.AddNamedSystem("model_error_integral",
+                                          ModelErrorIntegral(horizon, config.model_error))
+        builder.Connect(reference, integral.GetInputPort("reference"))
+        builder.Connect(body_state, integral.GetInputPort("body_state"))
+        builder.Connect(scheduler.GetOutputPort("contact_schedule"),
+                        integral.GetInputPort("contact_schedule"))
+        reference = integral.GetOutputPort("reference")
+    builder.Connect(reference, mpc.GetInputPort("reference"))
     builder.Connect(mpc.GetOutputPort("stance_forces"), joint.GetInputPort("stance_forces"))
     builder.Connect(swing.GetOutputPort("swing_torques"), joint.GetInputPort("swing_torques"))
     torques = joint.GetOutputPort("joint_torques")

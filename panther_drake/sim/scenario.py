@@ -23,6 +23,7 @@ from pydrake.multibody.plant import DiscreteContactApproximation
 from panther_drake import catalog
 from panther_drake.control import gait as gait_mod
 from panther_drake.control.joint import JointControllerConfig
+from panther_drake.control.model_error import ModelErrorIntegralConfig
 from panther_drake.control.swing import SwingConfig
 from panther_drake.estimation.sensors import SensorConfig
 from panther_drake.planning.terrain import TerrainBox
@@ -317,6 +318,9 @@ class ControlStackConfig:
             rad/s); the defaults are those of FrictionParams (not thesis values).
         low_level_rate: rate of the swing controller's and the observer's updates (Hz):
             chosen 1 kHz, the plant's step.
+        model_error: the integral action on the height and attitude errors between the
+            scheduler and the MPC (:mod:`panther_drake.control.model_error`), against a
+            plant that differs from the model (e.g. ``mass_error``); off by default.
     """
 
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -330,10 +334,11 @@ class ControlStackConfig:
     friction_c2: float = FrictionParams.c2
     friction_omega_thr: float = FrictionParams.omega_thr
     low_level_rate: float = 1000.0  # chosen
+    model_error: ModelErrorIntegralConfig = field(default_factory=ModelErrorIntegralConfig)
 
     def validate(self) -> "ControlStackConfig":
         for sub in (self.sensors, self.estimator, self.scheduler, self.swing, self.observer,
-                    self.joint):
+                    self.joint, self.model_error):
             sub.validate()
         self.friction()
         if not (np.isfinite(self.low_level_rate) and self.low_level_rate > 0.0):

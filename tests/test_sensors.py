@@ -250,13 +250,13 @@ def _run_attitude_filter(gyro_bias, seconds, w_W=(0.0, 0.0, 0.0), config=None):
     estimated orientations, per second."""
     from pydrake.math import RotationMatrix as Rm
 
-    from panther_drake.estimation.sensors import ATTITUDE_STATE_SIZE, attitude_update
+    from panther_drake.estimation.sensors import ATTITUDE_INITIAL, attitude_update
 
     cfg = config or SensorConfig(gyro_bias=list(gyro_bias), seed=2)
     noise, gains, dt = cfg.noise(), cfg.attitude.gains(), 1.0 / cfg.rate
     R0 = RotationMatrix(RollPitchYaw(0.1, -0.05, 0.3))
     w_W = np.asarray(w_W, dtype=float)
-    state = np.zeros(ATTITUDE_STATE_SIZE)
+    state = ATTITUDE_INITIAL.copy()
     imu = np.empty(10)
     true, est = [], []
     for k in range(int(seconds * cfg.rate) + 1):
@@ -264,7 +264,12 @@ def _run_attitude_filter(gyro_bias, seconds, w_W=(0.0, 0.0, 0.0), config=None):
                     @ R0.matrix())
         imu_measurement(R_true.ToQuaternion().wxyz(), w_W, np.zeros(3), noise, k, imu)
         attitude_update(state, R_true.ToQuaternion().wxyz(), imu[IMU_GYRO], imu[IMU_ACCEL],
-                        gains, dt)
+                        gains, dt, k)
+        if k == 5:  # a sample taken again changes nothing
+            again = state.copy()
+            attitude_update(again, R_true.ToQuaternion().wxyz(), imu[IMU_GYRO],
+                            imu[IMU_ACCEL], gains, dt, k)
+            assert np.array_equal(again, state)
         if k % int(cfg.rate) == 0:
             true.append(R_true.matrix())
             est.append(RotationMatrix(Quaternion(state[0:4])).matrix())

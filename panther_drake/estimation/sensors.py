@@ -106,8 +106,10 @@ class AttitudeGains(NamedTuple):
 
 
 #: Layout of the attitude filter's state: ``q_hat`` (wxyz, 4), the gyro bias estimate
-#: ``b_hat`` (B, rad/s, 3) and an initialized flag (1).
+#: ``b_hat`` (B, rad/s, 3) and the index of the last sample it took (1; -1 before the
+#: first: :data:`ATTITUDE_INITIAL`).
 ATTITUDE_STATE_SIZE = 8
+ATTITUDE_INITIAL = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0])
 
 
 @dataclass
@@ -315,24 +317,31 @@ def sample_sensors(x: np.ndarray, vdot: np.ndarray, layout: StateLayout, noise: 
 
 @njit
 def attitude_update(state: np.ndarray, quat_WB: np.ndarray, gyro: np.ndarray,
-                    accel: np.ndarray, gains: AttitudeGains, dt: float) -> None:
-    """One step of the IMU's Mahony attitude filter (module docstring), in place on
-    ``state`` (:data:`ATTITUDE_STATE_SIZE`: ``q_hat`` wxyz, ``b_hat`` (rad/s, B), flag).
+                    accel: np.ndarray, gains: AttitudeGains, dt: float, k: int) -> None:
+    """The IMU's Mahony attitude filter (module docstring) taking sample ``k``, in place
+    on ``state`` (:data:`ATTITUDE_STATE_SIZE`: ``q_hat`` wxyz, ``b_hat`` (rad/s, B), the
+    last sample's index).  A sample already taken (``k`` not after the last) changes
+    nothing, so that an update repeated at one time (Drake's initialization event and
+    a periodic one, a re-initialized Context) is idempotent.
 
     Args:
         quat_WB: the plant's true orientation (wxyz): taken only at the first update,
-            when the flag is 0 (the filter starts at the truth, with no bias estimate).
+            when the last index is negative (the filter starts at the truth, no bias).
         gyro: the gyro sample ``w_B`` (rad/s), biased and noisy.
         accel: the accelerometer sample ``f_B`` (m/s^2).
         gains: ``k_p`` (rad/s), ``k_i`` (rad/s^2).
-        dt: sample period (s).
+        dt: sample period (s); the step integrates over ``(k - last) dt``.
     """
-    if state[7] < 0.5:
+    if state[7] < 0.0:
         n = math.sqrt(np.sum(quat_WB * quat_WB))
         state[0:4] = quat_WB / n
         state[4:7] = 0.0
-        state[7] = 1.0
+        state[7] = k
         return
+    if k <= state[7]:
+        return
+    dt = dt * (k - state[7])
+    state[7] = k
     q = state[0:4].copy()
     R = rotation_from_quaternion(q)
     e = np.empty(3)
@@ -358,5 +367,5 @@ def sample_imu_attitude_into(x: np.ndarray, vdot: np.ndarray, layout: StateLayou
     sample_sensors_into(x, vdot, layout, noise, k, imu, joints)
     if attitude_on:
         attitude_update(attitude, x[:layout.nq][layout.base_q[:4]], imu[4:7], imu[7:10],
-                        gains, dt)
+                        gains, dt, k)
         imu[0:4] = attitude[0:4]

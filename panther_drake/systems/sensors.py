@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from panther_drake.estimation.sensors import (
+    ATTITUDE_INITIAL,
     ATTITUDE_STATE_SIZE,
     GRAVITY_W,
     SensorConfig,
@@ -40,7 +41,7 @@ class SensorModel(LeafSystem):
             joint order.
 
     Discrete state: one group per output and the IMU's attitude filter (8: ``q_hat``,
-    ``b_hat``, initialized flag; :func:`~panther_drake.estimation.sensors.attitude_update`),
+    ``b_hat``, the last sample's index; :func:`~panther_drake.estimation.sensors.attitude_update`),
     updated periodically at ``config.rate`` and at initialization (so that no controller
     sees a placeholder).  With ``config.attitude.enabled`` false (``SensorConfig.ideal()``)
     the filter's group stays untouched and the orientation is the plant's plus noise.
@@ -58,7 +59,7 @@ class SensorModel(LeafSystem):
         imu0[0], imu0[IMU_ACCEL] = 1.0, -GRAVITY_W
         self._imu = self.DeclareDiscreteState(imu0)
         self._joints = self.DeclareDiscreteState(24)
-        self._attitude = self.DeclareDiscreteState(np.zeros(ATTITUDE_STATE_SIZE))
+        self._attitude = self.DeclareDiscreteState(ATTITUDE_INITIAL)
         self._attitude_on = bool(self._config.attitude.enabled)
         self._gains = self._config.attitude.gains()
         self._dt = 1.0 / self._rate

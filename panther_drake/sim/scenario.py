@@ -25,7 +25,7 @@ from panther_drake.control import gait as gait_mod
 from panther_drake.control.joint import JointControllerConfig
 from panther_drake.control.model_error import ModelErrorIntegralConfig
 from panther_drake.control.swing import SwingConfig
-from panther_drake.estimation.sensors import SensorConfig
+from panther_drake.estimation.sensors import AttitudeFilterConfig, SensorConfig
 from panther_drake.planning.terrain import TerrainBox
 from panther_drake.robots.actuator import FrictionParams
 from panther_drake.sim.balance import PlatformConfig
@@ -459,8 +459,17 @@ class LocomotionScenario:
 
 def _maneuver_stack() -> ControlStackConfig:
     """The stack of the maneuvers: that of the locomotion scenarios
-    (:func:`_locomotion_stack`, the friction compensation's ``|tau|`` load term)."""
-    return ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True))
+    (:func:`_locomotion_stack`, the friction compensation's ``|tau|`` load term), with
+    the IMU's orientation the plant's plus white noise (the attitude filter off, chosen).
+    Measured on the ten seeded tumbles: with the filter at the locomotion's ``k_p = 0.5``
+    none lands (through a maneuver's pushes, flights and flips the specific force is no
+    gravity reading; gating it on ``|f|`` and ``|w|`` landed none of three either); with
+    the gyro alone (``k_p = 0``) the RF-MPC's land, but the EA-MPC baseline's peak stance
+    error drops from 0.44 to 0.28 rad, so the comparison of Section 3.5.4 is kept on the
+    orientation it was measured with."""
+    return ControlStackConfig(
+        joint=JointControllerConfig(friction_load_abs=True),
+        sensors=SensorConfig(attitude=AttitudeFilterConfig(enabled=False)))
 
 
 def _validate_common(s, systems) -> None:

@@ -10,10 +10,35 @@ in W) it measures::
     gyro         R^T w_W + b_w + n_w                       (rad/s, B)
     accelerometer R^T (a_W - g_W) + b_a + n_a              (the specific force, m/s^2, B)
 
-and the encoders the 12 joint angles and rates plus noise.  The noise of sample ``k`` is
-a pure function of ``(seed, stream, k)`` (:func:`standard_normal`: a counter-based
-generator, splitmix64 hashing and the Box-Muller transform), so a run is reproducible and
-no generator state is kept anywhere.
+and the encoders the 12 joint angles and rates plus noise.
+
+The orientation the IMU reports.  Section 2.4.1: "the torso orientation and angular
+velocity are directly measured using the IMU data": Panther's IMU unit reports its
+attitude, which an IMU computes on board (an AHRS) from its own gyro and accelerometer.
+So the attitude filter lives here, in the sensor, and the estimator keeps reading the
+packet's quaternion as the thesis' does.  With ``SensorConfig.attitude.enabled`` (the
+default) the quaternion is that of a Mahony filter on SO(3) (:func:`attitude_update`)::
+
+    e      = (f_B / g) x (R_hat^T e_z)  f_B / g: the measured "up" in B, scaled
+    b_hat <- b_hat - k_i e dt
+    R_hat <- R_hat exp(hat(w_gyro - b_hat + k_p e) dt)
+
+run on the biased, noisy gyro and accelerometer samples: roll and pitch are pulled to
+the accelerometer's gravity direction (a gyro bias leaves a bounded tilt error
+``b / k_p``, which the optional ``k_i`` term removes); the yaw is unobservable from
+gravity and drifts with the gyro bias' component along the vertical (``b_z t`` when
+level).  Unlike Mahony's filter, the specific force is not normalized: the walking
+trot's ``|f_B|`` swings between about 0.5 and 2 g in step with its fore-aft forces, so
+the mean of ``f_B / |f_B|`` is tilted from gravity (measured: 11 mrad of steady pitch
+error at ``k_p = 1``), while the mean of ``f_B`` is gravity whenever the mean
+acceleration vanishes (0.9 mrad off on the same run).  In free fall ``f_B`` and the
+correction vanish.  The filter starts at the true orientation (the robot powers up
+standing still; the heading is the start's).  Disabled (``SensorConfig.ideal()``), the
+quaternion is the plant's, rotated by the white ``orientation_noise``.
+
+The noise of sample ``k`` is a pure function of ``(seed, stream, k)``
+(:func:`standard_normal`: a counter-based generator, splitmix64 hashing and the
+Box-Muller transform), so a run is reproducible and no generator state is kept anywhere.
 """
 
 import math
@@ -35,6 +60,59 @@ IMU_STREAM, ENCODER_STREAM = 0, 1
 
 
 @dataclass
+class AttitudeFilterConfig:
+    """The IMU's on-board attitude filter (module docstring).  The thesis gives none of its
+    numbers.
+
+    Attributes:
+        enabled: the orientation comes from the filter (True) or is the plant's plus
+            ``SensorConfig.orientation_noise`` (False).
+        k_p: proportional gain on the accelerometer's tilt error (rad/s per unit error):
+            chosen 0.5.  A gyro bias ``b`` leaves a steady tilt error ``|b_xy| / k_p``
+            (2.8 mrad for the default bias); a horizontal acceleration ``a`` tilts the
+            estimate towards ``a / g`` at the rate ``k_p`` (the walking trot's start ramp,
+            0.25 m/s^2 for 2 s: 19 mrad at its end, measured) and the error decays in
+            ``1 / k_p`` = 2 s afterwards.  Measured on the 10 s walking trot: 0.2 leaves
+            8.4 mrad of pitch error at the end, 0.5 4.7 mrad (both mostly the biases).
+        k_i: integral gain (rad/s^2), the roll and pitch components of the gyro bias
+            learnt: chosen 0, because it learns every sustained acceleration too (the
+            start ramp) as a bias and keeps it for ``~1 / sqrt(k_i)``; ``k_p^2 / 4``
+            gives a critically damped loop.
+    """
+
+    enabled: bool = True
+    k_p: float = 0.5  # chosen
+    k_i: float = 0.0  # chosen
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> "AttitudeFilterConfig":
+        for name in ("k_p", "k_i"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"AttitudeFilterConfig.{name} must be >= 0, got {value}")
+        return self
+
+    def gains(self) -> "AttitudeGains":
+        return AttitudeGains(float(self.k_p), float(self.k_i))
+
+
+class AttitudeGains(NamedTuple):
+    """:class:`AttitudeFilterConfig`'s gains as numbers (for numba)."""
+
+    k_p: float
+    k_i: float
+
+
+#: Layout of the attitude filter's state: ``q_hat`` (wxyz, 4), the gyro bias estimate
+#: ``b_hat`` (B, rad/s, 3) and the index of the last sample it took (1; -1 before the
+#: first: :data:`ATTITUDE_INITIAL`).
+ATTITUDE_STATE_SIZE = 8
+ATTITUDE_INITIAL = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0])
+
+
+@dataclass
 class SensorConfig:
     """Rates, noise and bias of the sensors (SI units).  The thesis gives the rates only.
 
@@ -45,14 +123,16 @@ class SensorConfig:
         accel_noise, gyro_noise: white-noise standard deviations per sample (m/s^2,
             rad/s): chosen 0.05 and 0.005, a MEMS IMU of the thesis' class (about
             0.14 mg/sqrt(Hz) and 0.0035 deg/s/sqrt(Hz) at 1 kHz, rounded up).
-        orientation_noise: rotation-vector noise std of the IMU's orientation (rad):
-            chosen 0.002.
+        orientation_noise: rotation-vector noise std of the IMU's orientation (rad) when
+            the attitude filter is off: chosen 0.002.
         accel_bias, gyro_bias: constant biases (B) (m/s^2, rad/s): chosen 0.02 and 0.001
             per axis.
         encoder_noise, encoder_velocity_noise: joint angle and rate noise std (rad,
             rad/s): chosen 1e-4 (conservative for a 14-bit encoder behind the 23.36:1
             gearbox) and 0.02 (a differentiated and filtered encoder).
         seed: seed of the noise.
+        attitude: the on-board attitude filter that makes the orientation
+            (:class:`AttitudeFilterConfig`).
     """
 
     rate: float = 1000.0  # Section 3.4.2
@@ -64,11 +144,13 @@ class SensorConfig:
     encoder_noise: float = 1e-4  # chosen
     encoder_velocity_noise: float = 0.02  # chosen
     seed: int = 0
+    attitude: AttitudeFilterConfig = field(default_factory=AttitudeFilterConfig)
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> "SensorConfig":
+        self.attitude.validate()
         if not (np.isfinite(self.rate) and self.rate > 0.0):
             raise ValueError(f"SensorConfig.rate must be positive (Hz), got {self.rate}")
         for name in ("accel_noise", "gyro_noise", "orientation_noise", "encoder_noise",
@@ -87,10 +169,12 @@ class SensorConfig:
 
     @staticmethod
     def ideal() -> "SensorConfig":
-        """No noise, no bias."""
+        """No noise, no bias: the plant's truth (the orientation too: no attitude
+        filter)."""
         return SensorConfig(accel_noise=0.0, gyro_noise=0.0, orientation_noise=0.0,
                             accel_bias=[0.0] * 3, gyro_bias=[0.0] * 3, encoder_noise=0.0,
-                            encoder_velocity_noise=0.0)
+                            encoder_velocity_noise=0.0,
+                            attitude=AttitudeFilterConfig(enabled=False))
 
     def noise(self) -> "SensorNoise":
         """The numbers of this configuration for the compiled measurement functions."""
@@ -229,3 +313,59 @@ def sample_sensors(x: np.ndarray, vdot: np.ndarray, layout: StateLayout, noise: 
     imu, joints = np.empty(10), np.empty(24)
     sample_sensors_into(x, vdot, layout, noise, k, imu, joints)
     return imu, joints
+
+
+@njit
+def attitude_update(state: np.ndarray, quat_WB: np.ndarray, gyro: np.ndarray,
+                    accel: np.ndarray, gains: AttitudeGains, dt: float, k: int) -> None:
+    """The IMU's Mahony attitude filter (module docstring) taking sample ``k``, in place
+    on ``state`` (:data:`ATTITUDE_STATE_SIZE`: ``q_hat`` wxyz, ``b_hat`` (rad/s, B), the
+    last sample's index).  A sample already taken (``k`` not after the last) changes
+    nothing, so that an update repeated at one time (Drake's initialization event and
+    a periodic one, a re-initialized Context) is idempotent.
+
+    Args:
+        quat_WB: the plant's true orientation (wxyz): taken only at the first update,
+            when the last index is negative (the filter starts at the truth, no bias).
+        gyro: the gyro sample ``w_B`` (rad/s), biased and noisy.
+        accel: the accelerometer sample ``f_B`` (m/s^2).
+        gains: ``k_p`` (rad/s), ``k_i`` (rad/s^2).
+        dt: sample period (s); the step integrates over ``(k - last) dt``.
+    """
+    if state[7] < 0.0:
+        n = math.sqrt(np.sum(quat_WB * quat_WB))
+        state[0:4] = quat_WB / n
+        state[4:7] = 0.0
+        state[7] = k
+        return
+    if k <= state[7]:
+        return
+    dt = dt * (k - state[7])
+    state[7] = k
+    q = state[0:4].copy()
+    R = rotation_from_quaternion(q)
+    e = np.empty(3)
+    a = accel / GRAVITY  # not normalized (module docstring)
+    up = R[2, :]  # R_hat^T e_z: the estimated up, in B
+    e[0] = a[1] * up[2] - a[2] * up[1]
+    e[1] = a[2] * up[0] - a[0] * up[2]
+    e[2] = a[0] * up[1] - a[1] * up[0]
+    state[4:7] -= gains.k_i * e * dt
+    w = gyro - state[4:7] + gains.k_p * e
+    q = _quat_multiply(q, _quat_exp(w * dt))
+    state[0:4] = q / math.sqrt(np.sum(q * q))
+
+
+@njit
+def sample_imu_attitude_into(x: np.ndarray, vdot: np.ndarray, layout: StateLayout,
+                             noise: SensorNoise, attitude_on: bool, gains: AttitudeGains,
+                             dt: float, k: int, imu: np.ndarray, joints: np.ndarray,
+                             attitude: np.ndarray) -> None:
+    """:func:`sample_sensors_into`, then, with ``attitude_on``, the attitude filter's step
+    on the sample's gyro and accelerometer (:func:`attitude_update`, its state
+    ``attitude`` in place) whose estimate replaces the packet's quaternion."""
+    sample_sensors_into(x, vdot, layout, noise, k, imu, joints)
+    if attitude_on:
+        attitude_update(attitude, x[:layout.nq][layout.base_q[:4]], imu[4:7], imu[7:10],
+                        gains, dt, k)
+        imu[0:4] = attitude[0:4]

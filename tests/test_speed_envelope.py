@@ -19,9 +19,10 @@ The envelope, judged after the command's ramp:
 
 The bound reaches it with the MPC of the thesis' bounding simulation (Table B.1, Sim.
 Bound); with the scenario's experimental column (Table B.2, Exp. Bound) it falls, a strict
-xfail.  The running trot misses the height by a millimetre with its best MPC, a strict
-xfail with the measured numbers (the probe is :func:`envelope_run`; ``README.md``,
-section "What reproduces", has the rows and the diagnosis).
+xfail.  The running trot reaches it with Table B.1's Sim. TrotWalk weights and the
+scenario's integral action on the height and attitude errors (the probe is
+:func:`envelope_run`; ``README.md``, section "What reproduces", has the rows and the
+diagnosis).
 """
 
 import dataclasses
@@ -107,7 +108,6 @@ def test_bound_2p5mps_10s_envelope():
     35 rad/s (Table 2.1: 33.4 rad/s; the plant does not cap joint speeds)."""
     speed = MAX_SPEED
     e = envelope_run("bound", speed, mpc=RfMpcControllerConfig(**BOUND_SIM_MPC))
-    print({k: v for k, v in e.items() if k != "metrics"})
     assert e["fell"] is False
     assert abs(e["height_error"]) <= HEIGHT_ERROR
     assert abs(e["pitch_mean"] - e["ref_pitch_mean"]) <= PITCH_ERROR
@@ -138,17 +138,16 @@ TROT_RUN_MPC = dict(table="trot", rate=250.0, dt=0.02)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "running trot at 1.0 m/s misses the height by 0.9 mm: with Table B.1 Sim. TrotWalk "
-    "weights and T_pred 0.02 s the body runs 2.09 cm low (pitch -0.047..-0.026 rad, "
-    "0.971 m/s, RMS 0.056 m/s all inside); the scenario's own Table B.2 Exp. TrotRun MPC "
-    "runs 6.7 cm low at a pitch of -0.27 rad; the estimate reads the height 1.0 cm high "
-    "(its vertical velocity biased +0.028 m/s; the stance feet sink 3 mm into the "
-    "contact), so the MPC holds the estimate 1.1 cm low"))
 def test_trot_run_1mps_10s_envelope():
+    """The running trot of Fig. 3.12 at 1.0 m/s for 10 s with Table B.1 Sim. TrotWalk
+    weights and T_pred 0.02 s and the scenario's integral action on the height and
+    attitude errors.  Measured: height -1.25 cm, pitch in [-0.001, +0.040] rad, 0.983 m/s,
+    RMS 0.046 m/s, peak hip speed 20.9 rad/s.  Without the integral it ran 2.09 cm low:
+    the estimate reads the height 1.0 cm high (its vertical velocity biased +0.028 m/s;
+    the stance feet sink 3 mm into the contact).  The scenario's own Table B.2 Exp.
+    TrotRun MPC with the integral: -1.27 cm, pitch within 0.054 rad, but 0.15 m/s RMS."""
     speed = 1.0
     e = envelope_run("trot-run", speed, mpc=RfMpcControllerConfig(**TROT_RUN_MPC))
-    print({k: v for k, v in e.items() if k != "metrics"})
     assert e["fell"] is False
     assert abs(e["height_error"]) <= HEIGHT_ERROR
     assert max(abs(e["pitch_min"]), abs(e["pitch_max"])) <= PITCH_ERROR

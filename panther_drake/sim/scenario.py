@@ -832,26 +832,31 @@ def load_scenario(schema: type[T], filename: str | Path | None = None,
 # ---------------------------------------------------------------------------------------
 
 
-def _locomotion_stack(**scheduler) -> ControlStackConfig:
+def _locomotion_stack(model_error: bool = False, **scheduler) -> ControlStackConfig:
     """The stack of every locomotion scenario: the joint controller's friction compensation
     uses the load term ``c2 |tau|`` (``friction_load_abs``), the form of the plant's
     friction model: the printed ``c2 tau`` of (2.20) under-compensates a braking joint by
     ``2 c2 |tau|``, and in sideways walking, where the stance ABAD joints are back-driven,
-    that left a steady roll."""
+    that left a steady roll.  ``model_error`` switches on the integral action on the
+    height and attitude errors (:mod:`panther_drake.control.model_error`)."""
     return ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True),
-                              scheduler=GaitSchedulerConfig(**scheduler))
+                              scheduler=GaitSchedulerConfig(**scheduler),
+                              model_error=ModelErrorIntegralConfig(enabled=model_error))
 
 
 def trot_walk(name: str = "trot-walk",
               velocity: tuple[float, float, float] = (0.5, 0.0, 0.0)) -> LocomotionScenario:
     """Walking trot of Fig. 3.11 / Section 3.5.2 (Table B.2 timing: 0.3 s stance, 0.15 s
     swing; Table B.2 Exp. TrotWalk weights, f_MPC 250 Hz) at ``velocity`` (heading frame,
-    m/s, m/s, rad/s), reached by a 0.5 m/s^2 ramp (chosen) from t = 1 s."""
+    m/s, m/s, rad/s), reached by a 0.5 m/s^2 ramp (chosen) from t = 1 s.  With the
+    integral action on the height and attitude errors: a trot stands on one diagonal at a
+    time, about which the stance forces make no moment, so without it a base CoM 5 mm to
+    the side leans the body by 0.2 rad and a 25 % heavier plant sags 3 cm."""
     return LocomotionScenario(
         name=name, duration=10.0, gait="trot-walk",
         command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
                                       acceleration=0.5),
-        stack=_locomotion_stack())
+        stack=_locomotion_stack(model_error=True))
 
 
 #: The command of ``trot-walk-turn``: ``[v_x (m/s), v_y (m/s), yaw rate (rad/s)]``, chosen
@@ -866,12 +871,13 @@ def trot_run(name: str = "trot-run",
     (``T_pred`` 0.05 s, ``N_hor`` 6, f_MPC 250 Hz), at ``velocity`` (chosen 0.5 m/s, the
     walking trot's) reached by the walking trot's ramp.  The reference forces are
     impulse-scaled (their average over a cycle is the weight; chosen: with 37 % stance the
-    weight shared by the stance legs cannot hold the body up)."""
+    weight shared by the stance legs cannot hold the body up).  With the walking trot's
+    integral action on the height and attitude errors."""
     return LocomotionScenario(
         name=name, duration=10.0, gait="trot-run",
         command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
                                       acceleration=0.5),
-        stack=_locomotion_stack(impulse_scaling=True),
+        stack=_locomotion_stack(model_error=True, impulse_scaling=True),
         mpc=RfMpcControllerConfig(table="b2-trot-run", rate=F_MPC_TABLE_B2["b2-trot-run"]),
         log_period=2e-3)
 

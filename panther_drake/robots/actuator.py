@@ -667,6 +667,53 @@ def actuator_output(tau_cmd: np.ndarray, omega: np.ndarray, c1: float, c2: float
 
 
 # ---------------------------------------------------------------------------------------------
+# The motor's torque-speed line
+# ---------------------------------------------------------------------------------------------
+
+
+@njit
+def available_torque_into(tau: np.ndarray, qdot: np.ndarray, tau_max: np.ndarray,
+                          w_max: np.ndarray, out: np.ndarray) -> None:
+    """What the DC motors deliver for the commands ``tau`` (N m) at the joint speeds
+    ``qdot`` (rad/s), into ``out``: the torque-speed line of a DC motor at its supply
+    voltage.  Motoring (``tau`` and ``qdot`` of the same sign), the torque available falls
+    linearly from the stall (peak) torque ``tau_max`` at rest to zero at the no-load speed
+    ``w_max``: ``|tau| <= tau_max max(0, 1 - |qdot| / w_max)``; braking (opposite signs, or
+    either zero) the full ``tau_max`` is available.  ``tau_max``, ``w_max`` (N m, rad/s, >
+    0; ``inf``: no limit) per joint.
+
+    Raises:
+        ValueError: NaN or inf in the commands or speeds.
+    """
+    if not (all_finite(tau) and all_finite(qdot)):
+        raise ValueError("motor: joint torques or joint speeds contain NaN or inf")
+    for k in range(tau.shape[0]):
+        limit = tau_max[k]
+        if tau[k] * qdot[k] > 0.0:
+            limit = tau_max[k] * max(0.0, 1.0 - abs(qdot[k]) / w_max[k])
+        out[k] = min(max(tau[k], -limit), limit)
+
+
+def available_torque(tau: np.ndarray | float, qdot: np.ndarray | float,
+                     tau_max: np.ndarray | float, w_max: np.ndarray | float,
+                     ) -> np.ndarray | float:
+    """:func:`available_torque_into` for arrays or scalars (broadcast; N m, rad/s): the
+    commands ``tau`` clipped to the motor's torque-speed line.
+
+    Raises:
+        ValueError: ``tau_max`` or ``w_max`` not positive, or NaN/inf commands or speeds.
+    """
+    t, w, tm, wm = np.broadcast_arrays(*(np.asarray(a, dtype=float)
+                                         for a in (tau, qdot, tau_max, w_max)))
+    if not (np.all(tm > 0) and np.all(wm > 0)):
+        raise ValueError("motor: tau_max and w_max must be positive (inf: no limit)")
+    flat = [np.ascontiguousarray(a).ravel() for a in (t, w, tm, wm)]
+    out = np.empty(flat[0].shape[0])
+    available_torque_into(*flat, out)
+    return _as_output(out.reshape(t.shape))
+
+
+# ---------------------------------------------------------------------------------------------
 # Report
 # ---------------------------------------------------------------------------------------------
 

@@ -33,7 +33,7 @@ from pydrake.systems.framework import (
     OutputPort,
     System,
 )
-from pydrake.systems.primitives import MatrixGain, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from panther_drake.control.gait import GaitParams
@@ -49,7 +49,7 @@ from panther_drake.sim.scenario import (
     VelocityCommandConfig,
 )
 from panther_drake.sim.terrain import ground_size
-from panther_drake.systems.actuator import ActuatorFriction
+from panther_drake.systems.actuator import ActuatorFriction, MotorTorqueSpeed
 from panther_drake.systems.contact_observer import ContactObserver
 from panther_drake.systems.gait import GaitScheduler
 from panther_drake.systems.joint import JointController
@@ -83,13 +83,15 @@ class ControlStack:
     ground_truth: GroundTruthState | None
     #: The body state the controllers use (the estimator's, or the ground truth's).
     body_state: OutputPort
+    #: The motors' torque-speed line on the plant side (None: switched off).
+    motor: MotorTorqueSpeed | None = None
 
 
 def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                       instance: ModelInstanceIndex, robot: QuadrupedModel,
                       config: ControlStackConfig, gait: GaitParams, gait_start: float,
                       mpc: System, horizon: int, dt_pred: float, command: OutputPort,
-                      ground_truth: bool = False) -> ControlStack:
+                      ground_truth: bool = False, motor: bool = True) -> ControlStack:
     """Adds the sensors, leg kinematics, estimator, gait scheduler, swing controller,
     contact observer, joint controller, the MPC ``mpc`` and the plant's joint friction
     around ``plant`` (finalized), and wires them.
@@ -170,22 +172,11 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
     torques = joint.GetOutputPort("joint_torques")
     builder.Connect(torques, observer.GetInputPort("joint_torques"))
 
-    friction = None
-    if config.plant_friction:
-        friction = builder.AddNamedSystem("actuator_friction",
-                                          ActuatorFriction(config.friction()))
-        true_joints = builder.AddNamedSystem("true_joint_state", MatrixGain(
-            plant.MakeStateSelectorMatrix(plant_util.joint_indices(plant, instance,
-                                                                   robot.joint_names))))
-        builder.Connect(plant.get_state_output_port(), true_joints.get_input_port())
-        builder.Connect(torques, friction.GetInputPort("joint_torques"))
-        builder.Connect(true_joints.get_output_port(), friction.GetInputPort("joint_state"))
-        builder.Connect(friction.GetOutputPort("actuation"),
-                        plant.get_actuation_input_port(instance))
-    else:
-        builder.Connect(torques, plant.get_actuation_input_port(instance))
+    motor_system, friction = plant_util.add_actuation(
+        builder, plant, instance, torques, motor,
+        config.friction() if config.plant_friction else None)
     return ControlStack(sensors, kinematics, estimator, scheduler, swing, observer, joint, mpc,
-                        friction, truth, body_state)
+                        friction, truth, body_state, motor_system)
 
 
 #: Speeds above the command the reach allows for (a fraction of the commanded speed).
@@ -326,7 +317,8 @@ def make_locomotion_diagram(scenario: LocomotionScenario | None = None,
     mpc = RfMpcController(robot, scenario.mpc)
     stack = add_control_stack(builder, plant, instance, robot, scenario.stack,
                               scenario.gait_params(), scenario.gait_start, mpc, mpc.horizon,
-                              mpc.mpc.config.dt, command_port, scenario.ground_truth)
+                              mpc.mpc.config.dt, command_port, scenario.ground_truth,
+                              scenario.plant.motor_torque_speed)
     if scenario.pushes:
         push = builder.AddNamedSystem("push", PushForce(
             scenario.pushes, plant.GetBodyByName(robot.description.base_link,

@@ -27,7 +27,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
-from pydrake.systems.primitives import MatrixGain, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
 from panther_drake.estimation.complementary import body_state_from_plant_state
 from panther_drake.reference.maneuver import ManeuverReference
@@ -36,7 +36,7 @@ from panther_drake.robots.loading import load_quadruped, panther_model, state_la
 from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.sim import plant as plant_util
 from panther_drake.sim.scenario import ControlStackConfig
-from panther_drake.systems.actuator import ActuatorFriction
+from panther_drake.systems.actuator import ActuatorFriction, MotorTorqueSpeed
 from panther_drake.systems.contact_observer import ContactObserver
 from panther_drake.systems.joint import JointController
 from panther_drake.systems.leg_kinematics import LegKinematics
@@ -63,13 +63,16 @@ class ManeuverStack:
     joint_controller: JointController
     friction: ActuatorFriction | None
     ground_truth: GroundTruthState | None
+    #: The motors' torque-speed line on the plant side (None: switched off).
+    motor: MotorTorqueSpeed | None = None
 
 
 def add_maneuver_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                        instance: ModelInstanceIndex, robot: QuadrupedModel,
                        config: ControlStackConfig, scheduler: ManeuverScheduler,
                        force: System, posture: PostureController,
-                       ground_truth: bool = False, centroidal: bool = False) -> ManeuverStack:
+                       ground_truth: bool = False, centroidal: bool = False,
+                       motor: bool = True) -> ManeuverStack:
     """Adds the sensors, leg kinematics, estimator, contact observer, joint controller and
     the plant's joint friction around ``plant`` (finalized), adds ``scheduler``, the stance
     force system ``force`` (a :class:`~panther_drake.systems.wrench_qp.
@@ -150,22 +153,11 @@ def add_maneuver_stack(builder: DiagramBuilder, plant: MultibodyPlant,
                     joint.GetInputPort("swing_torques"))
     torques = joint.GetOutputPort("joint_torques")
     builder.Connect(torques, observer.GetInputPort("joint_torques"))
-    friction = None
-    if config.plant_friction:
-        friction = builder.AddNamedSystem("actuator_friction",
-                                          ActuatorFriction(config.friction()))
-        true_joints = builder.AddNamedSystem("true_joint_state", MatrixGain(
-            plant.MakeStateSelectorMatrix(plant_util.joint_indices(plant, instance,
-                                                                   robot.joint_names))))
-        builder.Connect(plant.get_state_output_port(), true_joints.get_input_port())
-        builder.Connect(torques, friction.GetInputPort("joint_torques"))
-        builder.Connect(true_joints.get_output_port(), friction.GetInputPort("joint_state"))
-        builder.Connect(friction.GetOutputPort("actuation"),
-                        plant.get_actuation_input_port(instance))
-    else:
-        builder.Connect(torques, plant.get_actuation_input_port(instance))
+    motor_system, friction = plant_util.add_actuation(
+        builder, plant, instance, torques, motor,
+        config.friction() if config.plant_friction else None)
     return ManeuverStack(sensors, kinematics, estimator, scheduler, force, posture, observer,
-                         joint, friction, truth)
+                         joint, friction, truth, motor_system)
 
 
 def joint_angles_for(robot: QuadrupedModel, p_BF: np.ndarray, q_guess: np.ndarray | None = None
@@ -334,7 +326,8 @@ def make_squat_jump_diagram(scenario=None, meshcat: Meshcat | None = None,
     force = WrenchQpController(robot, scenario.qp, scenario.stack.joint)
     posture = PostureController(robot, target_B=landing_B, config=scenario.posture)
     stack = add_maneuver_stack(builder, plant, instance, robot, scenario.stack, scheduler,
-                               force, posture, scenario.ground_truth)
+                               force, posture, scenario.ground_truth,
+                               motor=scenario.plant.motor_torque_speed)
     loggers = add_loggers(builder, plant, instance, stack, scenario.log_period)
     if meshcat is not None:
         add_visualization(builder, plant, scene_graph, meshcat, robot, stack,
@@ -467,7 +460,8 @@ def make_backflip_diagram(scenario=None, meshcat: Meshcat | None = None,
     posture = PostureController(robot, target_q=inverted_posture(robot),
                                 config=scenario.posture)
     stack = add_maneuver_stack(builder, plant, instance, robot, scenario.stack, scheduler,
-                               force, posture, scenario.ground_truth, scenario.centroidal)
+                               force, posture, scenario.ground_truth, scenario.centroidal,
+                               scenario.plant.motor_torque_speed)
     loggers = add_loggers(builder, plant, instance, stack, scenario.log_period)
     loggers["reference"] = plant_util.add_logger(
         builder, force.GetOutputPort("reference_state"), scenario.log_period, "reference_log")
@@ -598,7 +592,8 @@ def make_twist_jump_diagram(scenario=None, meshcat: Meshcat | None = None,
     posture = PostureController(robot, target_q=np.asarray(robot.nominal_joint_angles),
                                 config=scenario.posture)
     stack = add_maneuver_stack(builder, plant, instance, robot, scenario.stack, scheduler,
-                               force, posture, scenario.ground_truth, scenario.centroidal)
+                               force, posture, scenario.ground_truth, scenario.centroidal,
+                               scenario.plant.motor_torque_speed)
     loggers = add_loggers(builder, plant, instance, stack, scenario.log_period)
     if meshcat is not None:
         add_visualization(builder, plant, scene_graph, meshcat, robot, stack,

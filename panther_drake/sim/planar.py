@@ -96,7 +96,7 @@ def make_planar_diagram(scenario: PlanarScenario | None = None,
 
     controller = add_stand_controller(
         builder, plant, model, actuated, scenario.stand, scenario.duration, q_crouch, q_stand,
-        feedforward(q_crouch), feedforward(q_stand))
+        feedforward(q_crouch), feedforward(q_stand), scenario.plant.motor_torque_speed)
     state_logger = plant_util.add_logger(builder, plant.get_state_output_port(model),
                                          scenario.log_period, "state_logger")
     torque_logger = plant_util.add_logger(builder, controller.GetOutputPort("joint_torques"),

@@ -25,10 +25,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, VectorLogSink
 
 from panther_drake.planning.terrain import TerrainBox
+from panther_drake.robots.actuator import FrictionParams
 from panther_drake.robots.loading import load_quadruped
 from panther_drake.robots.quadruped import QuadrupedModel
 from panther_drake.sim.scenario import PlantConfig, check_contact_approximation
 from panther_drake.sim.terrain import add_ground, add_terrain_boxes
+from panther_drake.systems.actuator import ActuatorFriction, MotorTorqueSpeed
 
 
 def add_plant(builder: DiagramBuilder, config: PlantConfig) -> tuple[MultibodyPlant, SceneGraph]:
@@ -137,3 +139,52 @@ def add_logger(builder: DiagramBuilder, port, period: float, name: str) -> Vecto
     logger = LogVectorOutput(port, builder, publish_period=period)
     logger.set_name(name)
     return logger
+
+
+def motor_limits(plant: MultibodyPlant, model: ModelInstanceIndex) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
+    """``(tau_max, w_max)``: the actuated joints' effort limits (N m) and velocity limits
+    (rad/s, the smaller of the upper and minus the lower), in actuator order, as the URDF
+    gives them (Table 2.1 for Panther, R1, R2)."""
+    tau, w = [], []
+    for i in plant.GetJointActuatorIndices(model):
+        actuator = plant.get_joint_actuator(i)
+        joint = actuator.joint()
+        tau.append(actuator.effort_limit())
+        w.append(min(float(joint.velocity_upper_limits()[0]),
+                     -float(joint.velocity_lower_limits()[0])))
+    return np.array(tau), np.array(w)
+
+
+def add_actuation(builder: DiagramBuilder, plant: MultibodyPlant, model: ModelInstanceIndex,
+                  torques, motor: bool = True, friction: FrictionParams | None = None,
+                  ) -> tuple[MotorTorqueSpeed | None, ActuatorFriction | None]:
+    """Connects the commanded joint torques (the output port ``torques``, actuator order) to
+    the plant's actuation of ``model`` through the plant-side actuators: the motors'
+    torque-speed line (:class:`MotorTorqueSpeed`, limits from :func:`motor_limits`; if
+    ``motor``), then the joints' friction (2.20) (:class:`ActuatorFriction`; with
+    ``friction``).  Both read the plant's true joint state.  Returns the two systems (None
+    where left out)."""
+    names = [plant.get_joint_actuator(i).joint().name()
+             for i in plant.GetJointActuatorIndices(model)]
+    motor_system = friction_system = None
+    true_joints = None
+    if motor or friction is not None:
+        true_joints = builder.AddNamedSystem("true_joint_state", MatrixGain(
+            plant.MakeStateSelectorMatrix(joint_indices(plant, model, names))))
+        builder.Connect(plant.get_state_output_port(), true_joints.get_input_port())
+    if motor:
+        motor_system = builder.AddNamedSystem("motor_torque_speed",
+                                              MotorTorqueSpeed(*motor_limits(plant, model)))
+        builder.Connect(torques, motor_system.GetInputPort("joint_torques"))
+        builder.Connect(true_joints.get_output_port(), motor_system.GetInputPort("joint_state"))
+        torques = motor_system.GetOutputPort("actuation")
+    if friction is not None:
+        friction_system = builder.AddNamedSystem("actuator_friction",
+                                                 ActuatorFriction(friction, len(names)))
+        builder.Connect(torques, friction_system.GetInputPort("joint_torques"))
+        builder.Connect(true_joints.get_output_port(),
+                        friction_system.GetInputPort("joint_state"))
+        torques = friction_system.GetOutputPort("actuation")
+    builder.Connect(torques, plant.get_actuation_input_port(model))
+    return motor_system, friction_system

@@ -31,7 +31,7 @@ from panther_drake.viz.planning_meshcat import draw_terrain, save_recording, ter
 def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None = None,
                  meshcat=None, record: str | Path | None = None,
                  controller: R1JumpControllerConfig | None = None,
-                 settle_time: float = 0.5) -> dict:
+                 settle_time: float = 0.5, motor: bool = True) -> dict:
     """Simulates R1 (MultibodyPlant, SAP, 1 ms) executing ``plan`` on ``terrain``.
 
     The robot starts at the plan's first touchdown state (position and velocity; legs by IK
@@ -44,12 +44,16 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     whole-robot CoM, legs included, minus planned CoM, same absolute time, over the plan's
     duration), ``final_com``,
     ``reached_goal`` (the final CoM, offset removed, in ``terrain.goal``), ``fell``,
-    ``max_abs_torque`` vs ``torque_limit``, ``saturated_fraction``, ``touchdown_times`` (by
+    ``max_abs_torque`` vs ``torque_limit``, ``saturated_fraction`` (of the commands),
+    ``max_joint_speed_rad_s`` (hip and knee, the whole run) vs ``speed_limit_rad_s`` and
+    ``within_speed_limit``, ``touchdown_times`` (by
     the contact observer) vs ``planned_touchdown_times``, ``stances_reached``, ``wall_time_s``,
     and the arrays ``times`` (K,), ``com`` (K, 2) (simulated whole-robot CoM) and
     ``com_plan`` (planned CoM + offset, over the plan's duration) for plots (drop them
     before writing JSON).
-    With ``record`` (and a Meshcat, created if None) writes an HTML recording.
+    With ``record`` (and a Meshcat, created if None) writes an HTML recording.  ``motor``:
+    the motors' torque-speed line between the controller and the plant
+    (:func:`~panther_drake.sim.plant.add_actuation`; False: the full torque at any speed).
     """
     if not plan.stances:
         raise ValueError("execute_plan: the plan has no stance")
@@ -73,7 +77,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     ctrl = builder.AddNamedSystem("r1_jump_controller",
                                   R1JumpController(plan, p, normals, mus, cfg))
     builder.Connect(plant.get_state_output_port(model), ctrl.GetInputPort("state"))
-    builder.Connect(ctrl.GetOutputPort("joint_torques"), plant.get_actuation_input_port(model))
+    plant_util.add_actuation(builder, plant, model, ctrl.GetOutputPort("joint_torques"), motor)
     log = plant_util.add_logger(builder, plant.get_state_output_port(model), 2e-3, "state_log")
     tau_log = plant_util.add_logger(builder, ctrl.GetOutputPort("joint_torques"), 2e-3,
                                     "torque_log")
@@ -125,6 +129,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     z_ground = terrain.height(final[0])
     fell = bool(not np.all(np.isfinite(X)) or (np.isfinite(z_ground[0])
                                                 and final[1] - z_ground[0] < 0.05))
+    speed = float(np.max(np.abs(X[:, nq + idx[2:]])))
     return {
         "com_rms_deviation_m": float(np.sqrt(np.mean(dev**2))),
         "com_max_deviation_m": float(dev.max()),
@@ -135,6 +140,10 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
         "torque_limit": p.torque_limit,
         "saturated_fraction": float(np.mean(np.any(np.abs(taus) >= p.torque_limit - 1e-9,
                                                    axis=1))),
+        "max_joint_speed_rad_s": speed,
+        "speed_limit_rad_s": p.speed_limit,
+        "within_speed_limit": bool(speed <= p.speed_limit),
+        "motor_torque_speed": bool(motor),
         "touchdown_times": [None if not np.isfinite(t) else float(t) for t in td[1:]],
         "planned_touchdown_times": [s.t_touchdown for s in plan.stances[1:]],
         "stances_reached": int(phases[:, 0].max()) + 1,

@@ -72,20 +72,24 @@ def _pose(plan: R2Plan, t: float, p: BipedR2Params, offset: float) -> np.ndarray
 def execute_plan(plan: R2Plan, terrain: Terrain, params: BipedR2Params | None = None,
                  mu: float | None = None, gains: R2JumpGains | None = None,
                  record: str | Path | None = None, meshcat=None,
-                 settle_time: float = 0.6) -> dict:
+                 settle_time: float = 0.6, motor: bool = True) -> dict:
     """Simulates R2 executing ``plan`` on ``terrain`` for ``plan.duration + settle_time``
     s (SAP, 1 ms).
 
     The robot starts at rest in the plan's first configuration (the feet's sphere centres
     ``foot_radius`` above the ground, so every torso height is offset by it), the legs by
     IK.  ``mu``: the planner's friction coefficient (default: the terrain's smallest).
+    ``motor``: the motors' torque-speed line between the controller and the plant
+    (:func:`~panther_drake.sim.plant.add_actuation`; False: the full torque at any speed).
 
     Returns metrics (SI units): ``com_rms_deviation_m`` / ``com_max_deviation_m`` (torso
     position minus the plan's, over the plan's duration), ``pitch_rms_deviation_rad``,
     ``final_q`` (offset removed), ``reached_goal`` (the final CoM in the goal region and
     the pitch within the plan's goal bound, ``plan.info``), ``fell`` (the torso within
     5 cm of the ground, or a foot off the terrain), ``max_abs_torque`` vs ``torque_limit``,
-    ``saturated_fraction``, ``touchdown_times`` vs ``planned_touchdown_times``,
+    ``saturated_fraction`` (of the commands), ``max_joint_speed_rad_s`` (the four leg
+    joints, the whole run) vs ``speed_limit_rad_s`` and ``within_speed_limit``,
+    ``touchdown_times`` vs ``planned_touchdown_times``,
     ``stances_reached``, ``wall_time_s``; and arrays ``times``, ``state`` (K, 14),
     ``torques`` (K, 4), ``phases`` (K, 3), ``wrench`` (K, 3, commanded), ``q`` (K, 3,
     offset removed) and ``q_plan`` (K', 3, over the plan's duration) for plots (drop them
@@ -113,7 +117,7 @@ def execute_plan(plan: R2Plan, terrain: Terrain, params: BipedR2Params | None = 
                                                                         terrain=terrain))
     builder.Connect(plant.get_state_output_port(), select.get_input_port())
     builder.Connect(select.get_output_port(), ctrl.GetInputPort("state"))
-    builder.Connect(ctrl.GetOutputPort("joint_torques"), plant.get_actuation_input_port(model))
+    plant_util.add_actuation(builder, plant, model, ctrl.GetOutputPort("joint_torques"), motor)
     log = plant_util.add_logger(builder, select.get_output_port(), 2e-3, "state_log")
     tau_log = plant_util.add_logger(builder, ctrl.GetOutputPort("joint_torques"), 2e-3,
                                     "torque_log")
@@ -159,6 +163,7 @@ def execute_plan(plan: R2Plan, terrain: Terrain, params: BipedR2Params | None = 
     fell = bool(not np.all(np.isfinite(X)) or not np.isfinite(z_ground)
                 or final[1] - z_ground < 0.05 or not feet_ok)
     goal_pitch = float(plan.info.get("goal_pitch", np.inf))
+    speed = float(np.max(np.abs(X[:, 10:14])))
     return {
         "com_rms_deviation_m": float(np.sqrt(np.mean(dev**2))),
         "com_max_deviation_m": float(dev.max()),
@@ -173,6 +178,10 @@ def execute_plan(plan: R2Plan, terrain: Terrain, params: BipedR2Params | None = 
         "torque_limit": p.torque_limit,
         "saturated_fraction": float(np.mean(np.any(np.abs(taus) >= p.torque_limit - 1e-9,
                                                    axis=1))),
+        "max_joint_speed_rad_s": speed,
+        "speed_limit_rad_s": p.speed_limit,
+        "within_speed_limit": bool(speed <= p.speed_limit),
+        "motor_torque_speed": bool(motor),
         "touchdown_times": [None if not np.isfinite(t) else float(t) for t in td[1:]],
         "planned_touchdown_times": [s.t_touchdown for s in plan.stances[1:]],
         "stances_reached": int(phases[:, 0].max()) + 1,

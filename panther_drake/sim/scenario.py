@@ -123,12 +123,17 @@ class PlantConfig:
             (:data:`CONTACT_APPROXIMATIONS`).
         ground_mu: friction of the flat ground.
         ground: add the flat ground plane at z = 0.
+        motor_torque_speed: the motors' torque-speed line on the plant side
+            (:class:`~panther_drake.systems.actuator.MotorTorqueSpeed`: motoring, the torque
+            falls linearly from the joint's effort limit at rest to zero at its velocity
+            limit, the no-load speed); False: the full torque at any speed.
     """
 
     time_step: float = 1e-3
     contact_approximation: str = "sap"
     ground_mu: float = 0.8
     ground: bool = True
+    motor_torque_speed: bool = True
 
     def validate(self, s) -> None:
         _positive(s, "plant.time_step", self.time_step)

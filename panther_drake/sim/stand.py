@@ -44,9 +44,11 @@ def add_stand_controller(builder: DiagramBuilder, plant: MultibodyPlant,
                          model: ModelInstanceIndex, joint_names: Sequence[str],
                          config: StandConfig, duration: float,
                          q_start: np.ndarray, q_goal: np.ndarray,
-                         ff_start: np.ndarray, ff_goal: np.ndarray) -> JointPdController:
+                         ff_start: np.ndarray, ff_goal: np.ndarray,
+                         motor: bool = True) -> JointPdController:
     """Adds the stand reference, feed-forward and PD controller driving ``model``'s
-    actuators (ordered as ``joint_names``); returns the controller."""
+    actuators (ordered as ``joint_names``; through the motors' torque-speed line if
+    ``motor``, :func:`~panther_drake.sim.plant.add_actuation`); returns the controller."""
     plant_util.check_actuator_order(plant, model, joint_names)
     selector = plant_util.add_joint_state_selector(
         builder, plant, plant_util.joint_indices(plant, model, joint_names))
@@ -63,8 +65,8 @@ def add_stand_controller(builder: DiagramBuilder, plant: MultibodyPlant,
     builder.Connect(selector.get_output_port(), controller.GetInputPort("joint_state"))
     builder.Connect(reference.get_output_port(), controller.GetInputPort("desired_state"))
     builder.Connect(feedforward.get_output_port(), controller.GetInputPort("feedforward_torque"))
-    builder.Connect(controller.GetOutputPort("joint_torques"),
-                    plant.get_actuation_input_port(model))
+    plant_util.add_actuation(builder, plant, model, controller.GetOutputPort("joint_torques"),
+                             motor)
     return controller
 
 
@@ -139,7 +141,7 @@ def make_stand_diagram(scenario: StandScenario | None = None, meshcat: Meshcat |
     controller = add_stand_controller(
         builder, plant, model, robot.joint_names, scenario.stand, scenario.duration,
         q_crouch, q_stand, standing_feedforward(robot, q_crouch),
-        standing_feedforward(robot, q_stand))
+        standing_feedforward(robot, q_stand), scenario.plant.motor_torque_speed)
     state_logger = plant_util.add_logger(builder, plant.get_state_output_port(model),
                                          scenario.log_period, "state_logger")
     torque_logger = plant_util.add_logger(builder, controller.GetOutputPort("joint_torques"),

@@ -46,8 +46,9 @@ def step_plan():
 
 
 def test_step_up_executes_to_goal(step_plan):
+    """The controller's tracking with ideal motors (the full torque at any speed)."""
     terrain, plan = step_plan
-    m = execute_plan(plan, terrain)
+    m = execute_plan(plan, terrain, motor=False)
     print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque")})
     assert m["reached_goal"] and not m["fell"]
     assert m["stances_reached"] == 2
@@ -58,6 +59,22 @@ def test_step_up_executes_to_goal(step_plan):
     # The knee observer (2.18) detected the landing near the planned touchdown.
     (td,) = m["touchdown_times"]
     assert td is not None and abs(td - plan.stances[1].t_touchdown) < 0.02
+
+
+def test_step_up_with_the_motors_torque_speed_line(step_plan):
+    """The default plant's motors lose torque with speed: the plan's push asks more torque at
+    speed than the line gives (its post-check says so), the execution reaches the goal with
+    a coarser track (measured 3.4 cm RMS, 6.9 cm max, against 0.5 / 1.4 cm with ideal
+    motors) and never exceeds the no-load speed."""
+    terrain, plan = step_plan
+    check = plan.info["verification"]["joint_speed"]
+    assert check["within_speed_limit"] and check["max_torque_speed_ratio"] > 1.0
+    m = execute_plan(plan, terrain)
+    assert m["motor_torque_speed"] and m["reached_goal"] and not m["fell"]
+    assert m["within_speed_limit"] and m["max_joint_speed_rad_s"] <= m["speed_limit_rad_s"]
+    ideal = execute_plan(plan, terrain, motor=False)
+    assert m["com_rms_deviation_m"] > 2 * ideal["com_rms_deviation_m"]  # the line matters
+    assert m["com_rms_deviation_m"] < 0.045
 
 
 def _animation_bytes(html) -> int:

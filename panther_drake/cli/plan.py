@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
-from panther_drake.cli.common import Parser
+from panther_drake.cli.common import Parser, positive_float
 
 
 def add_parser(subparsers) -> None:
@@ -36,3 +36,34 @@ def terrain_type(names: tuple[str, ...], patterns: dict[str, str] | None = None
             " or give a YAML file")
 
     return parse
+
+
+#: The exit statuses of ``plan r1|r2|hybrid`` (2, bad input, is every command's).
+EXIT_STATUS_HELP = ("exit status: 0 a plan found (with --execute: executed to the goal within "
+                    "the motors' speed limit), 1 no plan (proven infeasible, time limit, or "
+                    "a plan too fast for the motors), 2 bad input")
+
+
+def add_clock_options(p: argparse.ArgumentParser, default_limit: float) -> None:
+    """``--time-limit S`` and ``--wall-clock`` of the MICP planners."""
+    p.add_argument("--time-limit", type=positive_float, default=default_limit,
+                   help=f"solver time limit in CPU seconds (SCIP's CPU clock; Drake's B&B: "
+                        f"its process' CPU time; HiGHS, Mosek, Gurobi: wall clock only) "
+                        f"(default {default_limit:g})")
+    p.add_argument("--wall-clock", action="store_true",
+                   help="count the time limit in wall-clock seconds instead of CPU seconds")
+
+
+def speed_lines(check: dict, what: str) -> list[str]:
+    """One line on the peak joint speed of a plan's stances or of an execution (``check``:
+    :func:`~panther_drake.planning.joint_speed.speed_report` keys) against the limit."""
+    line = (f"{what}: peak joint speed {check['max_joint_speed_rad_s']:.1f} rad/s"
+            + (f" ({check['peak_joint']} at t = {check['peak_time_s']:.3f} s)"
+               if "peak_joint" in check else "")
+            + f", limit {check['speed_limit_rad_s']:g} rad/s")
+    if "max_torque_speed_ratio" in check:
+        line += (f"; torque over the motors' torque-speed line: "
+                 f"{check['max_torque_speed_ratio']:.2f} x")
+    if not check["within_speed_limit"]:
+        line += " -- too fast for the motors"
+    return [line]

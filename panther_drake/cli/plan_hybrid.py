@@ -22,11 +22,12 @@ from panther_drake.cli.common import (
     positive_float,
     report,
 )
-from panther_drake.cli.plan import terrain_type
+from panther_drake.cli.plan import EXIT_STATUS_HELP, speed_lines, terrain_type
 
 
 def add_parser(plan_subparsers) -> None:
-    hy = plan_subparsers.add_parser("hybrid", help="hybrid sampling/optimization planner (Ch. 5)")
+    hy = plan_subparsers.add_parser("hybrid", help="hybrid sampling/optimization planner (Ch. 5)",
+                                    epilog=EXIT_STATUS_HELP)
     hy.add_argument("--terrain", required=True,
                     type=terrain_type((*catalog.HYBRID_TERRAINS, "experiment"),
                                       {"benchmark": "benchmark:h=H,w=W"}),
@@ -39,7 +40,7 @@ def add_parser(plan_subparsers) -> None:
                     help="execute the plan on R1's Drake plant (sim.r1_execute)")
     hy.add_argument("--map", metavar="FILE.npz", help="reachability map (default: shipped)")
     hy.add_argument("--max-time", type=positive_float, default=30.0,
-                    help="planning budget (CPU s)")
+                    help="planning budget in CPU seconds of this process (default 30)")
     hy.add_argument("--quasi-static", action="store_true",
                     help="run the quasi-static baseline (Section 5.4.3) instead")
     add_output_options(hy)
@@ -89,6 +90,13 @@ def _cmd_hybrid(args) -> int:
     metrics = result.metrics()
     metrics["terrain"] = terrain.name
     metrics["seed"] = args.seed
+    speed = None
+    if result.plan is not None and not args.quasi_static:
+        from panther_drake.planning.joint_speed import r1_plan_speed_check
+        from panther_drake.robots.hopper_r1 import HopperR1Params
+
+        speed = r1_plan_speed_check(result.plan, HopperR1Params(total_mass=result.plan.mass))
+        metrics["joint_speed"] = speed
     if args.plot:
         from panther_drake.viz.planning_plots import plot_hybrid_result
 
@@ -119,8 +127,17 @@ def _cmd_hybrid(args) -> int:
                      f"N m, stances {ex['stances_reached']}/{ex['n_stances']}, final CoM "
                      f"{[round(x, 3) for x in ex['final_com']]}, reached goal: "
                      f"{ex['reached_goal']}")
+        lines += speed_lines(ex, "execution")
+    if speed is not None:
+        lines += speed_lines(speed, "plan (stances)")
     report(args, metrics, lines, {"plot": args.plot, "recording": args.record})
-    return 0 if result.success else 1
+    ok = result.success and (speed is None or speed["within_speed_limit"])
+    if args.execute:
+        ok = ok and metrics["execution"]["reached_goal"] and metrics["execution"][
+            "within_speed_limit"]
+    # 1: no plan, a plan too fast for the motors, or an execution that missed the goal or
+    # broke the speed limit
+    return 0 if ok else 1
 
 
 def _cmd_reachability(args) -> int:

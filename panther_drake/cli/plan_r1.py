@@ -16,24 +16,28 @@ from panther_drake.cli.common import (
     add_output_options,
     add_plot_option,
     plot_path,
-    positive_float,
     positive_int,
     report,
 )
-from panther_drake.cli.plan import terrain_type
+from panther_drake.cli.plan import (
+    EXIT_STATUS_HELP,
+    add_clock_options,
+    speed_lines,
+    terrain_type,
+)
 
 
 def add_parser(plan_subparsers) -> None:
     """Adds ``r1`` to ``panther plan``."""
-    p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)")
+    p = plan_subparsers.add_parser("r1", help="MICP kinodynamic planner for R1 (Sec. 4.3)",
+                                   epilog=EXIT_STATUS_HELP)
     p.add_argument("--terrain", default="parkour", type=terrain_type(catalog.MICP_TERRAINS),
                    help=f"one of {', '.join(catalog.MICP_TERRAINS)} or a terrain YAML file")
     p.add_argument("--jumps", type=positive_int, default=2, help="number of jumps (default 2)")
     p.add_argument("--formulation", choices=("bigm", "hull"), default="hull",
                    help="cell disjunction: thesis big-M or convex hull (default)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
-    p.add_argument("--time-limit", type=positive_float, default=600.0,
-                   help="wall clock (s, default 600)")
+    add_clock_options(p, 600.0)
     p.add_argument("--cells", type=positive_int, default=None,
                    help="angular sectors of the C-space grid (N_d = 2 x this x rings)")
     p.add_argument("--rings", type=positive_int, default=None, help="radial rings of the grid")
@@ -85,11 +89,15 @@ def run(args: argparse.Namespace) -> int:
     cfg = R1PlanConfig(n_jumps=args.jumps, formulation=args.formulation, cspace=cs,
                        objective="goal_l1", torque_polygon=args.polygon or None, **extra)
     plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
-                           prioritize=args.prioritize)
+                           prioritize=args.prioritize,
+                           clock="wall" if args.wall_clock else "cpu")
     mip = result.mip
+    cpu = f"{mip.cpu_s:.2f} s CPU, " if mip.cpu_s is not None else ""
     lines = [f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "
-             f"{mip.status} in {mip.time_s:.2f} s (objective {mip.objective}, gap {mip.gap}, "
+             f"{mip.status} in {cpu}{mip.time_s:.2f} s wall (limit {args.time_limit:g} s "
+             f"{mip.clock}; objective {mip.objective}, gap {mip.gap}, "
              f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)"]
+    ok = plan is not None
     metrics = {"terrain": terrain.name, "plan": result.report()}
     if plan is None:
         if mip.status == "infeasible":
@@ -102,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
                      f"{v['max_abs_torque_nodes']:.2f} N m (limit {v['torque_limit']}), final "
                      f"CoM {[round(x, 3) for x in v['final_com']]} in goal: "
                      f"{v['final_in_goal']}")
+        lines += speed_lines(v["joint_speed"], "plan (stances)")
+        ok = v["joint_speed"]["within_speed_limit"]
         ex = None
         if args.execute:
             from panther_drake.sim.r1_execute import execute_plan
@@ -113,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
                          f"{ex['max_abs_torque']:.2f} N m, stances {ex['stances_reached']}/"
                          f"{ex['n_stances']}, final CoM {[round(x, 3) for x in ex['final_com']]}"
                          f", reached goal: {ex['reached_goal']}")
+            lines += speed_lines(ex, "execution")
+            ok = ok and ex["reached_goal"] and ex["within_speed_limit"]
         if args.plot:
             from panther_drake.viz.planning_plots import plot_micp_plan
             plot_micp_plan(plan, terrain, cfg, args.plot, executed=ex)
@@ -123,4 +135,6 @@ def run(args: argparse.Namespace) -> int:
     written = plan is not None
     report(args, metrics, lines, {"plot": args.plot if written else None,
                                   "recording": args.record if written else None})
-    return 0 if plan is not None else 1  # 1: proven infeasible or no plan in the time limit
+    # 1: proven infeasible, no plan in the time limit, a plan too fast for the motors, or an
+    # execution that missed the goal or broke the speed limit
+    return 0 if ok else 1

@@ -16,8 +16,13 @@ from __future__ import annotations
 import argparse
 
 from panther_drake import catalog
-from panther_drake.cli.common import add_output_options, positive_float, positive_int, report
-from panther_drake.cli.plan import terrain_type
+from panther_drake.cli.common import add_output_options, positive_int, report
+from panther_drake.cli.plan import (
+    EXIT_STATUS_HELP,
+    add_clock_options,
+    speed_lines,
+    terrain_type,
+)
 
 #: Per named terrain: jumps and stance regions by default.  The platform jumps are
 #: "constrained within the double stance region" (Section 4.4.5); the parkour uses all
@@ -46,7 +51,8 @@ def _cells(text: str) -> tuple[int, int, int]:
 
 def add_parser(plan_subparsers) -> None:
     """Adds ``r2`` to ``panther plan``."""
-    p = plan_subparsers.add_parser("r2", help="MICP kinodynamic planner for R2 (Sec. 4.4)")
+    p = plan_subparsers.add_parser("r2", help="MICP kinodynamic planner for R2 (Sec. 4.4)",
+                                   epilog=EXIT_STATUS_HELP)
     p.add_argument("--terrain", default="platform-forward",
                    type=terrain_type(catalog.R2_TERRAINS),
                    help=f"one of {', '.join(catalog.R2_TERRAINS)} or a terrain YAML file")
@@ -68,8 +74,7 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--no-prioritize", action="store_true",
                    help="no SCIP branching priorities (footholds, flights, then cells)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
-    p.add_argument("--time-limit", type=positive_float, default=600.0,
-                   help="SCIP: CPU seconds; other back ends: wall clock (default 600)")
+    add_clock_options(p, 600.0)
     p.add_argument("--plot", metavar="FILE.png", help="terrain, poses, wrenches, torques")
     p.add_argument("--record", metavar="FILE.html",
                    help="Meshcat HTML recording: of the simulation with --execute, else of "
@@ -85,7 +90,6 @@ def run(args: argparse.Namespace) -> int:
     from panther_drake.cli.common import table
     from panther_drake.planning.micp.r2 import TABLE_4_2, R2PlanConfig, plan_r2
     from panther_drake.planning.micp.r2_cspace import R2CSpaceConfig
-    from panther_drake.planning.solvers import ScipOptions
     from panther_drake.planning.terrains import r2_terrain
 
     terrain = r2_terrain(args.terrain)
@@ -99,13 +103,14 @@ def run(args: argparse.Namespace) -> int:
     cfg = R2PlanConfig(n_jumps=jumps, formulation=args.formulation, objective=args.objective,
                        landing=not args.no_landing, cspace=cs,
                        regions=("ds",) if regions == "ds" else ("ds", "fs", "bs"), **extra)
-    scip = ScipOptions(params={"timing/clocktype": 1})  # the limit in CPU seconds
     plan, result = plan_r2(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
-                           scip=scip, prioritize=not args.no_prioritize)
+                           prioritize=not args.no_prioritize,
+                           clock="wall" if args.wall_clock else "cpu")
     mip, stats = result.mip, result.program_stats
     cpu = f"{mip.cpu_s:.2f} s CPU, " if mip.cpu_s is not None else ""
     lines = [f"{terrain.name}: {jumps} jump(s), {regions} regions, {args.formulation}, "
-             f"{mip.solver}: {mip.status} in {cpu}{mip.time_s:.2f} s wall (objective "
+             f"{mip.solver}: {mip.status} in {cpu}{mip.time_s:.2f} s wall (limit "
+             f"{args.time_limit:g} s {mip.clock}; objective "
              f"{mip.objective}, gap {mip.gap}, nodes {mip.nodes}; {stats['variables']} "
              f"variables: {stats['continuous']} continuous, {stats['binaries']} binaries)"]
     metrics = {"terrain": terrain.name, "plan": result.report()}
@@ -122,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
                      f"{v['max_abs_torque_nodes']:.2f} N m (dense "
                      f"{v['max_abs_torque_dense']:.2f}; limit {v['torque_limit']}), final q "
                      f"{np.round(v['final_q'], 3).tolist()} in goal: {v['final_in_goal']}")
+        lines += speed_lines(v["joint_speed"], "plan (stances)")
         alpha = plan.stances[0].wrench_bezier
         row = TABLE_4_2_ROWS.get(args.terrain)
         lines.append("take-off wrench Bezier coefficients (N, N, N m)"
@@ -145,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
                          f"{ex['max_abs_torque']:.2f} N m, stances {ex['stances_reached']}/"
                          f"{ex['n_stances']}, final q {np.round(ex['final_q'], 3).tolist()}, "
                          f"reached goal: {ex['reached_goal']}")
+            lines += speed_lines(ex, "execution")
         if args.plot:
             from panther_drake.viz.r2_plots import plot_r2_plan
             plot_r2_plan(plan, terrain, cfg, args.plot, executed=ex)
@@ -154,6 +161,8 @@ def run(args: argparse.Namespace) -> int:
     written = plan is not None
     report(args, metrics, lines, {"plot": args.plot if written else None,
                                   "recording": args.record if written else None})
-    if plan is None:
-        return 1  # proven infeasible or no plan in the time limit
-    return 0 if ex is None or ex["reached_goal"] else 1
+    # 1: proven infeasible, no plan in the time limit, a plan too fast for the motors, or an
+    # execution that missed the goal or broke the speed limit
+    if plan is None or not result.verification["joint_speed"]["within_speed_limit"]:
+        return 1
+    return 0 if ex is None or (ex["reached_goal"] and ex["within_speed_limit"]) else 1

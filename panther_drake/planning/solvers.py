@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import os
 import resource
 import time
 from dataclasses import dataclass, field
@@ -77,9 +78,12 @@ class MipResult:
     #: For ``status == "infeasible"``: how infeasibility was established.
     certificate: dict | None = None
     message: str = ""
-    #: CPU time of this process during the solve (s; SCIP and the commercial back ends;
-    #: on a shared machine the fairer measure than the wall-clock ``time_s``).
+    #: CPU time of the solve (s; this process for SCIP, HiGHS and the commercial back ends,
+    #: the child process for Drake's B&B; on a shared machine the fairer measure than the
+    #: wall-clock ``time_s``).
     cpu_s: float | None = None
+    #: What the time limit counted: ``"cpu"`` or ``"wall"`` (:func:`solve_mip`).
+    clock: str = "wall"
     _index: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -98,7 +102,8 @@ class MipResult:
         """JSON-able summary (no solution vector)."""
         return {"solver": self.solver, "status": self.status, "objective": self.objective,
                 "best_bound": self.best_bound, "gap": self.gap, "nodes": self.nodes,
-                "time_s": self.time_s, "cpu_s": self.cpu_s, "certificate": self.certificate,
+                "time_s": self.time_s, "cpu_s": self.cpu_s, "clock": self.clock,
+                "certificate": self.certificate,
                 "message": self.message}
 
 
@@ -180,10 +185,24 @@ class ScipOptions:
     display: bool = False
 
 
+#: The clocks a time limit can count (:func:`solve_mip`).
+CLOCKS = ("cpu", "wall")
+
+
 def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float = 60.0,
               rel_gap: float = 1e-4, memory_limit_gb: float = 3.0,
-              verbose: bool = False, scip: ScipOptions | None = None) -> MipResult:
-    """Solves ``prog`` with the chosen back end under a wall-clock ``time_limit`` (s).
+              verbose: bool = False, scip: ScipOptions | None = None,
+              clock: str = "cpu") -> MipResult:
+    """Solves ``prog`` with the chosen back end under ``time_limit`` (s).
+
+    ``clock``: what the limit counts, ``"cpu"`` (default: the solver's CPU seconds, so that
+    a limit means the same work on a busy machine as on a quiet one) or ``"wall"``.  SCIP
+    counts its own CPU clock (``timing/clocktype`` 1) or the wall clock (2); Drake's
+    branch and bound, run in a child process, is stopped when the child's CPU time
+    (``/proc``; the wall clock where that cannot be read) reaches the limit.  HiGHS,
+    Mosek and Gurobi only have wall-clock limits: for them ``clock`` is ``"wall"``
+    whatever is asked (single-threaded HiGHS spends at most one CPU second per wall
+    second, so a wall limit never gives it more CPU than asked).
 
     Raises:
         ValueError: unknown/unusable solver, bad limits, or (SCIP) a binding the translator
@@ -191,20 +210,23 @@ def solve_mip(prog: MathematicalProgram, solver: str = "auto", time_limit: float
     """
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise ValueError(f"time_limit must be positive and finite (s), got {time_limit}")
+    if clock not in CLOCKS:
+        raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, got {clock!r}")
     if not rel_gap >= 0:
         raise ValueError(f"rel_gap must be >= 0, got {rel_gap}")
     name = resolve_solver(solver, prog)
     cpu0 = time.process_time()
     if name == "bnb":
-        result = _solve_bnb(prog, time_limit, memory_limit_gb)
+        result = _solve_bnb(prog, time_limit, memory_limit_gb, clock)
     elif name == "scip":
-        result = _solve_scip(prog, time_limit, rel_gap, verbose, scip)
+        result = _solve_scip(prog, time_limit, rel_gap, verbose, scip, clock)
     elif name == "highs":
         result = _solve_highs(prog, time_limit, rel_gap, verbose)
     else:
         result = _solve_commercial(prog, name, time_limit, rel_gap)
     if name != "bnb":  # B&B runs in a child process
         result.cpu_s = time.process_time() - cpu0
+    result.clock = clock if name in ("scip", "bnb") else "wall"
     result._index = _index(prog)
     return result
 
@@ -312,8 +334,37 @@ def _bnb_child(prog, memory_limit_gb: float, conn) -> None:
         conn.close()
 
 
+def _process_cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of the process ``pid`` (Linux ``/proc``), None where it
+    cannot be read."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _wait_for_child(recv, child, time_limit: float, clock: str) -> tuple[bool, float | None]:
+    """Waits for the child's answer on ``recv`` until ``time_limit`` s of its CPU time
+    (``clock == "cpu"``, falling back to the wall clock where ``/proc`` cannot be read) or
+    of the wall clock have passed; returns ``(answered, child CPU seconds or None)``."""
+    start = time.perf_counter()
+    cpu = None
+    while True:
+        if clock == "cpu":
+            cpu = _process_cpu_seconds(child.pid) if child.is_alive() else cpu
+            used = cpu if cpu is not None else time.perf_counter() - start
+        else:
+            used = time.perf_counter() - start
+        if recv.poll(min(0.1, max(time_limit - used, 0.0))):
+            return True, cpu
+        if used >= time_limit and not recv.poll(0):
+            return False, cpu
+
+
 def _solve_bnb(prog: MathematicalProgram, time_limit: float,
-               memory_limit_gb: float) -> MipResult:
+               memory_limit_gb: float, clock: str = "cpu") -> MipResult:
     # The child gets the program as arrays and rebuilds it (a MathematicalProgram does not
     # pickle), in a forkserver (else spawn) process: a fork of this multi-threaded process
     # (Drake, BLAS, numba threads) could deadlock, and Python 3.12 warns about it.  Only a
@@ -330,20 +381,28 @@ def _solve_bnb(prog: MathematicalProgram, time_limit: float,
                                                  memory_limit_gb, send), daemon=True)
     child.start()
     send.close()
-    got = recv.poll(time_limit)
+    got, cpu = _wait_for_child(recv, child, time_limit, clock)
     elapsed = time.perf_counter() - start
     if not got:
         child.kill()
         child.join()
-        return MipResult("bnb", TIME_LIMIT, time_s=elapsed,
-                         message=f"killed after the {time_limit:g} s wall clock; Drake's "
+        which = "CPU time" if clock == "cpu" and cpu is not None else "wall clock"
+        return MipResult("bnb", TIME_LIMIT, time_s=elapsed, cpu_s=cpu,
+                         message=f"killed after {time_limit:g} s of {which}; Drake's "
                                  f"branch and bound keeps no incumbent outside the process")
     try:
         kind, value, x = recv.recv()
     except EOFError:
         kind, value, x = "error", f"child exited with code {child.exitcode}", None
+    cpu = _process_cpu_seconds(child.pid) or cpu  # an exited, unreaped child keeps its stat
     child.join()
     elapsed = time.perf_counter() - start
+    result = _bnb_result(kind, value, x, elapsed)
+    result.cpu_s = cpu
+    return result
+
+
+def _bnb_result(kind: str, value, x, elapsed: float) -> MipResult:
     if kind == "ok":
         # Drake's B&B stops when upper - lower <= 1e-2 or (upper - lower)/|lower| <= 1e-2
         # (its C++ defaults, not settable from Python): a guaranteed lower bound is
@@ -490,14 +549,20 @@ def _apply_scip_options(model, xs, idx: dict, opts: ScipOptions) -> None:
 
 
 def _solve_scip(prog: MathematicalProgram, time_limit: float, rel_gap: float,
-                verbose: bool, opts: ScipOptions | None = None) -> MipResult:
+                verbose: bool, opts: ScipOptions | None = None,
+                clock: str = "cpu") -> MipResult:
     start = time.perf_counter()
+    cpu0 = time.process_time()
     model, xs = to_scip(prog)
     if not (verbose or (opts is not None and opts.display)):
         model.hideOutput()
+    # SCIP's clocks: 1 CPU, 2 wall (timing/clocktype; ``opts.params`` may still set it);
+    # the translation's time counts too.
+    model.setParam("timing/clocktype", 1 if clock == "cpu" else 2)
     if opts is not None:
         _apply_scip_options(model, xs, _index(prog), opts)
-    model.setParam("limits/time", float(max(time_limit - (time.perf_counter() - start), 1.0)))
+    used = (time.process_time() - cpu0) if clock == "cpu" else time.perf_counter() - start
+    model.setParam("limits/time", float(max(time_limit - used, 1.0)))
     model.setParam("limits/gap", float(rel_gap))
     model.setParam("parallel/maxnthreads", 1)
     model.optimize()

@@ -731,8 +731,12 @@ def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
     friction cone (4.20) of the foothold's segment, the C-space (4.4); footholds on their
     segments (4.7); flight continuity (4.5); the final CoM in the goal; the smallest
     height of the CoM and of the swing foot above the terrain in flight
-    (:func:`flight_clearances`, negative: inside the terrain).
+    (:func:`flight_clearances`, negative: inside the terrain); ``joint_speed``: the peak
+    stance joint speed against the motors' limit
+    (:func:`~panther_drake.planning.joint_speed.r1_plan_speed_check`).
     """
+    from panther_drake.planning.joint_speed import r1_plan_speed_check
+
     par = config.params
     out = {"continuity_error": plan.continuity_error()}
     tau_nodes, tau_all, fric, cs_ok, foot_err = [], [], [], True, 0.0
@@ -777,6 +781,7 @@ def verify_plan(plan: JumpPlan, terrain: Terrain, config: R1PlanConfig,
         "footholds": [s.foot.tolist() for s in plan.stances],
         "foothold_segments": [terrain.segments[i].name if (i := terrain.segment_index(
             s.foot[0])) is not None else None for s in plan.stances],
+        "joint_speed": r1_plan_speed_check(plan, par),
     })
     return out
 
@@ -823,13 +828,14 @@ def branch_priorities(rp: R1Program, order: tuple[str, ...] = ("b_fp", "b_mc", "
 
 def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = "auto",
             time_limit: float = 60.0, rel_gap: float = 1e-4, polish: bool = True,
-            scip: solvers.ScipOptions | None = None, prioritize: bool = False
-            ) -> tuple[JumpPlan | None, R1PlanResult]:
+            scip: solvers.ScipOptions | None = None, prioritize: bool = False,
+            clock: str = "cpu") -> tuple[JumpPlan | None, R1PlanResult]:
     """Solves the MIQCP (4.19) on ``terrain``; returns ``(plan or None, result)``.
 
     ``scip`` tunes the SCIP back end; ``prioritize`` adds :func:`branch_priorities`.
     ``plan`` is None when the solver proves infeasibility (``result.mip.certificate``) or
-    finds no incumbent in ``time_limit`` seconds.  ``plan.info`` holds the solver report,
+    finds no incumbent in ``time_limit`` seconds (``clock``: of CPU time, or ``"wall"``,
+    :func:`~panther_drake.planning.solvers.solve_mip`).  ``plan.info`` holds the solver report,
     program size, polish outcome and :func:`verify_plan` numbers.
     """
     cfg = config or R1PlanConfig()
@@ -837,7 +843,7 @@ def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = 
     if prioritize:
         scip = dataclasses.replace(scip or solvers.ScipOptions(),
                                    priorities=branch_priorities(rp))
-    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap, scip=scip)
+    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap, scip=scip, clock=clock)
     stats = rp.stats()
     if not mip.has_solution:
         return None, R1PlanResult(mip.status, mip, None, stats)

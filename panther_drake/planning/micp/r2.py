@@ -561,8 +561,12 @@ def verify_plan(plan: R2Plan, terrain: Terrain, config: R2PlanConfig,
     joint torque (:func:`fwp.force_distribution`, true Jacobians by IK): the largest
     ``|tau|`` against the limit, whether the wrench is producible (double stance) and the
     moment mismatch of single stances.  Also: footholds on their segments (4.7), flight
-    continuity (4.5), the final state in the goal.
+    continuity (4.5), the final state in the goal; ``joint_speed``: the peak stance joint
+    speed of the legs in contact against the motors' limit
+    (:func:`~panther_drake.planning.joint_speed.r2_plan_speed_check`).
     """
+    from panther_drake.planning.joint_speed import r2_plan_speed_check
+
     cs_cfg = config.cspace
     mu = _friction(terrain, config)
     tau_nodes, tau_dense, moment, outside, infeasible = 0.0, 0.0, 0.0, 0, 0
@@ -618,7 +622,17 @@ def verify_plan(plan: R2Plan, terrain: Terrain, config: R2PlanConfig,
         "final_q": final_q.tolist(), "final_v": final_v.tolist(),
         "final_in_goal": bool(terrain.in_goal(final_q[:2], tol=1e-5)
                               and abs(final_q[2]) <= config.goal_pitch + 1e-6),
+        "joint_speed": r2_plan_speed_check(plan, cs_cfg.params,
+                                           lambda ql: legs_in_region(ql, cs_cfg)),
     }
+
+
+def legs_in_region(q_local: np.ndarray, config: cs.R2CSpaceConfig) -> tuple[int, ...]:
+    """The legs in contact (0 front, 1 back) at the local configuration ``q_local`` (3,)
+    (the torso relative to the foothold): :func:`stance_legs` of its region (4.21), none
+    outside the C-space."""
+    region = int(cs.stance_region(np.asarray(q_local)[None], config, tol=1e-6)[0])
+    return () if region == cs.NONE else stance_legs(region)
 
 
 def _segment_name(terrain: Terrain, x: float) -> str | None:
@@ -629,12 +643,13 @@ def _segment_name(terrain: Terrain, x: float) -> str | None:
 def plan_r2(terrain: Terrain, config: R2PlanConfig | None = None, solver: str = "auto",
             time_limit: float = 60.0, rel_gap: float = 1e-4,
             scip: solvers.ScipOptions | None = None, prioritize: bool = False,
-            polys: fwp.CellPolytopes | None = None, start: R2Start | None = None
-            ) -> tuple[R2Plan | None, R2PlanResult]:
+            polys: fwp.CellPolytopes | None = None, start: R2Start | None = None,
+            clock: str = "cpu") -> tuple[R2Plan | None, R2PlanResult]:
     """Solves the MICP (4.31) on ``terrain``; returns ``(plan or None, result)``.
 
     ``plan`` is None when the solver proves infeasibility (``result.mip.certificate``) or
-    finds no incumbent within ``time_limit`` s.  ``plan.info`` holds the solver report,
+    finds no incumbent within ``time_limit`` s (``clock``: of CPU time, or ``"wall"``,
+    :func:`~panther_drake.planning.solvers.solve_mip`).  ``plan.info`` holds the solver report,
     the program's size and :func:`verify_plan`'s numbers.
 
     Raises:
@@ -645,7 +660,7 @@ def plan_r2(terrain: Terrain, config: R2PlanConfig | None = None, solver: str = 
     if prioritize:
         scip = dataclasses.replace(scip or solvers.ScipOptions(),
                                    priorities=branch_priorities(rp))
-    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap, scip=scip)
+    mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap, scip=scip, clock=clock)
     stats = rp.stats()
     if not mip.has_solution:
         return None, R2PlanResult(mip.status, mip, None, stats)

@@ -99,6 +99,13 @@ def run(args: argparse.Namespace) -> int:
              f"nodes {mip.nodes}; {result.program_stats['binaries']} binaries)"]
     ok = plan is not None
     metrics = {"terrain": terrain.name, "plan": result.report()}
+    if result.first_solve is not None:
+        first = result.first_solve
+        lines += speed_lines(first["joint_speed"], "first solve's plan (stances)")
+        lines.append("re-planned with the motors' speed limit at the nodes"
+                     + (f" ({first['replan']})" if "replan" in first else
+                        f" (first solve: {first['mip']['status']}, objective "
+                        f"{first['objective']})"))
     if plan is None:
         if mip.status == "infeasible":
             lines.append(f"infeasible: {mip.certificate['method']}")

@@ -59,6 +59,7 @@ from pydrake.symbolic import Expression, Variable
 from panther_drake.math.bezier import bernstein_basis, integration_operator
 from panther_drake.planning import solvers
 from panther_drake.planning.micp.cspace import CSpaceConfig, in_cspace, joint_torques
+from panther_drake.planning.micp.cspace import jacobian as cspace_jacobian
 from panther_drake.planning.micp.ellipsoids import CellEllipsoids, cell_ellipsoids
 from panther_drake.planning.micp.flight import (
     SWING_RETRACTION,
@@ -130,6 +131,18 @@ class R1PlanConfig:
     #: Retraction of the swing foot in the planner's model of the swing (m); the jump
     #: controller's default is the same :data:`.flight.SWING_RETRACTION`.
     swing_retraction: float = SWING_RETRACTION
+    #: The motors' speed limit in the program (chosen; (4.19) has none): at every node the
+    #: stance velocity ``|v(t_i)|_2 <= w_max / max_(q in c_k) max_j |row_j J(q)^-1|_2``
+    #: for the node's cell ``c_k`` (:func:`cell_speed_radii`), so that no joint passes
+    #: ``speed_margin`` times the speed limit (Table 2.1, max. HIP/KNEE speed) there; the
+    #: velocity is linear in the Bezier coefficients, so this is a cone per cell, with the
+    #: same big-M/hull choice as the torque ellipsoids (a polygon with ``torque_polygon``).
+    #: Off: the thesis' program, and :func:`plan_r1` re-plans with it on when the plan's
+    #: post-check finds a joint too fast.
+    joint_speed_limit: bool = False
+    #: Fraction of the speed limit the nodes may use (chosen: between the nodes the dense
+    #: post-check may still find the speed above the nodes').
+    speed_margin: float = 0.9
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
 
     def __post_init__(self) -> None:
@@ -165,6 +178,8 @@ class R1PlanConfig:
         if not (self.foot_clearance >= 0 and self.flight_widen >= 0
                 and self.swing_retraction >= 0):
             raise ValueError("foot_clearance, flight_widen and swing_retraction must be >= 0")
+        if not 0 < self.speed_margin <= 1:
+            raise ValueError(f"speed_margin must be in (0, 1], got {self.speed_margin}")
 
     def replace(self, **changes) -> R1PlanConfig:
         return dataclasses.replace(self, **changes)
@@ -220,6 +235,9 @@ class R1PlanResult:
     polished: bool = False
     polish_message: str = ""
     verification: dict | None = None
+    #: When :func:`plan_r1` re-planned for the motors' speed limit: the first solve's
+    #: solver report, objective and ``joint_speed`` check.
+    first_solve: dict | None = None
 
     @property
     def feasible(self) -> bool:
@@ -228,7 +246,8 @@ class R1PlanResult:
     def report(self) -> dict:
         return {"status": self.status, "solver": self.mip.report(),
                 "program": self.program_stats, "polished": self.polished,
-                "polish_message": self.polish_message, "verification": self.verification}
+                "polish_message": self.polish_message, "verification": self.verification,
+                "first_solve": self.first_solve}
 
 
 def _start_state(terrain: Terrain, config: R1PlanConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -249,6 +268,21 @@ def _stance_maps(M: int, T: float, n_nodes: int):
     A2, B2 = integration_operator(M + 1, T)  # vel (M+2) -> pos (M+3)
     s = np.linspace(0.0, 1.0, n_nodes)
     return A1, B1, A2, B2, bernstein_basis(M, s), bernstein_basis(M + 2, s)
+
+
+def cell_speed_radii(ell: CellEllipsoids, w_max: float, samples: int = 200,
+                     seed: int = 0) -> np.ndarray:
+    """Per cell ``c_k``: the largest stance speed ``|v|_2`` (m/s) that keeps every joint
+    within ``w_max`` (rad/s) anywhere in the cell, ``w_max / max_q max_j |row_j J(q)^-1|``
+    (``q_dot = -J(q)^-1 v`` with the foot fixed), the max over the cell's vertices and
+    ``samples`` uniform points (chosen: sampled like the ellipsoids' check, seeded)."""
+    rng = np.random.default_rng(seed)
+    out = np.empty(len(ell.cells))
+    for k, cell in enumerate(ell.cells):
+        Q = cell.sample(samples, rng)
+        Jinv = np.linalg.inv(cspace_jacobian(Q, ell.config.params))
+        out[k] = w_max / float(np.max(np.linalg.norm(Jinv, axis=2)))
+    return out
 
 
 def build_program(terrain: Terrain, config: R1PlanConfig | None = None,
@@ -297,6 +331,11 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
         polygon = (np.stack([np.cos(ang), np.sin(ang)], axis=1),
                    tau * np.cos(np.pi / cfg.torque_polygon))  # inscribed: conservative
     fixed = fixed or {}
+    speed_radii = speed_polygon = None
+    if cfg.joint_speed_limit:
+        speed_radii = cell_speed_radii(ell, cfg.speed_margin * cfg.params.speed_limit)
+        if polygon is not None:
+            speed_polygon = (polygon[0], np.cos(np.pi / cfg.torque_polygon))
 
     def binaries(name, shape, key, j):
         if key in fixed:
@@ -318,6 +357,7 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
         T = cfg.landing_time if j == Nj else cfg.stance_time
         durations.append(T)
         A1, B1, A2, B2, Bu, Bq = _stance_maps(M, T, Nt)
+        Bv = bernstein_basis(M + 1, np.linspace(0.0, 1.0, Nt))  # velocity at the nodes
         au = prog.NewContinuousVariables(M + 1, 2, f"alpha_u{j}")
         prog.AddBoundingBoxConstraint(-fmax, fmax, au[:, 0])
         prog.AddBoundingBoxConstraint(0.0, fmax, au[:, 1])
@@ -395,6 +435,11 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
                 prog.AddLinearEqualityConstraint(np.sum(b_cs[i]) == 1)  # (4.10)
             _cell_disjunction(prog, cfg, ell, ql, u_nodes[i], b_cs[i], tau, corners, M_tau,
                               polygon, fmax)
+            if speed_radii is not None:  # |v(t_i)| within the node's cell's radius
+                b = b_cs[i]
+                radius = (speed_radii @ b if np.asarray(b).dtype == object
+                          else float(speed_radii[int(np.argmax(b))]))
+                _torque(prog, np.eye(2), Bv[i] @ av, 1.0, radius, speed_polygon, 0.0)
         # Flight from the previous liftoff (4.5), clear of the terrain.
         if j > 0:
             T_air, b_mc, position = _flight(prog, cfg, lift_q, lift_v, q0, v0, fixed, j - 1)
@@ -829,7 +874,8 @@ def branch_priorities(rp: R1Program, order: tuple[str, ...] = ("b_fp", "b_mc", "
 def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = "auto",
             time_limit: float = 60.0, rel_gap: float = 1e-4, polish: bool = True,
             scip: solvers.ScipOptions | None = None, prioritize: bool = False,
-            clock: str = "cpu") -> tuple[JumpPlan | None, R1PlanResult]:
+            clock: str = "cpu", speed_replan: bool = True
+            ) -> tuple[JumpPlan | None, R1PlanResult]:
     """Solves the MIQCP (4.19) on ``terrain``; returns ``(plan or None, result)``.
 
     ``scip`` tunes the SCIP back end; ``prioritize`` adds :func:`branch_priorities`.
@@ -837,8 +883,37 @@ def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = 
     finds no incumbent in ``time_limit`` seconds (``clock``: of CPU time, or ``"wall"``,
     :func:`~panther_drake.planning.solvers.solve_mip`).  ``plan.info`` holds the solver report,
     program size, polish outcome and :func:`verify_plan` numbers.
+
+    ``speed_replan``: when the plan's post-check (:func:`verify_plan`'s ``joint_speed``)
+    finds a joint above the motors' speed limit and ``config.joint_speed_limit`` is off,
+    solve again with it on in the time left; the result is the second solve's, with the
+    first's outcome in ``result.first_solve`` (the second may also be too fast between
+    its nodes, or find no plan).
     """
     cfg = config or R1PlanConfig()
+    plan, res = _plan_r1_once(terrain, cfg, solver, time_limit, rel_gap, polish, scip,
+                              prioritize, clock)
+    speed = (res.verification or {}).get("joint_speed")
+    if (plan is None or not speed_replan or cfg.joint_speed_limit
+            or speed["within_speed_limit"]):
+        return plan, res
+    used = res.mip.cpu_s if clock == "cpu" and res.mip.cpu_s is not None else res.mip.time_s
+    first = {"mip": res.mip.report(), "joint_speed": speed,
+             "objective": res.mip.objective}
+    if time_limit - used < 1.0:
+        res.first_solve = {**first, "replan": "no time left"}
+        return plan, res
+    plan2, res2 = _plan_r1_once(terrain, cfg.replace(joint_speed_limit=True), solver,
+                                time_limit - used, rel_gap, polish, scip, prioritize, clock)
+    res2.first_solve = first
+    if plan2 is not None:
+        plan2.info["first_solve"] = first
+    return plan2, res2
+
+
+def _plan_r1_once(terrain: Terrain, cfg: R1PlanConfig, solver: str, time_limit: float,
+                  rel_gap: float, polish: bool, scip: solvers.ScipOptions | None,
+                  prioritize: bool, clock: str) -> tuple[JumpPlan | None, R1PlanResult]:
     rp = build_program(terrain, cfg)
     if prioritize:
         scip = dataclasses.replace(scip or solvers.ScipOptions(),
@@ -862,7 +937,8 @@ def plan_r1(terrain: Terrain, config: R1PlanConfig | None = None, solver: str = 
     plan.info = {"planner": "micp_r1", "terrain": terrain.name, "config": {
         "n_jumps": cfg.n_jumps, "formulation": cfg.formulation, "objective": cfg.objective,
         "n_cells": len(rp.ellipsoids.cells), "n_nodes": cfg.n_nodes,
-        "bezier_order": cfg.bezier_order, "torque_polygon": cfg.torque_polygon},
+        "bezier_order": cfg.bezier_order, "torque_polygon": cfg.torque_polygon,
+        "joint_speed_limit": cfg.joint_speed_limit},
         **out.report()}
     return plan, out
 

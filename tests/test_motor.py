@@ -125,3 +125,31 @@ def test_system_ports_and_bad_limits():
         MotorTorqueSpeed([1.0], [0.0])
     with pytest.raises(ValueError, match="one length"):
         MotorTorqueSpeed([1.0, 1.0], [1.0])
+
+
+def test_panther_stack_and_planar_stand_carry_the_motors():
+    """The locomotion stack, the maneuvers' and the planar stand put the motors between
+    the controller and the plant (Table 2.1's limits for Panther), and the switch
+    ``plant.motor_torque_speed`` takes them out."""
+    import dataclasses
+
+    from panther_drake.sim.locomotion import make_locomotion_diagram
+    from panther_drake.sim.planar import make_planar_diagram
+    from panther_drake.sim.scenario import LocomotionScenario, PlanarScenario
+
+    d = make_locomotion_diagram(LocomotionScenario())
+    motor = d.stack.motor
+    assert motor is not None and d.stack.friction is not None
+    ctx = motor.CreateDefaultContext()
+    motor.GetInputPort("joint_torques").FixValue(ctx, np.full(12, 20.0))
+    motor.GetInputPort("joint_state").FixValue(ctx, np.r_[np.zeros(12), np.full(12, 16.7)])
+    np.testing.assert_allclose(motor.GetOutputPort("actuation").Eval(ctx),
+                               np.tile([8.41 * (1 - 16.7 / 79.8), 0.5 * TAU_MAX,
+                                        0.5 * TAU_MAX], 4))  # Table 2.1: ABAD, HIP, KNEE
+    off = LocomotionScenario()
+    off = dataclasses.replace(off, plant=dataclasses.replace(off.plant,
+                                                             motor_torque_speed=False))
+    assert make_locomotion_diagram(off).stack.motor is None
+    planar = make_planar_diagram(PlanarScenario())
+    names = [s.get_name() for s in planar.diagram.GetSystems()]
+    assert "motor_torque_speed" in names

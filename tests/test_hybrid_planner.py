@@ -168,13 +168,19 @@ def test_cli(tmp_path):
 
 def test_cli_execute_writes_scalar_metrics(tmp_path, capsys):
     """``--execute`` runs the plan on R1's plant, prints the tracking and writes it to the
-    metrics without the per-sample arrays."""
+    metrics without the per-sample arrays.  The hybrid TO^1 keeps the joints within the
+    speed limit but not within the motors' torque-speed line: on the plant with the line
+    the landings drive the knee past 33.4 rad/s (measured 39.8), so the run exits 1."""
     from panther_drake.cli import main
 
     js = tmp_path / "m.json"
     assert main(["plan", "hybrid", "--terrain", "flat", "--seed", "2", "--execute",
-                 "--metrics", str(js)]) == 0
-    assert "execution: CoM RMS" in capsys.readouterr().out
-    ex = json.loads(js.read_text())["execution"]
-    assert ex["stances_reached"] == ex["n_stances"] and not ex["fell"]
+                 "--metrics", str(js)]) == 1
+    out = capsys.readouterr().out
+    assert "execution: CoM RMS" in out and "too fast for the motors" in out
+    m = json.loads(js.read_text())
+    ex = m["execution"]
+    assert ex["stances_reached"] == ex["n_stances"] and not ex["fell"] and ex["reached_goal"]
+    assert not ex["within_speed_limit"] and ex["max_joint_speed_rad_s"] > 33.4
+    assert m["joint_speed"]["within_speed_limit"]  # the plan itself is within the limit
     assert not {"times", "com", "com_plan"} & set(ex)

@@ -60,6 +60,8 @@ def speed_lines(check: dict, what: str) -> list[str]:
     line = (f"{what}: peak joint speed {check['max_joint_speed_rad_s']:.1f} rad/s"
             + (f" ({check['peak_joint']} at t = {check['peak_time_s']:.3f} s)"
                if "peak_joint" in check else "")
+            + (f" (at t = {check['peak_joint_speed_time_s']:.3f} s)"
+               if "peak_joint_speed_time_s" in check else "")
             + f", limit {check['speed_limit_rad_s']:g} rad/s")
     if "max_torque_speed_ratio" in check:
         line += (f"; torque over the motors' torque-speed line: "

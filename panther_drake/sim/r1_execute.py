@@ -46,7 +46,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     ``reached_goal`` (the final CoM, offset removed, in ``terrain.goal``), ``fell``,
     ``max_abs_torque`` vs ``torque_limit``, ``saturated_fraction`` (of the commands),
     ``max_joint_speed_rad_s`` (hip and knee, the whole run) vs ``speed_limit_rad_s`` and
-    ``within_speed_limit``, ``touchdown_times`` (by
+    ``within_speed_limit`` (and ``peak_joint_speed_time_s``), ``touchdown_times`` (by
     the contact observer) vs ``planned_touchdown_times``, ``stances_reached``, ``wall_time_s``,
     and the arrays ``times`` (K,), ``com`` (K, 2) (simulated whole-robot CoM) and
     ``com_plan`` (planned CoM + offset, over the plan's duration) for plots (drop them
@@ -129,7 +129,8 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
     z_ground = terrain.height(final[0])
     fell = bool(not np.all(np.isfinite(X)) or (np.isfinite(z_ground[0])
                                                 and final[1] - z_ground[0] < 0.05))
-    speed = float(np.max(np.abs(X[:, nq + idx[2:]])))
+    joint_speed = np.max(np.abs(X[:, nq + idx[2:]]), axis=1)
+    speed = float(joint_speed.max())
     return {
         "com_rms_deviation_m": float(np.sqrt(np.mean(dev**2))),
         "com_max_deviation_m": float(dev.max()),
@@ -143,6 +144,7 @@ def execute_plan(plan: JumpPlan, terrain: Terrain, params: HopperR1Params | None
         "max_joint_speed_rad_s": speed,
         "speed_limit_rad_s": p.speed_limit,
         "within_speed_limit": bool(speed <= p.speed_limit),
+        "peak_joint_speed_time_s": float(times[int(np.argmax(joint_speed))]),
         "motor_torque_speed": bool(motor),
         "touchdown_times": [None if not np.isfinite(t) else float(t) for t in td[1:]],
         "planned_touchdown_times": [s.t_touchdown for s in plan.stances[1:]],

@@ -121,7 +121,7 @@ def test_parkour_full_size():
     (benchmarks/README.md, ``micp``)."""
     t = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, res = plan_r1(t, cfg, solver="scip", time_limit=900)
+    plan, res = plan_r1(t, cfg, solver="scip", time_limit=900, speed_replan=False)
     assert plan is not None and res.mip.objective < 1e-6
     _check_plan(plan, t, cfg)
     v = plan.info["verification"]
@@ -148,7 +148,8 @@ def test_parkour_without_slope_hops_on_the_ground():
     t = micp_terrain("parkour")
     no_slope = dataclasses.replace(t, segments=[s for s in t.segments if s.name != "slope"])
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, res = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800)
+    plan, res = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800,
+                        speed_replan=False)
     assert plan is not None and res.mip.objective < 1e-6
     _check_plan(plan, no_slope, cfg)
     assert plan.info["verification"]["foothold_segments"] == ["ground", "ground", "platform"]

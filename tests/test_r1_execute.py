@@ -297,19 +297,28 @@ def test_execute_rejects_bad_plans(step_plan):
         execute_plan(JumpPlan(plan.mass, []), terrain)
 
 
-@pytest.mark.long_solve
-@pytest.mark.slow
-def test_parkour_executes_to_goal():
-    """Fig. 4.5/4.6 at full size (24 cells, flight clearance, two jumps via the slope; SCIP
-    ~3-10 min): the executed CoM follows the plan (measured 1.75 cm RMS, 4.8 cm max with
-    SCIP 10.0's plan) and the robot ends in the goal on the 0.66 m platform, every stance
-    started by the contact observer near its planned time."""
+@pytest.fixture(scope="module")
+def parkour_plan():
+    """The full-size parkour plan of the thesis' program (no speed limit in it; SCIP
+    ~3-10 min)."""
     terrain = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=1200)
+    plan, _ = plan_r1(terrain, cfg, solver="scip", time_limit=1200, speed_replan=False)
     assert plan is not None
+    return terrain, cfg, plan
+
+
+@pytest.mark.long_solve
+@pytest.mark.slow
+def test_parkour_executes_to_goal(parkour_plan):
+    """Fig. 4.5/4.6 at full size (24 cells, flight clearance, two jumps via the slope; SCIP
+    ~3-10 min), on ideal motors (the full torque at any speed): the executed CoM follows the
+    plan (measured 1.75 cm RMS, 4.8 cm max with SCIP 10.0's plan) and the robot ends in the
+    goal on the 0.66 m platform, every stance started by the contact observer near its
+    planned time."""
+    terrain, _, plan = parkour_plan
     assert plan.info["verification"]["foothold_segments"] == ["ground", "slope", "platform"]
-    m = execute_plan(plan, terrain)
+    m = execute_plan(plan, terrain, motor=False)
     print({k: m[k] for k in ("com_rms_deviation_m", "com_max_deviation_m", "max_abs_torque",
                              "touchdown_times", "planned_touchdown_times")})
     assert m["reached_goal"] and not m["fell"]
@@ -319,3 +328,19 @@ def test_parkour_executes_to_goal():
     assert m["com_max_deviation_m"] < 0.10
     for td, tp in zip(m["touchdown_times"], m["planned_touchdown_times"], strict=True):
         assert td is not None and abs(td - tp) < 0.05
+
+
+@pytest.mark.long_solve
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "the parkour's optimal plan leaps with the knee at 75.1 rad/s (Table 2.1's limit "
+    "33.4 rad/s; SCIP 10, 204 s CPU), and with the speed limit at the nodes "
+    "(R1PlanConfig.joint_speed_limit, 0.9 of the limit through each cell's Jacobian bound) "
+    "SCIP proves the two-jump program infeasible (48 s CPU)"))
+def test_parkour_respects_the_motors_speed(parkour_plan):
+    """R1 on the shipped parkour within the motors' speed limit, in the plan and on the
+    default plant (the torque-speed line on)."""
+    terrain, _, plan = parkour_plan
+    assert plan.info["verification"]["joint_speed"]["within_speed_limit"]
+    m = execute_plan(plan, terrain)
+    assert m["reached_goal"] and m["within_speed_limit"]

@@ -110,7 +110,7 @@ def _micp_trial(task) -> dict:
     out: dict = {}
     try:
         plan, res = plan_r1(benchmark_terrain(h, w), micp_config(), solver="scip",
-                            time_limit=time_limit,
+                            time_limit=time_limit, speed_replan=False,  # (4.19) as written
                             scip=solvers.ScipOptions(params={"timing/clocktype": 1}))
         ver = res.verification or {}
         # Success: an incumbent (optimal or feasible) whose final CoM is in the goal; the

@@ -81,7 +81,7 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
                 walls, cpus, last = [], [], None
                 for _ in range(max(1, runs)):
                     _, res = plan_r1(terrain, cfg, solver=solver, time_limit=time_limit,
-                                     scip=scip)
+                                     scip=scip, speed_replan=False)  # the thesis' program
                     walls.append(res.mip.time_s)
                     cpus.append(res.mip.cpu_s if res.mip.cpu_s is not None else np.nan)
                     last = res

@@ -38,6 +38,10 @@ def add_parser(plan_subparsers) -> None:
                    help="cell disjunction: thesis big-M or convex hull (default)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
     add_clock_options(p, 600.0)
+    p.add_argument("--no-speed-replan", action="store_true",
+                   help="keep the first plan when it is too fast for the motors (the thesis' "
+                        "program; still checked: exit 1) instead of re-planning with the "
+                        "speed limit in the program")
     p.add_argument("--cells", type=positive_int, default=None,
                    help="angular sectors of the C-space grid (N_d = 2 x this x rings)")
     p.add_argument("--rings", type=positive_int, default=None, help="radial rings of the grid")
@@ -90,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
                        objective="goal_l1", torque_polygon=args.polygon or None, **extra)
     plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
                            prioritize=args.prioritize,
-                           clock="wall" if args.wall_clock else "cpu")
+                           clock="wall" if args.wall_clock else "cpu",
+                           speed_replan=not args.no_speed_replan)
     mip = result.mip
     cpu = f"{mip.cpu_s:.2f} s CPU, " if mip.cpu_s is not None else ""
     lines = [f"{terrain.name}: {args.jumps} jump(s), {args.formulation}, {mip.solver}: "

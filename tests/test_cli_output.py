@@ -18,7 +18,9 @@ COMMANDS = {
     "design": ["design", "gearbox"],
     "study": ["study", "singularity", "--fast"],
     "plan-r1": ["plan", "r1", "--terrain", "step_up", "--jumps", "1", "--small",
-                "--time-limit", "60"],
+                "--cells", "3", "--rings", "2", "--solver", "scip", "--polygon", "0",
+                "--formulation", "bigm", "--flight-samples", "0",
+                "--time-limit", "60"],  # a plan within the motors' speed: exit 0
     "bench": ["bench", "startup", "--quick"],
 }
 

@@ -24,7 +24,8 @@ def _cfg(**kw):
 @pytest.fixture(scope="module")
 def step_plans():
     t = micp_terrain("step_up")
-    return t, {f: plan_r1(t, _cfg(formulation=f), solver="bnb", time_limit=60)
+    return t, {f: plan_r1(t, _cfg(formulation=f), solver="bnb", time_limit=60,
+                       speed_replan=False)
                for f in ("bigm", "hull")}
 
 
@@ -71,7 +72,8 @@ def test_both_formulations_feasible_same_objective(step_plans):
 
 def test_gap_terrain():
     t = micp_terrain("gap")
-    plan, res = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
+    plan, res = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60,
+                        speed_replan=False)
     assert plan is not None and res.mip.solver == "bnb"
     assert plan.info["verification"]["foothold_segments"] == ["near", "far"]
     _check_plan(plan, t, _cfg())
@@ -81,14 +83,16 @@ def test_hull_footholds_same_optimum():
     """The convex-hull form of the segment disjunction (footholds, friction cones) gives a
     valid plan with the same optimum as the big-M form, on both back ends."""
     t = micp_terrain("gap")
-    _, rref = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
+    _, rref = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60,
+                      speed_replan=False)
     cfg = _cfg(formulation="hull", hull_footholds=True)
-    plan, res = plan_r1(t, cfg, solver="bnb", time_limit=60)
+    plan, res = plan_r1(t, cfg, solver="bnb", time_limit=60, speed_replan=False)
     assert plan is not None and res.mip.status == "optimal"
     _check_plan(plan, t, cfg)
     assert abs(res.mip.objective - rref.mip.objective) <= 1e-2 + 1e-6
     cfg_p = cfg.replace(torque_polygon=12)
-    plan_p, res_p = plan_r1(t, cfg_p, solver="scip", time_limit=60, prioritize=True)
+    plan_p, res_p = plan_r1(t, cfg_p, solver="scip", time_limit=60, prioritize=True,
+                            speed_replan=False)
     assert plan_p is not None and res_p.mip.status == "optimal"
     _check_plan(plan_p, t, cfg_p)
     assert plan_p.info["verification"]["foothold_segments"] == ["near", "far"]

@@ -47,9 +47,8 @@ EXIT_STATUS_HELP = ("exit status: 0 a plan found (with --execute: executed to th
 def add_clock_options(p: argparse.ArgumentParser, default_limit: float) -> None:
     """``--time-limit S`` and ``--wall-clock`` of the MICP planners."""
     p.add_argument("--time-limit", type=positive_float, default=default_limit,
-                   help=f"solver time limit in CPU seconds (SCIP's CPU clock; Drake's B&B: "
-                        f"its process' CPU time; HiGHS, Mosek, Gurobi: wall clock only) "
-                        f"(default {default_limit:g})")
+                   help="solver time limit in CPU seconds (SCIP's CPU clock; Drake's B&B: "
+                        "its process' CPU time; HiGHS, Mosek, Gurobi: wall clock only)")
     p.add_argument("--wall-clock", action="store_true",
                    help="count the time limit in wall-clock seconds instead of CPU seconds")
 

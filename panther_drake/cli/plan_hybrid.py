@@ -40,7 +40,7 @@ def add_parser(plan_subparsers) -> None:
                     help="execute the plan on R1's Drake plant (sim.r1_execute)")
     hy.add_argument("--map", metavar="FILE.npz", help="reachability map (default: shipped)")
     hy.add_argument("--max-time", type=positive_float, default=30.0,
-                    help="planning budget in CPU seconds of this process (default 30)")
+                    help="planning budget in CPU seconds of this process")
     hy.add_argument("--quasi-static", action="store_true",
                     help="run the quasi-static baseline (Section 5.4.3) instead")
     add_output_options(hy)

@@ -244,7 +244,7 @@ def test_micp_plan_plot_every_element_in_the_legend(captured):
     cfg = R1PlanConfig(n_jumps=1, n_nodes=4, bezier_order=3, t_air_step=0.1,
                        objective="goal_l1", flight_samples=0,
                        cspace=CSpaceConfig(n_angle=3, n_radius=1))
-    plan, _ = plan_r1(terrain, cfg, solver="bnb", time_limit=60)
+    plan, _ = plan_r1(terrain, cfg, solver="bnb", time_limit=60, speed_replan=False)
     assert plan is not None
     plot_micp_plan(plan, terrain, cfg, "r1.png")
     fig = captured[-1]

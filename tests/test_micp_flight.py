@@ -89,11 +89,12 @@ def test_thesis_program_flies_through_a_wall_the_clearance_forbids():
     through it; with the clearance the program is infeasible (SCIP's certificate)."""
     t = _wall_terrain(0.8)
     plan, res = plan_r1(t, R1PlanConfig(**SMALL, flight_samples=0), solver="scip",
-                        time_limit=120)
+                        time_limit=120, speed_replan=False)  # (4.19) as written
     assert plan is not None and res.mip.status == "optimal"
     com_clear, _ = flight_clearances(plan, t)
     assert com_clear < -0.1  # the CoM itself inside the wall
-    plan_c, res_c = plan_r1(t, R1PlanConfig(**SMALL), solver="scip", time_limit=120)
+    plan_c, res_c = plan_r1(t, R1PlanConfig(**SMALL), solver="scip", time_limit=120,
+                            speed_replan=False)
     assert plan_c is None and res_c.status == "infeasible"
     assert res_c.mip.certificate["solver"] == "scip"
 
@@ -103,7 +104,7 @@ def test_clearance_takes_the_flight_over_a_low_wall():
     along the whole flight (200 samples), not only at the program's 9 samples."""
     t = _wall_terrain(0.25)
     cfg = R1PlanConfig(**SMALL)
-    plan, res = plan_r1(t, cfg, solver="scip", time_limit=120)
+    plan, res = plan_r1(t, cfg, solver="scip", time_limit=120, speed_replan=False)
     assert plan is not None and res.mip.status == "optimal"
     com_clear, foot_clear = flight_clearances(plan, t)
     assert com_clear >= cfg.hip_clearance - 1e-6

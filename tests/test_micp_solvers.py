@@ -122,3 +122,28 @@ def test_scip_options():
     for bad in (ScipOptions(emphasis="fastest"), ScipOptions(presolve="max")):
         with pytest.raises(ValueError):
             solve_mip(prog, "scip", time_limit=30, scip=bad)
+
+
+def test_time_limits_count_cpu_seconds_by_default():
+    """The limit's clock: CPU by default (SCIP's timing/clocktype 1, the B&B child's CPU
+    time read from /proc), wall on request; the reports say which, and a busy-waiting
+    process' CPU seconds are what /proc reports."""
+    import os
+    import time
+
+    from panther_drake.planning.solvers import _process_cpu_seconds
+
+    prog, _b, _x = _knapsack()
+    for solver in ("scip", "bnb"):
+        cpu = solve_mip(prog, solver, time_limit=30)
+        assert cpu.status == "optimal" and cpu.clock == "cpu" and cpu.cpu_s is not None
+        assert cpu.report()["clock"] == "cpu"
+        wall = solve_mip(prog, solver, time_limit=30, clock="wall")
+        assert wall.status == "optimal" and wall.clock == "wall"
+    c0, t0 = _process_cpu_seconds(os.getpid()), time.process_time()
+    while time.process_time() - t0 < 0.3:
+        pass
+    assert _process_cpu_seconds(os.getpid()) - c0 == pytest.approx(0.3, abs=0.05)
+    assert _process_cpu_seconds(2**22 + 12345) is None  # no such process
+    with pytest.raises(ValueError, match="clock"):
+        solve_mip(prog, "scip", clock="sundial")

@@ -336,7 +336,8 @@ def test_parkour_executes_to_goal(parkour_plan):
     "the parkour's optimal plan leaps with the knee at 75.1 rad/s (Table 2.1's limit "
     "33.4 rad/s; SCIP 10, 204 s CPU), and with the speed limit at the nodes "
     "(R1PlanConfig.joint_speed_limit, 0.9 of the limit through each cell's Jacobian bound) "
-    "SCIP proves the two-jump program infeasible (48 s CPU)"))
+    "SCIP proves the two-jump program infeasible (48 s CPU); executed on the default plant "
+    "(the torque-speed line on) the plan misses the goal, CoM 1.33 m RMS off the plan"))
 def test_parkour_respects_the_motors_speed(parkour_plan):
     """R1 on the shipped parkour within the motors' speed limit, in the plan and on the
     default plant (the torque-speed line on)."""

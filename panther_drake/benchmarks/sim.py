@@ -110,7 +110,7 @@ class _Timers:
 
 
 def _leaf_classes() -> list[type]:
-    from panther_drake.systems.actuator import ActuatorFriction
+    from panther_drake.systems.actuator import ActuatorFriction, MotorTorqueSpeed
     from panther_drake.systems.contact_observer import ContactObserver
     from panther_drake.systems.gait import GaitScheduler
     from panther_drake.systems.joint import JointController
@@ -121,7 +121,8 @@ def _leaf_classes() -> list[type]:
     from panther_drake.systems.swing import SwingLegController
 
     return [SensorModel, LegKinematics, StateEstimator, GaitScheduler, SwingLegController,
-            ContactObserver, JointController, ActuatorFriction, RfMpcController]
+            ContactObserver, JointController, MotorTorqueSpeed, ActuatorFriction,
+            RfMpcController]
 
 
 def callback_breakdown(scenario) -> tuple[dict, dict, object]:

@@ -24,7 +24,8 @@ def _cfg(**kw):
 @pytest.fixture(scope="module")
 def step_plans():
     t = micp_terrain("step_up")
-    return t, {f: plan_r1(t, _cfg(formulation=f), solver="bnb", time_limit=60)
+    return t, {f: plan_r1(t, _cfg(formulation=f), solver="bnb", time_limit=60,
+                       speed_replan=False)
                for f in ("bigm", "hull")}
 
 
@@ -71,7 +72,8 @@ def test_both_formulations_feasible_same_objective(step_plans):
 
 def test_gap_terrain():
     t = micp_terrain("gap")
-    plan, res = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
+    plan, res = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60,
+                        speed_replan=False)
     assert plan is not None and res.mip.solver == "bnb"
     assert plan.info["verification"]["foothold_segments"] == ["near", "far"]
     _check_plan(plan, t, _cfg())
@@ -81,14 +83,16 @@ def test_hull_footholds_same_optimum():
     """The convex-hull form of the segment disjunction (footholds, friction cones) gives a
     valid plan with the same optimum as the big-M form, on both back ends."""
     t = micp_terrain("gap")
-    _, rref = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60)
+    _, rref = plan_r1(t, _cfg(formulation="hull"), solver="bnb", time_limit=60,
+                      speed_replan=False)
     cfg = _cfg(formulation="hull", hull_footholds=True)
-    plan, res = plan_r1(t, cfg, solver="bnb", time_limit=60)
+    plan, res = plan_r1(t, cfg, solver="bnb", time_limit=60, speed_replan=False)
     assert plan is not None and res.mip.status == "optimal"
     _check_plan(plan, t, cfg)
     assert abs(res.mip.objective - rref.mip.objective) <= 1e-2 + 1e-6
     cfg_p = cfg.replace(torque_polygon=12)
-    plan_p, res_p = plan_r1(t, cfg_p, solver="scip", time_limit=60, prioritize=True)
+    plan_p, res_p = plan_r1(t, cfg_p, solver="scip", time_limit=60, prioritize=True,
+                            speed_replan=False)
     assert plan_p is not None and res_p.mip.status == "optimal"
     _check_plan(plan_p, t, cfg_p)
     assert plan_p.info["verification"]["foothold_segments"] == ["near", "far"]
@@ -121,7 +125,7 @@ def test_parkour_full_size():
     (benchmarks/README.md, ``micp``)."""
     t = micp_terrain("parkour")
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, res = plan_r1(t, cfg, solver="scip", time_limit=900)
+    plan, res = plan_r1(t, cfg, solver="scip", time_limit=900, speed_replan=False)
     assert plan is not None and res.mip.objective < 1e-6
     _check_plan(plan, t, cfg)
     v = plan.info["verification"]
@@ -148,7 +152,8 @@ def test_parkour_without_slope_hops_on_the_ground():
     t = micp_terrain("parkour")
     no_slope = dataclasses.replace(t, segments=[s for s in t.segments if s.name != "slope"])
     cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12)
-    plan, res = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800)
+    plan, res = plan_r1(no_slope.validate(), cfg, solver="scip", time_limit=1800,
+                        speed_replan=False)
     assert plan is not None and res.mip.objective < 1e-6
     _check_plan(plan, no_slope, cfg)
     assert plan.info["verification"]["foothold_segments"] == ["ground", "ground", "platform"]

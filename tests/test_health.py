@@ -49,13 +49,14 @@ def test_envelope_and_scenario_validation():
 
 
 def test_a_heavier_plant_sags_and_is_flagged():
-    """A plant 25 % heavier than the controllers' model trots without falling but sags
-    about 3 cm below the commanded height: degraded, for its height only; the nominal
-    plant's run is not."""
+    """A plant 25 % heavier than the controllers' model trots without falling but, with
+    the integral action on the height error off, sags about 3 cm below the commanded
+    height: degraded, for its height only; the nominal plant's run is not."""
     runs = {}
     for mass_error in (0.0, 0.25):
         scenario = dataclasses.replace(SCENARIOS["trot-walk"](), duration=3.5,
                                        mass_error=mass_error)
+        scenario.stack.model_error.enabled = False
         runs[mass_error], _ = simulate_locomotion(scenario)
     nominal, heavy = runs[0.0], runs[0.25]
     assert not nominal["fell"] and not heavy["fell"]

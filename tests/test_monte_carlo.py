@@ -14,11 +14,6 @@ from panther_drake.sim.locomotion import make_locomotion_diagram, perturbed_iner
 from panther_drake.sim.scenario import ScenarioError, trot_walk
 
 BODY = [0.301, 0.088, 0.05]  # m, Table 2.1
-#: The acceptance study's numbers (README, "The Monte-Carlo study").
-MC_XFAIL_REASON = ("measured: trot-walk, 50 trials of 10 s with the default perturbations: "
-                   "23 inside the envelope (46 %, Wilson 95 % 33.0-59.6 %), none fell, 26 "
-                   "leaned beyond 0.1 rad of roll: every trial with a lateral CoM offset "
-                   "over 2.6 mm (-43 rad/m); trials 0, 2, 5, 6 of the first 8 fail")
 
 
 def short_perturbations() -> pert.PerturbationConfig:
@@ -234,10 +229,11 @@ def test_small_trot_study_without_the_com_offset_stays_in_the_envelope():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=MC_XFAIL_REASON)
 def test_small_trot_study_with_the_default_perturbations_reaches_95_percent():
     """The first 8 trials of the 50-trial acceptance study (seed 0, 10 s): all inside the
-    envelope would be the 95 % acceptance on 8 trials."""
+    envelope, as the 95 % acceptance on 8 trials.  Without the walking trot's integral
+    action on the attitude error 4 of them (0, 2, 5, 6) leaned beyond 0.1 rad of roll
+    (a lateral CoM offset over 2.6 mm; 23 of the 50 trials passed)."""
     summary = mc.run_study(mc.study_config("trot-walk", runs=8), workers=2, progress=False)
     assert summary["successes"] == 8, summary["failures_by_criterion"]
 

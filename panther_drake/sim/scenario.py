@@ -891,6 +891,15 @@ BOUND_T_PRED = 0.025  # s, chosen (see bound)
 BOUND_ACCELERATION = 1.0  # m/s^2, Section 3.3.2 (the bounding simulation's ramp)
 
 
+def bound_sensors() -> SensorConfig:
+    """The bound's sensors: the IMU's attitude filter off (its orientation the plant's plus
+    white noise), as in the maneuvers.  The filter's accelerometer correction cannot tell
+    the bound's fore-aft accelerations from gravity: measured (Monte-Carlo study, 50
+    seeded 6 s trials at 1 m/s, default perturbations) 38 of 50 inside the envelope with
+    k_p 0.5 (12 falls), 48 of 50 with k_p 0.1, which still falls at 2.5 m/s."""
+    return SensorConfig(attitude=AttitudeFilterConfig(enabled=False))
+
+
 def bound(name: str = "bound",
           velocity: tuple[float, float, float] = (1.0, 0.0, 0.0)) -> LocomotionScenario:
     """Bound of Fig. 3.13 / Section 3.5.3 at ``velocity`` (chosen 1 m/s), reached by the
@@ -910,12 +919,15 @@ def bound(name: str = "bound",
     ``T_pred`` chosen 0.025 s instead of the table's 0.01 s: a 7-step horizon of 0.01 s
     (70 ms) does not reach past the flight phase.  Swing apex 0.10 m (SwingConfig): with
     0.15 m (the author's code for the bound) touchdowns come late and off the detections.
+
+    Sensors: the IMU's orientation is the plant's plus white noise (:func:`bound_sensors`).
     """
     return LocomotionScenario(
         name=name, duration=10.0, gait="bound-short-swing",
         command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
                                       acceleration=BOUND_ACCELERATION),
-        stack=_locomotion_stack(bounding_reference=True),  # Section 3.3.5
+        stack=dataclasses.replace(_locomotion_stack(bounding_reference=True),  # Section 3.3.5
+                                  sensors=bound_sensors()),
         mpc=RfMpcControllerConfig(table="b2-bound", rate=F_MPC_TABLE_B2["b2-bound"],
                                   dt=BOUND_T_PRED),
         log_period=2e-3)

@@ -51,8 +51,9 @@ def test_trot_stays_up_and_level(name, push):
 
 
 SOLO12_TRACKING = pytest.mark.xfail(
-    strict=True, reason="measured 18-19 % RMS: Solo12's legs are 54 % of its mass, which the "
-    "single-rigid-body MPC (3.8) leaves out")
+    strict=True, reason="measured 16.3 % / 16.6 % RMS (18-19 % without the trot's integral "
+    "action): Solo12's legs are 54 % of its mass, which the single-rigid-body MPC (3.8) "
+    "leaves out")
 
 
 @pytest.mark.parametrize("push", [False, True], ids=["plain", "push"])

@@ -23,6 +23,7 @@ from panther_drake.math.so3 import (
     orthonormalize,
     right_jacobian_inverse,
     rotation_from_euler_zyx,
+    rpy_matrix,
     unvec,
     vec,
     vee,
@@ -274,3 +275,10 @@ def test_kappa_inv_monotone_in_pitch():
     # even in pitch
     k_neg = np.array([kappa_inv(np.array([0.4, -p, -1.1])) for p in pitches])
     np.testing.assert_allclose(k, k_neg, atol=1e-15)
+
+
+def test_compiled_rpy_matrix_is_drakes():
+    rng = np.random.default_rng(3)
+    for roll, pitch, yaw in rng.uniform(-3.0, 3.0, (20, 3)):
+        np.testing.assert_allclose(rpy_matrix(roll, pitch, yaw),
+                                   rotation_from_euler_zyx(roll, pitch, yaw), atol=1e-14)

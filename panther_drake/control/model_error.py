@@ -32,6 +32,7 @@ from typing import NamedTuple
 import numpy as np
 
 from panther_drake.jit import all_finite, njit
+from panther_drake.math.so3 import mm, rpy_matrix
 
 #: The integrator's state: ``[I_z (m), I_roll (rad), I_pitch (rad)]``.
 INTEGRAL_SIZE = 3
@@ -159,19 +160,10 @@ def shifted_reference(reference: np.ndarray, integral: np.ndarray, horizon: int,
     """``reference`` with the integral's offsets on ``X_d`` (module docstring) into
     ``out`` (the same layout; ``U_d`` and the feet unchanged)."""
     out[:] = reference
-    cr, sr = math.cos(integral[1]), math.sin(integral[1])
-    cp, sp = math.cos(integral[2]), math.sin(integral[2])
-    D = np.empty((3, 3))  # Ry(pitch) Rx(roll)
-    D[0, 0], D[0, 1], D[0, 2] = cp, sp * sr, sp * cr
-    D[1, 0], D[1, 1], D[1, 2] = 0.0, cr, -sr
-    D[2, 0], D[2, 1], D[2, 2] = -sp, cp * sr, cp * cr
+    D = rpy_matrix(integral[1], integral[2], 0.0)  # Ry(I_pitch) Rx(I_roll)
     for k in range(horizon + 1):
         x = out[18 * k: 18 * (k + 1)]
         x[2] += integral[0]
-        R = x[6:15].reshape(3, 3).T.copy()
-        yaw = math.atan2(R[1, 0], R[0, 0])
-        c, s = math.cos(yaw), math.sin(yaw)
-        Rz = np.zeros((3, 3))
-        Rz[0, 0], Rz[0, 1], Rz[1, 0], Rz[1, 1], Rz[2, 2] = c, -s, s, c, 1.0
-        R_new = Rz @ D @ Rz.T @ R
-        x[6:15] = R_new.T.copy().reshape(9)
+        R = x[6:15].reshape(3, 3).T.copy()  # vec(R) is column-major
+        Rz = rpy_matrix(0.0, 0.0, math.atan2(R[1, 0], R[0, 0]))
+        x[6:15] = mm(mm(mm(Rz, D), Rz.T.copy()), R).T.copy().reshape(9)

@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 
 from panther_drake.jit import all_finite, njit
-from panther_drake.math.so3 import mv
+from panther_drake.math.so3 import cross3, mv
 from panther_drake.robots.quadruped import StateLayout
 
 GRAVITY = 9.81  # m/s^2, along -z of W
@@ -344,12 +344,9 @@ def attitude_update(state: np.ndarray, quat_WB: np.ndarray, gyro: np.ndarray,
     state[7] = k
     q = state[0:4].copy()
     R = rotation_from_quaternion(q)
-    e = np.empty(3)
-    a = accel / GRAVITY  # not normalized (module docstring)
-    up = R[2, :]  # R_hat^T e_z: the estimated up, in B
-    e[0] = a[1] * up[2] - a[2] * up[1]
-    e[1] = a[2] * up[0] - a[0] * up[2]
-    e[2] = a[0] * up[1] - a[1] * up[0]
+    # The tilt error: the accelerometer's up (not normalized, module docstring) against
+    # the estimated up R_hat^T e_z, in B.
+    e = cross3(accel / GRAVITY, R[2, :].copy())
     state[4:7] -= gains.k_i * e * dt
     w = gyro - state[4:7] + gains.k_p * e
     q = _quat_multiply(q, _quat_exp(w * dt))

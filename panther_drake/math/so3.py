@@ -336,6 +336,20 @@ def orthonormalize(R: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------
 # Euler angles, Z-Y-X (3.1)-(3.4)
 # --------------------------------------------------------------------------
+@njit
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` of (3.1), compiled (for the laws that build it at
+    run time; :func:`rotation_from_euler_zyx` is Drake's)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    R = np.empty((3, 3))  # entry by entry: nested-list literals are slow in numba
+    R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+    return R
+
+
 def rotation_from_euler_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """``R = Rz(yaw) Ry(pitch) Rx(roll)`` of (3.1); angles in rad.
 

@@ -37,6 +37,7 @@ import numpy as np
 from panther_drake.control import gait
 from panther_drake.control.foot_placement import GRAVITY, footholds
 from panther_drake.jit import all_finite, njit
+from panther_drake.math.so3 import rpy_matrix
 from panther_drake.reference.bounding import BoundingReference
 
 COMMAND_SIZE = 7
@@ -96,19 +97,6 @@ def unpack_reference(reference: np.ndarray, horizon: int) -> dict[str, np.ndarra
     R = X[:, 6:15].reshape(horizon + 1, 3, 3).transpose(0, 2, 1)  # vec is column-major
     return {"p": X[:, :3].copy(), "v": X[:, 3:6].copy(), "R": R.copy(), "w": X[:, 15:].copy(),
             "u": U.copy(), "p_feet": feet.copy()}
-
-
-@njit
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    R = np.empty((3, 3))  # entry by entry: nested-list literals are slow in numba
-    R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
-    return R
 
 
 @njit

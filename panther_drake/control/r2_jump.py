@@ -37,6 +37,7 @@ from panther_drake.planning.plan import GRAVITY
 from panther_drake.planning.terrain import Terrain
 from panther_drake.robots import biped_r2
 from panther_drake.robots import leg as leg_kinematics
+from panther_drake.robots.actuator import available_torque
 from panther_drake.robots.biped_r2 import BipedR2Params
 
 STANCE, FLIGHT = 0.0, 1.0
@@ -50,8 +51,11 @@ class R2JumpGains:
     kp: tuple[float, float, float] = (1200.0, 1200.0, 40.0)
     kd: tuple[float, float, float] = (60.0, 60.0, 2.0)
     #: Weights of the wrench error in the distribution QP (1/N^2, 1/N^2, 1/(N m)^2) and the
-    #: force regularization (1/N^2).
-    wrench_weight: tuple[float, float, float] = (1.0, 1.0, 100.0)
+    #: force regularization (1/N^2).  The horizontal force weighs 4 times the vertical
+    #: (chosen): braking a landing needs normal force beyond the commanded one (the
+    #: friction cone), which equal weights give up; on the motors' line the backward
+    #: platform jump falls with 1 and lands in the goal with 2, 4 and 8.
+    wrench_weight: tuple[float, float, float] = (4.0, 1.0, 100.0)
     force_regularization: float = 1e-4
     #: Swing legs' joint PD (N m/rad, N m s/rad).
     kp_joint: float = 6.0
@@ -90,6 +94,20 @@ class R2JumpGains:
     #: planned motion with the feet held): the massless-leg map ``-J^T f`` leaves it out,
     #: and at push-off it takes several N of the feet's force.
     rotor_feedforward: bool = True
+    #: Bound the stance joint torques by the motors' torque-speed line at the measured
+    #: joint speeds (:func:`joint_torque_bounds`) in the distribution QP, rather than by
+    #: the stall torque: the QP then trades the force the motors cannot give at speed
+    #: against the wrench's weights (the pitch moment first) instead of the plant clipping
+    #: each joint on its own, which at push-off leaves the legs unequal and pitches the
+    #: torso.  Off: the full torque at any speed (the plant's ideal motors).
+    torque_speed_line: bool = True
+    #: Track a stance after a flight relative to where the feet touched down: the plan's
+    #: configurations and footholds shifted in x by the touchdown's foothold error (the
+    #: feet's mean x at the detected touchdown minus the planned foothold's,
+    #: :meth:`R2JumpLaw.foothold_shift`), so that a jump short or long of the plan (less
+    #: push at speed on the motors' line) lands with the CoM planned over its feet rather
+    #: than behind them.
+    anchor_to_feet: bool = True
 
 
 def torso_state(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,18 +173,38 @@ def leg_jacobians(q_full: np.ndarray, params: BipedR2Params) -> np.ndarray:
                      for i in range(2)])
 
 
+def joint_torque_bounds(qdot: np.ndarray, tau_max: float, w_max: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``: the joint torques (N m) the DC motors give at the joint speeds ``qdot``
+    (rad/s), the torque-speed line of :func:`~panther_drake.robots.actuator.available_torque`
+    (driving, the stall torque ``tau_max`` falls to zero at ``w_max``; braking, the full
+    ``tau_max``).  ``lo <= 0 <= hi``."""
+    qdot = np.asarray(qdot, dtype=float)
+    full = np.full(qdot.shape, float(tau_max))
+    return (np.asarray(available_torque(-full, qdot, tau_max, w_max)),
+            np.asarray(available_torque(full, qdot, tau_max, w_max)))
+
+
 def distribute_wrench(u: np.ndarray, legs: tuple[int, ...], J: np.ndarray, r: np.ndarray,
                       mu: float, tau_max: float, gains: R2JumpGains,
-                      solver: DaqpSolver | None = None) -> np.ndarray:
+                      solver: DaqpSolver | None = None,
+                      tau_bounds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Forces ``f`` (2 legs, 2) on the feet in ``legs`` closest to the wrench ``u`` (3,)
     about the CoM: ``min |W^1/2 (sum_i G_i f_i - u)|^2 + eps |f|^2`` with ``G_i = [I;
     r_i^]`` (``r_i^ f = r_z f_x - r_x f_z``), subject to ``|f_x| <= mu f_z`` and
-    ``|J_i^T f_i| <= tau_max``.  ``J`` (2, 2, 2): world foot Jacobians; ``r`` (2, 2): feet
-    relative to the CoM.  Zero force for the other leg; zero if the QP fails."""
+    ``|J_i^T f_i| <= tau_max``, or with ``tau_bounds = (lo, hi)`` (4,) (N m, the joints
+    in :data:`~panther_drake.robots.biped_r2.ACTUATED_JOINTS` order, ``lo <= 0 <= hi``)
+    the legs' torques ``-J_i^T f_i`` within ``[lo, hi]``.  ``J`` (2, 2, 2): world foot
+    Jacobians; ``r`` (2, 2): feet relative to the CoM.  Zero force for the other leg; zero
+    if the QP fails."""
     legs = tuple(legs)
+    if tau_bounds is None:
+        lo_tau, hi_tau = np.full(4, -float(tau_max)), np.full(4, float(tau_max))
+    else:
+        lo_tau, hi_tau = (np.asarray(b, dtype=float) for b in tau_bounds)
     n = 2 * len(legs)
     G = np.zeros((3, n))
-    rows, ub = [], []
+    rows, lb, ub = [], [], []
     for k, i in enumerate(legs):
         G[:2, 2 * k:2 * k + 2] = np.eye(2)
         G[2, 2 * k:2 * k + 2] = [r[i, 1], -r[i, 0]]
@@ -174,15 +212,16 @@ def distribute_wrench(u: np.ndarray, legs: tuple[int, ...], J: np.ndarray, r: np
             row = np.zeros(n)
             row[2 * k], row[2 * k + 1] = s, -mu  # +-f_x - mu f_z <= 0
             rows.append(row)
+            lb.append(-np.inf)
             ub.append(0.0)
         for jnt in range(2):
             row = np.zeros(n)
             row[2 * k:2 * k + 2] = J[i][:, jnt]
-            rows.append(row)  # -tau_max <= J^T f <= tau_max
-            ub.append(np.inf)
+            rows.append(row)  # lo <= -J^T f <= hi
+            lb.append(-hi_tau[2 * i + jnt])
+            ub.append(-lo_tau[2 * i + jnt])
     A = np.array(rows)
-    lb = np.array([-np.inf if np.isfinite(b) else -tau_max for b in ub])
-    ubv = np.array([b if np.isfinite(b) else tau_max for b in ub])
+    lb, ubv = np.array(lb), np.array(ub)
     W = np.diag(gains.wrench_weight)
     H = 2.0 * (G.T @ W @ G + gains.force_regularization * np.eye(n))
     f = -2.0 * G.T @ W @ np.asarray(u, dtype=float)
@@ -240,9 +279,11 @@ class R2JumpLaw:
                                 params.reflected_inertia("knee")] * 2)
 
     # --- references ---------------------------------------------------------------------
-    def reference(self, j: int, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
-        """Planned ``(q, v, u, legs)`` of stance ``j`` at ``s`` s after its start; after the
-        last stance's end: its final configuration at rest with the weight."""
+    def reference(self, j: int, s: float, shift: float = 0.0
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+        """Planned ``(q, v, u, legs)`` of stance ``j`` at ``s`` s after its start, ``q``
+        shifted by ``shift`` m in x; after the last stance's end: its final configuration
+        at rest with the weight."""
         st = self.plan.stances[j]
         sl = min(s, st.duration)
         q, v = st.state(sl, self.plan.inertia)
@@ -253,21 +294,33 @@ class R2JumpLaw:
         local = q - np.array([*st.foothold, 0.0])
         region = int(cs.stance_region(local, self.cspace, tol=1e-3)[0])
         legs = (0, 1) if region in (cs.DS, cs.NONE) else ((0,) if region == cs.FS else (1,))
-        q = q + np.array([0.0, self.gains.com_offset, 0.0])
+        q = q + np.array([shift, self.gains.com_offset, 0.0])
         return q, v, u, legs
 
-    def feet_targets(self, j: int) -> np.ndarray:
+    def feet_targets(self, j: int, shift: float = 0.0) -> np.ndarray:
         """World positions of stance ``j``'s feet (2, 2): its foothold +- L/2, lifted by the
-        foot radius."""
-        return self.plan.stances[j].foothold + self._feet_local + self._lift
+        foot radius, shifted by ``shift`` m in x."""
+        return (self.plan.stances[j].foothold + self._feet_local + self._lift
+                + np.array([shift, 0.0]))
+
+    def foothold_shift(self, x: np.ndarray, j: int) -> float:
+        """The x error (m) of stance ``j``'s foothold at its touchdown: the feet's mean x
+        (state ``x``) minus the planned foothold's; 0 for the first stance or with
+        ``anchor_to_feet`` off."""
+        if j == 0 or not self.gains.anchor_to_feet:
+            return 0.0
+        feet = biped_r2.foot_positions(np.asarray(x, dtype=float)[:7], self.p)
+        return float(np.mean(feet[:, 0]) - self.plan.stances[j].foothold[0])
 
     # --- the law ----------------------------------------------------------------------
-    def stance_torques(self, x: np.ndarray, j: int, s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Joint torques (4,) and the commanded wrench (3,) in stance ``j`` at ``s``."""
+    def stance_torques(self, x: np.ndarray, j: int, s: float, shift: float = 0.0
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint torques (4,) and the commanded wrench (3,) in stance ``j`` at ``s``, the
+        plan shifted by ``shift`` m in x (:meth:`foothold_shift`)."""
         g, p = self.gains, self.p
         q_full, v_full = x[:7], x[7:]
         q, v = q_full[:3], v_full[:3]
-        q_ref, v_ref, u_ff, planned = self.reference(j, s)
+        q_ref, v_ref, u_ff, planned = self.reference(j, s, shift)
         if g.track_whole_com:
             com, vcom = whole_body_com(q_full, v_full, p)
             q, v = np.array([*com, q[2]]), np.array([*vcom, v[2]])
@@ -280,18 +333,24 @@ class R2JumpLaw:
         touching = self.in_contact(feet)
         legs = tuple(i for i in planned if touching[i]) or planned
         r = feet - q[:2]
-        f = distribute_wrench(u, legs, J, r, self.mu, p.torque_limit, g, self._qp)
         tau = np.zeros(4)
         if g.rotor_feedforward:
             tau += self._rotor * self.planned_joint_acceleration(j, s)
+        lo, hi = np.full(4, -p.torque_limit), np.full(4, p.torque_limit)
+        bounds = None
+        if g.torque_speed_line:  # the line at the joints' speeds; the forces get what the
+            lo, hi = joint_torque_bounds(v_full[3:], p.torque_limit, p.speed_limit)
+            tau = np.clip(tau, lo, hi)  # rotor feedforward leaves of it
+            bounds = (lo - tau, hi - tau)
+        f = distribute_wrench(u, legs, J, r, self.mu, p.torque_limit, g, self._qp, bounds)
         for i in range(2):
             if i in legs:
                 tau[2 * i:2 * i + 2] += -J[i].T @ f[i]
             elif i in planned:  # not down yet: reach for the foothold
-                tau[2 * i:2 * i + 2] = self._reach(q_full, v_full, i, j)
+                tau[2 * i:2 * i + 2] = self._reach(q_full, v_full, i, j, shift)
             else:  # tucked towards its foothold
-                tau[2 * i:2 * i + 2] = self._tuck(q_full, v_full, i, j)
-        return np.clip(tau, -p.torque_limit, p.torque_limit), u
+                tau[2 * i:2 * i + 2] = self._tuck(q_full, v_full, i, j, shift)
+        return np.clip(tau, lo, hi), u
 
     def planned_joint_acceleration(self, j: int, s: float, h: float = 2e-3) -> np.ndarray:
         """Joint accelerations (4,) of stance ``j``'s planned motion at ``s`` with the feet
@@ -318,8 +377,8 @@ class R2JumpLaw:
         return np.isfinite(z) & (feet[:, 1] - self.p.foot_radius - z
                                  <= self.gains.contact_tolerance)
 
-    def _reach(self, q_full, v_full, i: int, j: int) -> np.ndarray:
-        rel = foot_offsets_body(q_full[:3], self.feet_targets(j), self.p)[i]
+    def _reach(self, q_full, v_full, i: int, j: int, shift: float = 0.0) -> np.ndarray:
+        rel = foot_offsets_body(q_full[:3], self.feet_targets(j, shift), self.p)[i]
         q_des = biped_r2.inverse_kinematics(_clip_reach(rel, self.p), self.p)
         return self._joint_pd(q_full[3 + 2 * i:5 + 2 * i], v_full[3 + 2 * i:5 + 2 * i],
                               q_des, np.zeros(2))
@@ -328,10 +387,10 @@ class R2JumpLaw:
         g = self.gains
         return g.kp_joint * (q_des - q_leg) + g.kd_joint * (v_des - v_leg)
 
-    def _tuck(self, q_full, v_full, i: int, j: int) -> np.ndarray:
+    def _tuck(self, q_full, v_full, i: int, j: int, shift: float = 0.0) -> np.ndarray:
         p = self.p
         hip = biped_r2.hip_positions(q_full[:3], p)[i]
-        d = self.feet_targets(j)[i] - hip
+        d = self.feet_targets(j, shift)[i] - hip
         target_W = hip + d * min(1.0, self.gains.tuck_length / max(np.linalg.norm(d), 1e-9))
         rel = foot_offsets_body(q_full[:3], np.stack([target_W, target_W]), p)[i]
         q_des = biped_r2.inverse_kinematics(_clip_reach(rel, p), p)

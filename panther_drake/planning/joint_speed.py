@@ -74,6 +74,32 @@ def torque_speed_ratio(tau: np.ndarray, qdot: np.ndarray, tau_max: float,
     return float(np.max(ratio))
 
 
+def r2_joint_speed_map(q_torso: np.ndarray, feet_W: np.ndarray,
+                       params: biped_r2.BipedR2Params, legs: tuple[int, ...]) -> np.ndarray:
+    """``K`` (2 len(legs), 3): the joint speeds ``q_dot`` (rad/s) of the ``legs`` (their
+    ``[hip, knee]`` in order) per unit torso velocity ``[v_x, v_z, theta_dot]`` with the
+    feet held at ``feet_W`` (2, 2; world or relative to the foothold, m): ``J_leg,W q_dot =
+    -J_base,W v``.  A leg not in ``legs`` (its foot anywhere) is not used.
+
+    Raises:
+        ValueError: a foot of ``legs`` out of reach or such a leg singular.
+    """
+    q_torso = np.asarray(q_torso, dtype=float)
+    feet = np.array(feet_W, dtype=float)
+    for i in {0, 1} - set(legs):  # any reachable place: below its hip
+        feet[i] = biped_r2.hip_positions(q_torso, params)[i] - [0.0, 0.5 * params.reach]
+    joints = biped_r2.joint_angles_for_feet(q_torso, feet, params)
+    q_full = np.concatenate([q_torso, joints])
+    rows = []
+    for i in legs:
+        J = biped_r2.foot_jacobian(q_full, params, i)
+        J_leg = J[:, 3 + 2 * i:5 + 2 * i]
+        if abs(np.linalg.det(J_leg)) < 1e-12:
+            raise ValueError(f"leg {i} is singular")
+        rows.append(np.linalg.solve(J_leg, -J[:, :3]))
+    return np.vstack(rows) if rows else np.zeros((0, 3))
+
+
 def r2_stance_joint_speeds(plan: R2Plan, params: biped_r2.BipedR2Params,
                            legs_in_contact, samples_per_stance: int = SAMPLES_PER_STANCE
                            ) -> tuple[np.ndarray, np.ndarray]:
@@ -82,33 +108,40 @@ def r2_stance_joint_speeds(plan: R2Plan, params: biped_r2.BipedR2Params,
     the legs in contact (``legs_in_contact(q_local)`` -> indices, 0 front, 1 back, for the
     torso configuration relative to the foothold) have their feet at ``foothold +- L/2``,
     the others read 0 (their motion is the controller's).  Out of reach: ``inf``."""
+    t, qd, _ = _r2_stance_samples(plan, params, legs_in_contact, samples_per_stance)
+    return t, qd
+
+
+def _r2_stance_samples(plan: R2Plan, params: biped_r2.BipedR2Params, legs_in_contact,
+                       samples_per_stance: int, torques=None):
+    """``(t, qdot, tau)``: :func:`r2_stance_joint_speeds` and, if ``torques(q_local, u,
+    legs)`` -> (4,) is given, the joint torques (N m, (K, 4)) of the planned wrench ``u``
+    at the samples (else zeros)."""
     half = params.body_length / 2
     feet_local = np.array([[half, 0.0], [-half, 0.0]])
-    ts, qds = [], []
+    ts, qds, taus = [], [], []
     for s in plan.stances:
         tl = np.linspace(0.0, s.duration, int(samples_per_stance))
         q, v = s.state(tl, plan.inertia)
+        u = s.wrench(tl)
         qd = np.zeros((tl.size, 4))
+        tau = np.zeros((tl.size, 4))
         for k in range(tl.size):
-            legs = tuple(legs_in_contact(q[k] - np.array([*s.foothold, 0.0])))
-            feet = s.foothold + feet_local
+            local = q[k] - np.array([*s.foothold, 0.0])
+            legs = tuple(legs_in_contact(local))
+            cols = [j for i in legs for j in (2 * i, 2 * i + 1)]
             try:
-                joints = biped_r2.joint_angles_for_feet(q[k], feet, params)
+                qd[k, cols] = r2_joint_speed_map(q[k], s.foothold + feet_local, params,
+                                                 legs) @ v[k]
             except ValueError:
-                qd[k, [j for i in legs for j in (2 * i, 2 * i + 1)]] = np.inf
+                qd[k, cols] = np.inf
                 continue
-            q_full = np.concatenate([q[k], joints])
-            for i in legs:
-                J = biped_r2.foot_jacobian(q_full, params, i)
-                cols = slice(3 + 2 * i, 5 + 2 * i)
-                J_leg = J[:, cols]
-                if abs(np.linalg.det(J_leg)) < 1e-12:
-                    qd[k, 2 * i:2 * i + 2] = np.inf
-                    continue
-                qd[k, 2 * i:2 * i + 2] = np.linalg.solve(J_leg, -J[:, :3] @ v[k])
+            if torques is not None and legs:
+                tau[k] = torques(local, u[k], legs)
         ts.append(s.t_touchdown + tl)
         qds.append(qd)
-    return np.concatenate(ts), np.vstack(qds)
+        taus.append(tau)
+    return np.concatenate(ts), np.vstack(qds), np.vstack(taus)
 
 
 def speed_report(t: np.ndarray, qdot: np.ndarray, speed_limit: float,
@@ -144,8 +177,18 @@ def r1_plan_speed_check(plan: JumpPlan, params: hopper_r1.HopperR1Params,
 
 
 def r2_plan_speed_check(plan: R2Plan, params: biped_r2.BipedR2Params, legs_in_contact,
-                        samples_per_stance: int = SAMPLES_PER_STANCE) -> dict:
+                        samples_per_stance: int = SAMPLES_PER_STANCE, torques=None) -> dict:
     """:func:`speed_report` of :func:`r2_stance_joint_speeds` against
-    ``params.speed_limit`` (Table 2.1, max. HIP/KNEE speed)."""
-    t, qd = r2_stance_joint_speeds(plan, params, legs_in_contact, samples_per_stance)
-    return speed_report(t, qd, params.speed_limit, biped_r2.ACTUATED_JOINTS)
+    ``params.speed_limit`` (Table 2.1, max. HIP/KNEE speed); with ``torques(q_local, u,
+    legs)`` -> the joint torques (4,) (N m) of the planned wrench ``u`` (e.g. the forces
+    with the smallest largest torque), also ``max_torque_speed_ratio``:
+    :func:`torque_speed_ratio` against the line from ``params.torque_limit`` at rest to
+    ``params.speed_limit`` (above 1: the plan asks more torque at speed than the motors
+    give)."""
+    t, qd, tau = _r2_stance_samples(plan, params, legs_in_contact, samples_per_stance,
+                                    torques)
+    out = speed_report(t, qd, params.speed_limit, biped_r2.ACTUATED_JOINTS)
+    if torques is not None:
+        out["max_torque_speed_ratio"] = torque_speed_ratio(tau, qd, params.torque_limit,
+                                                           params.speed_limit)
+    return out

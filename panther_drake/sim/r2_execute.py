@@ -80,7 +80,9 @@ def execute_plan(plan: R2Plan, terrain: Terrain, params: BipedR2Params | None = 
     ``foot_radius`` above the ground, so every torso height is offset by it), the legs by
     IK.  ``mu``: the planner's friction coefficient (default: the terrain's smallest).
     ``motor``: the motors' torque-speed line between the controller and the plant
-    (:func:`~panther_drake.sim.plant.add_actuation`; False: the full torque at any speed).
+    (:func:`~panther_drake.sim.plant.add_actuation`; False: the full torque at any speed);
+    the default gains' controller bounds its stance torques by the same line
+    (:attr:`~panther_drake.control.r2_jump.R2JumpGains.torque_speed_line`) iff ``motor``.
 
     Returns metrics (SI units): ``com_rms_deviation_m`` / ``com_max_deviation_m`` (torso
     position minus the plan's, over the plan's duration), ``pitch_rms_deviation_rad``,
@@ -102,7 +104,7 @@ def execute_plan(plan: R2Plan, terrain: Terrain, params: BipedR2Params | None = 
         raise ValueError(f"execute_plan: params mass {p.total_mass} differs from the plan's "
                          f"{plan.mass} kg")
     mu = float(mu if mu is not None else min(s.mu for s in terrain.segments))
-    g = gains or R2JumpGains(com_offset=p.foot_radius)
+    g = gains or R2JumpGains(com_offset=p.foot_radius, torque_speed_line=motor)
     if record is not None and meshcat is None:
         meshcat = Meshcat()
 

@@ -6,8 +6,10 @@ order), ``phase`` (3: stance index, mode 0 stance / 1 flight, phase start time s
 ``wrench`` (3: the commanded wrench in stance, N and N m) and ``touchdown_times`` (one per
 stance, s; NaN until detected, stance 0 at 0).
 
-The discrete state (updated every ``dt``) holds the phase, the last torques and wrench and
-the detected touchdown times; the outputs are functions of it.
+The discrete state (updated every ``dt``) holds the phase, the last torques and wrench, the
+detected touchdown times and the current stance's foothold shift
+(:meth:`~panther_drake.control.r2_jump.R2JumpLaw.foothold_shift`); the outputs are
+functions of it.
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ class R2JumpController(LeafSystem):
         self._law = R2JumpLaw(plan, params, mu, gains, ground=terrain)
         self._n = n = len(plan.stances)
         self._state_in = self.DeclareVectorInputPort("state", 14)
-        # [index, mode, t_start, tau (4), wrench (3), touchdown log (n)]
-        x0 = np.concatenate([[0.0, STANCE, 0.0], np.zeros(7), np.full(n, np.nan)])
+        # [index, mode, t_start, tau (4), wrench (3), touchdown log (n), foothold shift]
+        x0 = np.concatenate([[0.0, STANCE, 0.0], np.zeros(7), np.full(n, np.nan), [0.0]])
         x0[10] = 0.0  # stance 0 starts at t = 0
         self._x = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
@@ -66,8 +68,9 @@ class R2JumpController(LeafSystem):
         elif mode == FLIGHT and law.touchdown(x, j, t - t_start):
             j, mode, t_start = j + 1, STANCE, t
             xs[10 + j] = t
+            xs[-1] = law.foothold_shift(x, j)
         if mode == STANCE:
-            tau, u = law.stance_torques(x, j, t - t_start)
+            tau, u = law.stance_torques(x, j, t - t_start, xs[-1])
         else:
             tau, u = law.flight_torques(x, j, t - t_start), np.zeros(3)
         xs[0], xs[1], xs[2] = j, mode, t_start

@@ -132,6 +132,23 @@ class R2PlanConfig:
     #: scales exactly with the limit (the FFP (4.23) is homogeneous in ``tau_max``).
     torque_margin: float = 0.9
     cspace: R2CSpaceConfig = field(default_factory=R2CSpaceConfig)
+    #: The motors in the program (chosen; (4.31) has none): at every node the joint
+    #: speeds of the legs in contact ``q_dot = K(q) v`` (:func:`cell_speed_rows`: the rows
+    #: of ``K`` over the node's cell, as R1's cone per cell) stay within ``speed_margin``
+    #: times the speed limit (Table 2.1, max. HIP/KNEE speed).  With
+    #: ``torque_speed_line`` the node's wrench and speed share the DC motors' line: the
+    #: wrench in ``s`` times the cell's polytope and the speeds within ``1 - s`` of the
+    #: limit, ``s`` in [0, 1] a variable per node, so ``|tau| / tau_max + |q_dot| /
+    #: w_max <= 1`` at every joint (linear in the hull form).  Off: the thesis' program,
+    #: and :func:`plan_r2` re-plans with it on (the line as set) when the plan's
+    #: post-check finds a joint too fast.
+    joint_speed_limit: bool = False
+    #: Fraction of the speed limit the nodes may use (chosen, R1's: between the nodes the
+    #: dense post-check may still find the speed above the nodes').
+    speed_margin: float = 0.9
+    #: Off by default: the platform jumps within the line at 0.9 of the speed limit are
+    #: proven infeasible (README, the motors' speed).
+    torque_speed_line: bool = False
 
     def __post_init__(self) -> None:
         for name in ("n_jumps", "bezier_order", "n_nodes"):
@@ -169,6 +186,10 @@ class R2PlanConfig:
             raise ValueError(f"torque_margin must be in (0, 1], got {self.torque_margin}")
         if not (self.goal_pitch > 0 and self.pitch_weight >= 0 and self.foothold_margin >= 0):
             raise ValueError("goal_pitch > 0, pitch_weight >= 0, foothold_margin >= 0 needed")
+        if not 0 < self.speed_margin <= 1:
+            raise ValueError(f"speed_margin must be in (0, 1], got {self.speed_margin}")
+        if self.joint_speed_limit and self.formulation != "hull":
+            raise ValueError("joint_speed_limit needs formulation='hull'")
 
     def replace(self, **changes) -> R2PlanConfig:
         return dataclasses.replace(self, **changes)
@@ -248,6 +269,9 @@ class R2PlanResult:
     plan: R2Plan | None
     program_stats: dict
     verification: dict | None = None
+    #: When :func:`plan_r2` re-planned for the motors (``joint_speed_limit``): the first
+    #: solve's solver report, objective and ``joint_speed`` check.
+    first_solve: dict | None = None
 
     @property
     def feasible(self) -> bool:
@@ -364,6 +388,12 @@ def _build(terrain: Terrain, cfg: R2PlanConfig, polys: fwp.CellPolytopes | None,
     box = None
     if cfg.landing and cfg.landing_box is not None:
         box = fwp.box_polytope(cfg.cspace, polys.mu, *cfg.landing_box)
+    speed_rows = box_rows = None
+    w_speed = cfg.speed_margin * cfg.params.speed_limit
+    if cfg.joint_speed_limit:
+        speed_rows = cell_speed_rows(cells, cfg.cspace)
+        if box is not None:
+            box_rows = box_speed_rows(box, cfg.cspace)
     for j in range(n_st):
         landing = cfg.landing and j == n_st - 1
         T = cfg.landing_time if landing else cfg.stance_time
@@ -412,16 +442,23 @@ def _build(terrain: Terrain, cfg: R2PlanConfig, polys: fwp.CellPolytopes | None,
         fp3 = np.array([foot[0], foot[1], 0.0], dtype=object)
         equate(prog, qn, (Bq @ aq) - fp3[None, :])
         equate(prog, un, Bu @ au)
+        Bv = bernstein_basis(M + 1, np.linspace(0.0, 1.0, Nt))
         if in_box:  # one polytope for the whole box: no binaries
             b_cs = np.zeros((Nt, 0), dtype=object)
             for i in range(Nt):
                 add_rows(prog, box.A, cfg.torque_margin * box.b, un[i])
+                if box_rows is not None:
+                    _speed_node(prog, cfg, [box_rows], w_speed, Bv[i] @ av, [un[i]],
+                                [box.A], [cfg.torque_margin * box.b], None, f"{j}_{i}")
         else:
             b_cs = prog.NewBinaryVariables(Nt, Nd, f"B_cs{j}")
             for i in range(Nt):
                 prog.AddLinearEqualityConstraint(np.ones((1, Nd)), [1.0], b_cs[i])  # (4.31h)
-                _disjunction(prog, cfg.formulation, cells, PA, Pb, qn[i], un[i], b_cs[i],
-                             qcorners, ucorners, f"{j}_{i}")
+                uk = _disjunction(prog, cfg.formulation, cells, PA, Pb, qn[i], un[i],
+                                  b_cs[i], qcorners, ucorners, f"{j}_{i}")
+                if speed_rows is not None:
+                    _speed_node(prog, cfg, speed_rows, w_speed, Bv[i] @ av, uk, PA, Pb,
+                                b_cs[i], f"{j}_{i}")
         if j > 0:  # (4.31e): the flight from the previous lift-off
             Tj, b_mc = discrete_flight(prog, taus, cfg.v_range, A_G3, lift_q, lift_v, q0, v0,
                                        str(j - 1))
@@ -486,7 +523,8 @@ def _foothold(prog: MathematicalProgram, segs, j: int):
 
 
 def _disjunction(prog, formulation, cells, PA, Pb, q, u, b, qcorners, ucorners, name):
-    """(4.31i)-(4.31j) for one node: ``B_k => q in c_k and u in FWP_k``."""
+    """(4.31i)-(4.31j) for one node: ``B_k => q in c_k and u in FWP_k``.  Returns the
+    wrench's disaggregated copies (Nd, 3) of the hull form (None for big-M)."""
     Nd = len(cells)
     if formulation == "bigm":
         for k, c in enumerate(cells):
@@ -495,7 +533,7 @@ def _disjunction(prog, formulation, cells, PA, Pb, q, u, b, qcorners, ucorners, 
             Mu = np.maximum((ucorners @ PA[k].T - Pb[k]).max(axis=0), 0.0)
             add_rows(prog, np.hstack([PA[k], Mu[:, None]]), Pb[k] + Mu,
                      np.concatenate([u, [b[k]]]))
-        return
+        return None
     qk = prog.NewContinuousVariables(Nd, 3, f"q_k{name}")
     uk = prog.NewContinuousVariables(Nd, 3, f"u_k{name}")
     S = np.hstack([np.tile(np.eye(3), Nd), -np.eye(3)])
@@ -506,6 +544,94 @@ def _disjunction(prog, formulation, cells, PA, Pb, q, u, b, qcorners, ucorners, 
                  np.concatenate([qk[k], [b[k]]]))
         add_rows(prog, np.hstack([PA[k], -Pb[k][:, None]]), np.zeros(len(Pb[k])),
                  np.concatenate([uk[k], [b[k]]]))
+    return uk
+
+
+def _hull_rows(P: np.ndarray) -> np.ndarray:
+    """The vertices of the convex hull of ``P`` and ``-P`` (rows in R^3): ``max_p |p . v|``
+    over ``P`` is the largest ``r . v`` over them."""
+    from scipy.spatial import ConvexHull
+
+    Q = np.vstack([P, -P])
+    return Q[ConvexHull(Q).vertices]
+
+
+def cell_speed_rows(cells: list[cs.Cell], config: R2CSpaceConfig, samples: int = 60,
+                    seed: int = 0) -> list[np.ndarray]:
+    """Per cell ``c_k``: rows ``R_k`` (n_k, 3) such that the joint speeds (rad/s) of the
+    legs in contact of the cell's region stay within ``w`` at the cell's vertices and
+    ``samples - 4`` uniform points (chosen: seeded, like R1's
+    :func:`~panther_drake.planning.micp.r1.cell_speed_radii`) iff ``R_k v <= w`` for the
+    torso velocity ``v = [v_x, v_z, theta_dot]``: the hull vertices of the rows of
+    ``+-K(q)`` (:func:`~panther_drake.planning.joint_speed.r2_joint_speed_map`, the feet on
+    the local footholds)."""
+    from panther_drake.planning.joint_speed import r2_joint_speed_map
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for cell in cells:
+        legs = stance_legs(cell.region)
+        P = [r2_joint_speed_map(q, config.footholds(), config.params, legs)
+             for q in cell.sample(samples, rng)]
+        out.append(_hull_rows(np.vstack(P)))
+    return out
+
+
+def box_speed_rows(box: fwp.BoxPolytope, config: R2CSpaceConfig, samples: int = 60,
+                   seed: int = 0) -> np.ndarray:
+    """:func:`cell_speed_rows` of the landing box (double stance): its 8 corners and
+    ``samples`` uniform points."""
+    from panther_drake.planning.joint_speed import r2_joint_speed_map
+
+    rng = np.random.default_rng(seed)
+    corners = np.array(np.meshgrid(*zip(box.lo, box.hi, strict=True))).reshape(3, -1).T
+    Q = np.vstack([corners, box.lo + (box.hi - box.lo) * rng.random((samples, 3))])
+    return _hull_rows(np.vstack([r2_joint_speed_map(q, config.footholds(), config.params,
+                                                    (0, 1)) for q in Q]))
+
+
+def _speed_node(prog: MathematicalProgram, cfg: R2PlanConfig, rows: list[np.ndarray],
+                w: float, v, uk, PA, Pb, b, name: str) -> None:
+    """The joint-speed limit at one node (:attr:`R2PlanConfig.joint_speed_limit`): the
+    torso velocity ``v`` (3 affine expressions) disaggregated over the cells (``b``: the
+    node's cell binaries; None: one cell, always chosen) with ``R_k v_k <= w (B_k - s_k)``
+    and, with the torque-speed line, the cell's wrench copy ``uk[k]`` in ``s_k`` times its
+    polytope ``PA[k] u <= Pb[k]`` (``0 <= s_k <= B_k``; without the line ``s_k = 0``)."""
+    line = cfg.torque_speed_line
+    if b is None:
+        if line:
+            s = prog.NewContinuousVariables(1, f"s_line{name}")
+            prog.AddBoundingBoxConstraint(0.0, 1.0, s)
+            add_rows(prog, np.hstack([PA[0], -Pb[0][:, None]]), np.zeros(len(Pb[0])),
+                     np.concatenate([uk[0], s]))
+            less_equal(prog, rows[0] @ v + w * s[0], w)
+        else:
+            less_equal(prog, rows[0] @ v, w)
+        return
+    Nd = len(rows)
+    vk = prog.NewContinuousVariables(Nd, 3, f"v_k{name}")
+    equate(prog, vk.sum(axis=0), v)
+    # |v_k| <= V B_k (chosen V: twice the flight model's velocity range, which the stance
+    # velocities stay within): keeps the copies of cells not chosen at zero where the
+    # rows of a single stance (rank 2) leave a direction free.
+    V = 2.0 * np.array([max(abs(lo) + GRAVITY * cfg.t_air[1], abs(hi))
+                        for lo, hi in cfg.v_range])
+    for k in range(Nd):
+        for d in range(3):
+            add_rows(prog, np.array([[1.0, -V[d]], [-1.0, -V[d]]]), np.zeros(2),
+                     np.array([vk[k, d], b[k]]))
+        R = rows[k]
+        if line:
+            s = prog.NewContinuousVariables(1, f"s_line{name}_{k}")
+            add_rows(prog, np.array([[-1.0, 0.0], [1.0, -1.0]]), np.zeros(2),
+                     np.array([s[0], b[k]]))  # 0 <= s_k <= B_k
+            add_rows(prog, np.hstack([PA[k], -Pb[k][:, None]]), np.zeros(len(Pb[k])),
+                     np.concatenate([uk[k], s]))
+            add_rows(prog, np.hstack([R, np.full((len(R), 1), w), np.full((len(R), 1), -w)]),
+                     np.zeros(len(R)), np.concatenate([vk[k], s, [b[k]]]))
+        else:
+            add_rows(prog, np.hstack([R, np.full((len(R), 1), -w)]), np.zeros(len(R)),
+                     np.concatenate([vk[k], [b[k]]]))
 
 
 def branch_priorities(rp: R2Program, order: tuple[str, ...] = ("b_fp", "b_mc", "b_cs")
@@ -562,7 +688,8 @@ def verify_plan(plan: R2Plan, terrain: Terrain, config: R2PlanConfig,
     ``|tau|`` against the limit, whether the wrench is producible (double stance) and the
     moment mismatch of single stances.  Also: footholds on their segments (4.7), flight
     continuity (4.5), the final state in the goal; ``joint_speed``: the peak stance joint
-    speed of the legs in contact against the motors' limit
+    speed of the legs in contact against the motors' limit and the largest ratio of the
+    joint torques (the forces above) to the torque-speed line
     (:func:`~panther_drake.planning.joint_speed.r2_plan_speed_check`).
     """
     from panther_drake.planning.joint_speed import r2_plan_speed_check
@@ -622,8 +749,10 @@ def verify_plan(plan: R2Plan, terrain: Terrain, config: R2PlanConfig,
         "final_q": final_q.tolist(), "final_v": final_v.tolist(),
         "final_in_goal": bool(terrain.in_goal(final_q[:2], tol=1e-5)
                               and abs(final_q[2]) <= config.goal_pitch + 1e-6),
-        "joint_speed": r2_plan_speed_check(plan, cs_cfg.params,
-                                           lambda ql: legs_in_region(ql, cs_cfg)),
+        "joint_speed": r2_plan_speed_check(
+            plan, cs_cfg.params, lambda ql: legs_in_region(ql, cs_cfg),
+            torques=lambda ql, u, legs: fwp.force_distribution(ql, u, cs_cfg, mu, legs)[
+                "torques"].reshape(4)),
     }
 
 
@@ -644,13 +773,19 @@ def plan_r2(terrain: Terrain, config: R2PlanConfig | None = None, solver: str = 
             time_limit: float = 60.0, rel_gap: float = 1e-4,
             scip: solvers.ScipOptions | None = None, prioritize: bool = False,
             polys: fwp.CellPolytopes | None = None, start: R2Start | None = None,
-            clock: str = "cpu") -> tuple[R2Plan | None, R2PlanResult]:
+            clock: str = "cpu", speed_replan: bool = True
+            ) -> tuple[R2Plan | None, R2PlanResult]:
     """Solves the MICP (4.31) on ``terrain``; returns ``(plan or None, result)``.
 
     ``plan`` is None when the solver proves infeasibility (``result.mip.certificate``) or
     finds no incumbent within ``time_limit`` s (``clock``: of CPU time, or ``"wall"``,
     :func:`~panther_drake.planning.solvers.solve_mip`).  ``plan.info`` holds the solver report,
     the program's size and :func:`verify_plan`'s numbers.
+
+    ``speed_replan``: when the plan's post-check (:func:`verify_plan`'s ``joint_speed``)
+    finds a joint above the motors' speed limit and ``config.joint_speed_limit`` is off,
+    solve again with it on in the time left (:func:`_motor_replan`, as
+    :func:`~panther_drake.planning.micp.r1.plan_r1`).
 
     Raises:
         TerrainError / ValueError: for a terrain R2 cannot start on or bad settings.
@@ -673,4 +808,29 @@ def plan_r2(terrain: Terrain, config: R2PlanConfig | None = None, solver: str = 
         "n_cells": [int(n) for n in cfg.cspace.n_cells], "regions": list(cfg.regions),
         "n_nodes": cfg.n_nodes, "bezier_order": cfg.bezier_order, "landing": cfg.landing,
         "mu": rp.polys.mu}, **res.report()})
+    if speed_replan and not cfg.joint_speed_limit \
+            and not ver["joint_speed"]["within_speed_limit"]:
+        return _motor_replan(terrain, cfg, solver, time_limit, rel_gap, scip, prioritize,
+                             polys, start, clock, plan, res)
     return plan, res
+
+
+def _motor_replan(terrain, cfg: R2PlanConfig, solver, time_limit, rel_gap, scip, prioritize,
+                  polys, start, clock, plan: R2Plan, res: R2PlanResult
+                  ) -> tuple[R2Plan | None, R2PlanResult]:
+    """:func:`plan_r2` again with ``joint_speed_limit`` on in the time the first solve
+    left; the result is the second solve's, the first's outcome in ``first_solve``."""
+    used = res.mip.cpu_s if clock == "cpu" and res.mip.cpu_s is not None else res.mip.time_s
+    first = {"mip": res.mip.report(), "joint_speed": res.verification["joint_speed"],
+             "objective": res.mip.objective}
+    if time_limit - used < 1.0:
+        res.first_solve = {**first, "replan": "no time left"}
+        return plan, res
+    plan2, res2 = plan_r2(terrain, cfg.replace(joint_speed_limit=True), solver,
+                          time_limit - used, rel_gap, scip, prioritize, polys, start, clock,
+                          speed_replan=False)
+    res2.first_solve = first
+    if plan2 is not None:
+        plan2.info["first_solve"] = first
+        plan2.info["joint_speed_limit"] = True
+    return plan2, res2

@@ -108,14 +108,14 @@ def _assert_executed_onto(plan, terrain, segment: str, motor: bool = True):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, motor", [
-    ("platform-forward", True), ("platform-backward", False),
-    pytest.param("platform-backward", True, marks=pytest.mark.xfail(strict=True, reason=(
-        "on the default plant, the motors' torque-speed line on, the backward platform "
-        "jump's execution falls")))])
+    ("platform-forward", True), ("platform-backward", False), ("platform-backward", True)])
 def test_platform_jump_is_optimal_within_the_torque_limit_and_lands_on_the_platform(
         name, motor):
     """``motor``: the execution's plant has the motors' torque-speed line (else ideal
-    motors)."""
+    motors).  The plans are within the speed limit but not within the line (the backward
+    one asks 1.44 times the torque the line gives at speed); on the line the controller
+    bounds its torques by it and lands relative to its feet
+    (:class:`~panther_drake.control.r2_jump.R2JumpGains`)."""
     terrain, cfg, plan, result = _solve(name, 1, ("ds",))
     assert result.mip.status == "optimal" and plan is not None
     # Double stance at every node, as Section 4.4.5 constrains the platform jumps.
@@ -125,6 +125,20 @@ def test_platform_jump_is_optimal_within_the_torque_limit_and_lands_on_the_platf
     assert tau <= cfg.params.torque_limit + 1e-6
     assert plan.info["verification"]["joint_speed"]["within_speed_limit"]
     _assert_executed_onto(plan, terrain, "platform", motor)
+
+
+@pytest.mark.slow
+def test_platform_backward_within_the_torque_speed_line_is_proven_infeasible():
+    """The backward platform jump with the motors' line in the program (every node's
+    wrench and joint speeds sharing it, the speeds within 0.9 of the limit): SCIP proves
+    it infeasible, so the execution on the motors relies on the controller."""
+    terrain = r2_terrain("platform-backward")
+    cfg = R2PlanConfig(n_jumps=1, regions=("ds",), joint_speed_limit=True,
+                       torque_speed_line=True)
+    plan, result = plan_r2(terrain, cfg, solver="scip", time_limit=300.0, scip=SCIP,
+                           prioritize=True)
+    assert plan is None and result.mip.status == "infeasible"
+    assert result.mip.certificate["solver"] == "scip"
 
 
 def _seg(terrain, x):

@@ -75,6 +75,9 @@ def add_parser(plan_subparsers) -> None:
                    help="no SCIP branching priorities (footholds, flights, then cells)")
     p.add_argument("--solver", choices=catalog.MIP_SOLVERS, default="auto")
     add_clock_options(p, 600.0)
+    p.add_argument("--no-speed-replan", action="store_true",
+                   help="keep the first plan when it is too fast for the motors (the thesis' "
+                        "program) instead of re-planning with the speed limit in the program")
     p.add_argument("--plot", metavar="FILE.png", help="terrain, poses, wrenches, torques")
     p.add_argument("--record", metavar="FILE.html",
                    help="Meshcat HTML recording: of the simulation with --execute, else of "
@@ -105,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
                        regions=("ds",) if regions == "ds" else ("ds", "fs", "bs"), **extra)
     plan, result = plan_r2(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
                            prioritize=not args.no_prioritize,
-                           clock="wall" if args.wall_clock else "cpu")
+                           clock="wall" if args.wall_clock else "cpu",
+                           speed_replan=not args.no_speed_replan)
     mip, stats = result.mip, result.program_stats
     cpu = f"{mip.cpu_s:.2f} s CPU, " if mip.cpu_s is not None else ""
     lines = [f"{terrain.name}: {jumps} jump(s), {regions} regions, {args.formulation}, "
@@ -115,6 +119,13 @@ def run(args: argparse.Namespace) -> int:
              f"variables: {stats['continuous']} continuous, {stats['binaries']} binaries)"]
     metrics = {"terrain": terrain.name, "plan": result.report()}
     ex = None
+    if result.first_solve is not None:
+        first = result.first_solve
+        lines += speed_lines(first["joint_speed"], "first solve's plan (stances)")
+        lines.append("re-planned with the motors' speed limit at the nodes"
+                     + (f" ({first['replan']})" if "replan" in first else
+                        f" (first solve: {first['mip']['status']}, objective "
+                        f"{first['objective']})"))
     if plan is None:
         if mip.status == "infeasible":
             lines.append(f"no plan: infeasible ({mip.certificate['method']})")

@@ -14,8 +14,9 @@ import pytest
 from scipy.optimize import linprog
 
 from panther_drake.cli import main
+from panther_drake.planning import joint_speed
 from panther_drake.planning.micp import r2_cspace as cs
-from panther_drake.planning.micp.r2 import R2PlanConfig, plan_r2
+from panther_drake.planning.micp.r2 import R2PlanConfig, legs_in_region, plan_r2
 from panther_drake.planning.solvers import ScipOptions
 from panther_drake.planning.terrains import r2_terrain
 from panther_drake.robots import biped_r2
@@ -139,6 +140,29 @@ def test_platform_backward_within_the_torque_speed_line_is_proven_infeasible():
                            prioritize=True)
     assert plan is None and result.mip.status == "infeasible"
     assert result.mip.certificate["solver"] == "scip"
+
+
+@pytest.mark.long_solve
+@pytest.mark.slow
+def test_platform_backward_with_the_speed_limit_in_the_program_lands_on_the_motors():
+    """``R2PlanConfig.joint_speed_limit`` (the speeds only, within 0.9 of the limit at the
+    nodes): SCIP's optimum (100 s CPU; 5.7 cm from the goal's centre, the unlimited plan
+    reaches it) keeps every take-off node within 0.9 of the limit, the dense check within
+    it (measured 28.9 rad/s, and 0.99 of the torque-speed line), and is executed onto the
+    platform on the motors."""
+    terrain = r2_terrain("platform-backward")
+    cfg = R2PlanConfig(n_jumps=1, regions=("ds",), joint_speed_limit=True)
+    plan, result = plan_r2(terrain, cfg, solver="scip", time_limit=600.0, scip=SCIP,
+                           prioritize=True)
+    assert result.mip.status == "optimal" and plan is not None
+    n = cfg.n_nodes
+    _, qd = joint_speed.r2_stance_joint_speeds(
+        plan, cfg.params, lambda ql: legs_in_region(ql, cfg.cspace), n)
+    assert np.abs(qd[:n]).max() <= cfg.speed_margin * cfg.params.speed_limit + 1e-6
+    ver = plan.info["verification"]
+    assert ver["joint_speed"]["within_speed_limit"] and ver["final_in_goal"]
+    assert _max_node_torque(plan, cfg.params) <= cfg.params.torque_limit + 1e-6
+    _assert_executed_onto(plan, terrain, "platform", motor=True)
 
 
 def _seg(terrain, x):

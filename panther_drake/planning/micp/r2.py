@@ -146,8 +146,8 @@ class R2PlanConfig:
     #: Fraction of the speed limit the nodes may use (chosen, R1's: between the nodes the
     #: dense post-check may still find the speed above the nodes').
     speed_margin: float = 0.9
-    #: Off by default: the platform jumps within the line at 0.9 of the speed limit are
-    #: proven infeasible (README, the motors' speed).
+    #: Off by default (the speeds alone, as R1's): the backward platform jump within the
+    #: line at 0.9 of the speed limit is proven infeasible (README, the motors' speed).
     torque_speed_line: bool = False
 
     def __post_init__(self) -> None:
@@ -549,11 +549,14 @@ def _disjunction(prog, formulation, cells, PA, Pb, q, u, b, qcorners, ucorners, 
 
 def _hull_rows(P: np.ndarray) -> np.ndarray:
     """The vertices of the convex hull of ``P`` and ``-P`` (rows in R^3): ``max_p |p . v|``
-    over ``P`` is the largest ``r . v`` over them."""
-    from scipy.spatial import ConvexHull
+    over ``P`` is the largest ``r . v`` over them (all of them if the hull is flat)."""
+    from scipy.spatial import ConvexHull, QhullError
 
     Q = np.vstack([P, -P])
-    return Q[ConvexHull(Q).vertices]
+    try:
+        return Q[ConvexHull(Q).vertices]
+    except QhullError:  # flat (e.g. one leg at few samples): every row, still exact
+        return Q
 
 
 def cell_speed_rows(cells: list[cs.Cell], config: R2CSpaceConfig, samples: int = 60,

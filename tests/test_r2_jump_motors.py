@@ -118,3 +118,12 @@ def test_cell_speed_rows_bound_the_joint_speeds():
         for _ in range(20):
             v = rng.normal(size=3) * [1.0, 1.0, 5.0]
             assert np.max(R @ v) == pytest.approx(np.max(np.abs(K @ v)), rel=1e-9)
+
+
+def test_speed_limit_settings_are_checked():
+    from panther_drake.planning.micp.r2 import R2PlanConfig
+
+    with pytest.raises(ValueError, match="hull"):
+        R2PlanConfig(joint_speed_limit=True, formulation="bigm")
+    with pytest.raises(ValueError, match="speed_margin"):
+        R2PlanConfig(speed_margin=0.0)

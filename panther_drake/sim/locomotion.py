@@ -54,6 +54,7 @@ from panther_drake.sim.scenario import (
 )
 from panther_drake.sim.terrain import ground_size
 from panther_drake.systems.actuator import ActuatorFriction, MotorTorqueSpeed
+from panther_drake.systems.centroidal import CentroidalBodyState
 from panther_drake.systems.contact_observer import ContactObserver
 from panther_drake.systems.gait import GaitScheduler
 from panther_drake.systems.joint import JointController
@@ -158,8 +159,15 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
         truth = builder.AddNamedSystem("ground_truth", GroundTruthState(layout))
         builder.Connect(plant_state, truth.GetInputPort("plant_state"))
         body_state = truth.GetOutputPort("body_state")
-    for system in (scheduler, swing, joint, mpc):
+    for system in (scheduler, swing, joint):
         builder.Connect(body_state, system.GetInputPort("body_state"))
+    mpc_body = body_state
+    if config.mpc_centroidal_rate:
+        centroidal = builder.AddNamedSystem("mpc_centroidal_rate", CentroidalBodyState(robot))
+        builder.Connect(body_state, centroidal.GetInputPort("body_state"))
+        builder.Connect(joint_state, centroidal.GetInputPort("joint_state"))
+        mpc_body = centroidal.GetOutputPort("body_state")
+    builder.Connect(mpc_body, mpc.GetInputPort("body_state"))
     for system in (scheduler, swing):
         builder.Connect(command, system.GetInputPort("command"))
 

@@ -329,6 +329,15 @@ class ControlStackConfig:
         model_error: the integral action on the height and attitude errors between the
             scheduler and the MPC (:mod:`panther_drake.control.model_error`), against a
             plant that differs from the model (e.g. ``mass_error``); off by default.
+        mpc_centroidal_rate: feed the MPC the body state with the centroidal rate ``w_B +
+            I^-1 L_legs`` (:class:`~panther_drake.systems.centroidal.CentroidalBodyState`)
+            in place of the base's angular velocity: the SRB of (3.8) has the robot's
+            composite inertia ``I``, so the angular momentum it regulates, ``I w``, is the
+            robot's only with the legs' own momentum (their swing relative to the base)
+            counted.  With the base's rate, the base's recoil from a swing (no change of
+            the robot's momentum) reads as the whole robot turning, and the MPC's
+            correction (lateral stance forces below the CoM) sways the robot; it matters
+            as the legs' share of the mass grows.  Off by default.
     """
 
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -344,6 +353,7 @@ class ControlStackConfig:
     low_level_rate: float = 1000.0  # chosen
     model_error: ModelErrorIntegralConfig = field(default_factory=ModelErrorIntegralConfig)
     actuation_delay: float = 0.0
+    mpc_centroidal_rate: bool = False
 
     def delay_steps(self) -> int:
         """:attr:`actuation_delay` in samples of ``1 / low_level_rate``."""
@@ -837,16 +847,20 @@ def load_scenario(schema: type[T], filename: str | Path | None = None,
 # ---------------------------------------------------------------------------------------
 
 
-def _locomotion_stack(model_error: bool = False, **scheduler) -> ControlStackConfig:
+def _locomotion_stack(model_error: bool = False, mpc_centroidal_rate: bool = False,
+                      **scheduler) -> ControlStackConfig:
     """The stack of every locomotion scenario: the joint controller's friction compensation
     uses the load term ``c2 |tau|`` (``friction_load_abs``), the form of the plant's
     friction model: the printed ``c2 tau`` of (2.20) under-compensates a braking joint by
     ``2 c2 |tau|``, and in sideways walking, where the stance ABAD joints are back-driven,
     that left a steady roll.  ``model_error`` switches on the integral action on the
-    height and attitude errors (:mod:`panther_drake.control.model_error`)."""
+    height and attitude errors (:mod:`panther_drake.control.model_error`),
+    ``mpc_centroidal_rate`` the MPC's centroidal angular velocity
+    (:attr:`ControlStackConfig.mpc_centroidal_rate`)."""
     return ControlStackConfig(joint=JointControllerConfig(friction_load_abs=True),
                               scheduler=GaitSchedulerConfig(**scheduler),
-                              model_error=ModelErrorIntegralConfig(enabled=model_error))
+                              model_error=ModelErrorIntegralConfig(enabled=model_error),
+                              mpc_centroidal_rate=mpc_centroidal_rate)
 
 
 def trot_walk(name: str = "trot-walk",
@@ -856,12 +870,14 @@ def trot_walk(name: str = "trot-walk",
     m/s, m/s, rad/s), reached by a 0.5 m/s^2 ramp (chosen) from t = 1 s.  With the
     integral action on the height and attitude errors: a trot stands on one diagonal at a
     time, about which the stance forces make no moment, so without it a base CoM 5 mm to
-    the side leans the body by 0.2 rad and a 25 % heavier plant sags 3 cm."""
+    the side leans the body by 0.2 rad and a 25 % heavier plant sags 3 cm.  The MPC
+    regulates the centroidal angular velocity (the legs' swing counted;
+    :attr:`ControlStackConfig.mpc_centroidal_rate`)."""
     return LocomotionScenario(
         name=name, duration=10.0, gait="trot-walk",
         command=VelocityCommandConfig(velocity=list(velocity), start_time=1.0,
                                       acceleration=0.5),
-        stack=_locomotion_stack(model_error=True))
+        stack=_locomotion_stack(model_error=True, mpc_centroidal_rate=True))
 
 
 #: The command of ``trot-walk-turn``: ``[v_x (m/s), v_y (m/s), yaw rate (rad/s)]``, chosen

@@ -192,3 +192,64 @@ def test_trots_in_place_on_the_full_stack():
     assert np.abs(roll).max() < 0.06 and np.abs(pitch).max() < 0.06
     assert np.abs(true_x[:, 2] - params.nominal_height).max() < 0.015
     assert np.all(v_rms < 0.03)
+
+
+class BodyProbe(LeafSystem):
+    """Stand-in MPC that outputs no force: only its ``body_state`` input is read."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorInputPort("body_state", 18)
+        self.DeclareVectorInputPort("contact_schedule", 4 * HORIZON)
+        self.DeclareVectorInputPort("reference", gait_reference.reference_size(HORIZON))
+        self.DeclareVectorOutputPort("stance_forces", 12, lambda c, o: o.SetZero())
+
+
+@pytest.mark.parametrize("centroidal", [False, True])
+def test_the_mpc_sees_the_centroidal_rate_when_asked(centroidal):
+    """``mpc_centroidal_rate``: the MPC's body state is the CentroidalBodyState's (the
+    estimate, the encoders and the scheduler's contact state in); the other systems keep
+    the estimate."""
+    probe = BodyProbe()
+    builder, plant, model, stack, params = build(
+        ControlStackConfig(mpc_centroidal_rate=centroidal), mpc=probe)
+    assert stack.body_state.get_system() is stack.estimator
+    names = {s.get_name() for s in builder.GetSystems()}
+    assert ("mpc_centroidal_rate" in names) == centroidal
+    sim, ctx = _standing_simulator(builder, plant, model, params)
+    sim.AdvanceTo(0.003)
+    seen = probe.get_input_port(0).Eval(probe.GetMyContextFromRoot(ctx))
+    source = (sim.get_system().GetSubsystemByName("mpc_centroidal_rate") if centroidal
+              else stack.estimator)
+    np.testing.assert_array_equal(
+        seen, source.GetOutputPort("body_state").Eval(source.GetMyContextFromRoot(ctx)))
+
+
+def test_centroidal_body_state_counts_the_swing_legs_only_when_asked():
+    """CentroidalBodyState: ``w_B + I^-1 L_legs`` of the legs' joint rates; with
+    ``swing_legs_only`` the stance legs' rates (contact_state 1) are left out."""
+    from panther_drake.dynamics.centroidal import centroidal_rate
+    from panther_drake.systems.centroidal import CentroidalBodyState
+
+    rng = np.random.default_rng(1)
+    body = np.r_[0.0, 0.0, 0.2, 0.3, 0.0, 0.0, np.eye(3).ravel(), 0.1, -0.2, 0.05]
+    q = np.asarray(ROBOT.nominal_joint_angles, dtype=float) + rng.uniform(-0.2, 0.2, 12)
+    v = rng.uniform(-6.0, 6.0, 12)
+    contact = np.array([1.0, 0.0, 0.0, 1.0])
+    args = (np.asarray(ROBOT.nominal_joint_angles, dtype=float), ROBOT.mass,
+            np.linalg.inv(ROBOT.inertia_B))
+    all_legs = centroidal_rate(ROBOT.legs, body, q, v, *args)
+    v_swing = v * np.repeat(contact < 0.5, 3)
+    swing_only = centroidal_rate(ROBOT.legs, body, q, v_swing, *args)
+    assert np.abs(all_legs[15:18] - swing_only[15:18]).max() > 1e-3
+    assert np.abs(swing_only[15:18] - body[15:18]).max() > 1e-3
+    for flag, expected in ((False, all_legs), (True, swing_only)):
+        system = CentroidalBodyState(ROBOT, swing_legs_only=flag)
+        ctx = system.CreateDefaultContext()
+        system.GetInputPort("body_state").FixValue(ctx, body)
+        system.GetInputPort("joint_state").FixValue(ctx, np.r_[q, v])
+        assert system.HasInputPort("contact_state") == flag
+        if flag:
+            system.GetInputPort("contact_state").FixValue(ctx, contact)
+        np.testing.assert_allclose(system.GetOutputPort("body_state").Eval(ctx), expected,
+                                   atol=1e-14)

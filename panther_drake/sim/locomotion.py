@@ -163,9 +163,12 @@ def add_control_stack(builder: DiagramBuilder, plant: MultibodyPlant,
         builder.Connect(body_state, system.GetInputPort("body_state"))
     mpc_body = body_state
     if config.mpc_centroidal_rate:
-        centroidal = builder.AddNamedSystem("mpc_centroidal_rate", CentroidalBodyState(robot))
+        centroidal = builder.AddNamedSystem("mpc_centroidal_rate", CentroidalBodyState(
+            robot, swing_legs_only=True))
         builder.Connect(body_state, centroidal.GetInputPort("body_state"))
         builder.Connect(joint_state, centroidal.GetInputPort("joint_state"))
+        builder.Connect(scheduler.GetOutputPort("contact_state"),
+                        centroidal.GetInputPort("contact_state"))
         mpc_body = centroidal.GetOutputPort("body_state")
     builder.Connect(mpc_body, mpc.GetInputPort("body_state"))
     for system in (scheduler, swing):

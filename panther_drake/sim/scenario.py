@@ -330,14 +330,15 @@ class ControlStackConfig:
             scheduler and the MPC (:mod:`panther_drake.control.model_error`), against a
             plant that differs from the model (e.g. ``mass_error``); off by default.
         mpc_centroidal_rate: feed the MPC the body state with the centroidal rate ``w_B +
-            I^-1 L_legs`` (:class:`~panther_drake.systems.centroidal.CentroidalBodyState`)
-            in place of the base's angular velocity: the SRB of (3.8) has the robot's
-            composite inertia ``I``, so the angular momentum it regulates, ``I w``, is the
-            robot's only with the legs' own momentum (their swing relative to the base)
-            counted.  With the base's rate, the base's recoil from a swing (no change of
-            the robot's momentum) reads as the whole robot turning, and the MPC's
-            correction (lateral stance forces below the CoM) sways the robot; it matters
-            as the legs' share of the mass grows.  Off by default.
+            I^-1 L_swing`` (:class:`~panther_drake.systems.centroidal.CentroidalBodyState`,
+            ``swing_legs_only``) in place of the base's angular velocity: the SRB of (3.8)
+            has the robot's composite inertia ``I``, so the angular momentum it regulates,
+            ``I w``, is the robot's only with the swing legs' own momentum (their motion
+            relative to the base) counted; the stance legs turn with the body over their
+            feet, as the SRB does.  With the base's rate, the base's recoil from a swing
+            (no change of the robot's momentum) reads as the whole robot turning, and the
+            MPC's correction (lateral stance forces below the CoM) sways the robot; it
+            matters as the legs' share of the mass grows (Solo12's 54 %).  Off by default.
     """
 
     sensors: SensorConfig = field(default_factory=SensorConfig)

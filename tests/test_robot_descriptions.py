@@ -284,4 +284,3 @@ def test_solo12_visual_stl_meshes_are_drawn_as_obj():
                   if line.startswith("v ")])
     np.testing.assert_allclose(v.min(axis=0), stl.min(axis=0), atol=1e-7)
     np.testing.assert_allclose(v.max(axis=0), stl.max(axis=0), atol=1e-7)
-

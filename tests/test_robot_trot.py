@@ -50,16 +50,8 @@ def test_trot_stays_up_and_level(name, push):
     assert metrics["torque_saturation_fraction"] < 0.01
 
 
-SOLO12_TRACKING = pytest.mark.xfail(
-    strict=True, reason="measured 16.3 % / 16.6 % RMS (18-19 % without the trot's integral "
-    "action): Solo12's legs are 54 % of its mass, which the single-rigid-body MPC (3.8) "
-    "leaves out")
-
-
 @pytest.mark.parametrize("push", [False, True], ids=["plain", "push"])
-@pytest.mark.parametrize("name", ["panther", pytest.param("go1", marks=ERD),
-                                  pytest.param("a1", marks=ERD),
-                                  pytest.param("solo12", marks=[ERD, SOLO12_TRACKING])])
+@pytest.mark.parametrize("name", ROBOTS)
 def test_trot_tracks_the_command_within_15_percent(name, push):
     metrics, speed = _run(name, push)
     assert metrics["velocity_rms_error_mps"] < 0.15 * speed

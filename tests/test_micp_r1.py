@@ -177,3 +177,38 @@ def test_parkour_small_two_jumps_too_conservative():
     cfg = _cfg(n_jumps=2, formulation="hull", torque_polygon=12)
     plan, res = plan_r1(t, cfg, solver="scip", time_limit=300)
     assert plan is None and res.status == "infeasible"
+
+
+def test_speed_polygons_bound_each_joint_along_its_row():
+    """``cell_speed_polygons``: at the polygon's corners (the fastest stance velocities it
+    allows) no joint passes the limit anywhere in the cell (2000 fresh samples, not the
+    200 it was built from); along the leg the bound is the knee's, as the ball's in the
+    outer cells (knee-limited near extension), across the leg it allows over twice the
+    ball's speed there (the hip is slow at that radius)."""
+    from scipy.optimize import linprog
+
+    from panther_drake.planning.micp.cspace import jacobian
+    from panther_drake.planning.micp.ellipsoids import cell_ellipsoids
+    from panther_drake.planning.micp.r1 import cell_speed_polygons, cell_speed_radii
+
+    ell = cell_ellipsoids(CSpaceConfig())
+    w = 0.9 * HopperR1Params().speed_limit  # Table 2.1, max. HIP/KNEE speed; the margin
+    C, ball = cell_speed_polygons(ell, w), cell_speed_radii(ell, w)
+    rng = np.random.default_rng(7)
+    outer = [k for k, c in enumerate(ell.cells) if np.linalg.norm(c.vertices, axis=1).max()
+             > 0.25]
+    assert len(outer) == 12
+    for k, cell in enumerate(ell.cells):
+        Jinv = np.linalg.inv(jacobian(cell.sample(2000, rng), ell.config.params))
+        worst = 0.0
+        for ang in np.linspace(0.0, 2 * np.pi, 48, endpoint=False):
+            d = np.array([np.cos(ang), np.sin(ang)])
+            r = linprog(-d, A_ub=C[k], b_ub=np.full(len(C[k]), w), bounds=[(None, None)] * 2)
+            worst = max(worst, float(np.abs(Jinv @ r.x).max()))
+        assert worst <= 1.01 * w  # the samples between the 200 are within 1 %
+        if k in outer:
+            q = cell.vertices.mean(axis=0)
+            along = q / np.linalg.norm(q)
+            across = np.array([-along[1], along[0]])
+            assert w / np.max(C[k] @ along) == pytest.approx(ball[k], rel=0.05)
+            assert w / np.max(C[k] @ across) > 2.4 * ball[k]

@@ -72,6 +72,7 @@ from panther_drake.robots.hopper_r1 import HopperR1Params
 
 FORMULATIONS = ("bigm", "hull")
 OBJECTIVES = ("goal_l2", "goal_l1", "feasibility")
+SPEED_BOUNDS = ("ball", "polygon")
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,13 @@ class R1PlanConfig:
     #: Fraction of the speed limit the nodes may use (chosen: between the nodes the dense
     #: post-check may still find the speed above the nodes').
     speed_margin: float = 0.9
+    #: The shape of each cell's set of allowed stance velocities: ``"ball"``, the radius of
+    #: :func:`cell_speed_radii` in every direction; ``"polygon"``, the ``speed_sides``
+    #: linear constraints of :func:`cell_speed_polygons`, which bound each joint's speed
+    #: along its own row of ``J^-1`` (a push along the leg is limited by the knee near
+    #: extension, one across it by the hip near the shortest leg, not both everywhere).
+    speed_bound: str = "ball"
+    speed_sides: int = 12
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
 
     def __post_init__(self) -> None:
@@ -180,6 +188,12 @@ class R1PlanConfig:
             raise ValueError("foot_clearance, flight_widen and swing_retraction must be >= 0")
         if not 0 < self.speed_margin <= 1:
             raise ValueError(f"speed_margin must be in (0, 1], got {self.speed_margin}")
+        if self.speed_bound not in SPEED_BOUNDS:
+            raise ValueError(f"speed_bound must be one of {SPEED_BOUNDS}, got "
+                             f"{self.speed_bound!r}")
+        if isinstance(self.speed_sides, bool) or int(self.speed_sides) != self.speed_sides \
+                or self.speed_sides < 3:
+            raise ValueError(f"speed_sides must be an integer >= 3, got {self.speed_sides!r}")
 
     def replace(self, **changes) -> R1PlanConfig:
         return dataclasses.replace(self, **changes)
@@ -285,6 +299,34 @@ def cell_speed_radii(ell: CellEllipsoids, w_max: float, samples: int = 200,
     return out
 
 
+def cell_speed_polygons(ell: CellEllipsoids, w_max: float, sides: int = 12,
+                        samples: int = 200, seed: int = 0) -> np.ndarray:
+    """Per cell ``c_k``: ``C_k`` (sides, 2) (s/m) such that ``C_k v <= w_max`` (``v`` the
+    stance velocity, m/s) keeps every joint within ``w_max`` (rad/s) at the cell's vertices
+    and ``samples`` uniform points (chosen, seeded, as :func:`cell_speed_radii`).
+
+    The joint speeds are ``q_dot = -J(q)^-1 v``, so the allowed set is the intersection
+    of the slabs ``|r_j(q) . v| <= w_max`` over the rows ``r_j`` of ``J^-1``: the polar of
+    the convex hull of the points ``+-r_j(q)``.  A ``sides``-gon circumscribed about that
+    hull (edge normals at ``2 pi i / sides``) contains it, so the constraints ``c_m . v <=
+    w_max`` at its vertices ``c_m`` imply every slab (each ``r_j`` is a convex combination
+    of the ``c_m``); the set is bounded (both rows span the plane), so with the hull
+    formulation ``C_k v_k <= w_max B_k`` forces ``v_k = 0`` off the cell."""
+    rng = np.random.default_rng(seed)
+    ang = 2 * np.pi * np.arange(sides) / sides
+    N = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    out = np.empty((len(ell.cells), sides, 2))
+    for k, cell in enumerate(ell.cells):
+        Q = cell.sample(samples, rng)
+        R = np.linalg.inv(cspace_jacobian(Q, ell.config.params)).reshape(-1, 2)
+        P = np.vstack([R, -R])
+        h = (P @ N.T).max(axis=0)  # support of the hull along every edge normal
+        for m in range(sides):
+            n2 = (m + 1) % sides
+            out[k, m] = np.linalg.solve(np.stack([N[m], N[n2]]), [h[m], h[n2]])
+    return out
+
+
 def build_program(terrain: Terrain, config: R1PlanConfig | None = None,
                   fixed: dict | None = None, ellipsoids: CellEllipsoids | None = None
                   ) -> R1Program:
@@ -331,11 +373,16 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
         polygon = (np.stack([np.cos(ang), np.sin(ang)], axis=1),
                    tau * np.cos(np.pi / cfg.torque_polygon))  # inscribed: conservative
     fixed = fixed or {}
-    speed_radii = speed_polygon = None
-    if cfg.joint_speed_limit:
-        speed_radii = cell_speed_radii(ell, cfg.speed_margin * cfg.params.speed_limit)
+    speed_radii = speed_polygon = speed_C = None
+    w_node = cfg.speed_margin * cfg.params.speed_limit
+    if cfg.joint_speed_limit and cfg.speed_bound == "ball":
+        speed_radii = cell_speed_radii(ell, w_node)
         if polygon is not None:
             speed_polygon = (polygon[0], np.cos(np.pi / cfg.torque_polygon))
+    elif cfg.joint_speed_limit:
+        speed_C = cell_speed_polygons(ell, w_node, cfg.speed_sides)
+        # Big-M: every cell's set lies in the box |v_d| <= v_box (its vertices' bound).
+        v_box = max(_polygon_box(C, w_node) for C in speed_C)
 
     def binaries(name, shape, key, j):
         if key in fixed:
@@ -440,6 +487,8 @@ def _build(terrain: Terrain, config: R1PlanConfig | None, fixed: dict | None,
                 radius = (speed_radii @ b if np.asarray(b).dtype == object
                           else float(speed_radii[int(np.argmax(b))]))
                 _torque(prog, np.eye(2), Bv[i] @ av, 1.0, radius, speed_polygon, 0.0)
+            if speed_C is not None:
+                _speed_disjunction(prog, cfg, speed_C, w_node, v_box, Bv[i] @ av, b_cs[i])
         # Flight from the previous liftoff (4.5), clear of the terrain.
         if j > 0:
             T_air, b_mc, position = _flight(prog, cfg, lift_q, lift_v, q0, v0, fixed, j - 1)
@@ -534,6 +583,43 @@ def _cell_disjunction(prog, cfg: R1PlanConfig, ell: CellEllipsoids, ql, u, b, ta
         prog.AddLinearConstraint(uk[k, 0] - fmax * b[k] <= 0)
         prog.AddLinearConstraint(-uk[k, 0] - fmax * b[k] <= 0)
         _torque(prog, ell.L[k], uk[k], tau, b[k], polygon, 0.0)
+
+
+def _polygon_box(C: np.ndarray, w: float) -> float:
+    """``max |v_d|`` over the bounded polygon ``{v : C v <= w}`` (m/s), by LP."""
+    from scipy.optimize import linprog
+
+    out = 0.0
+    for c in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        r = linprog(-np.array(c, dtype=float), A_ub=C, b_ub=np.full(len(C), w),
+                    bounds=[(None, None)] * 2)
+        if not r.success:
+            raise ValueError(f"the speed polygon is unbounded ({r.message})")
+        out = max(out, -float(r.fun))
+    return out
+
+
+def _speed_disjunction(prog, cfg: R1PlanConfig, speed_C: np.ndarray, w: float,
+                       v_box: float, v, b) -> None:
+    """``C_k v <= w`` for the node's cell ``k`` (:func:`cell_speed_polygons`): big-M with
+    ``|v_d| <= v_box``, or the convex hull (``v = sum_k v_k``, ``C_k v_k <= w B_k``)."""
+    if np.asarray(b).dtype != object:  # polish: only the chosen cell
+        for row in speed_C[int(np.argmax(b))]:
+            _add(prog, row @ v - w, "<=0")
+        return
+    if cfg.formulation == "bigm":
+        corners = v_box * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
+        for k, C in enumerate(speed_C):
+            Mk = np.maximum((corners @ C.T).max(axis=0) - w, 0.0)
+            for row, mk in zip(C, Mk, strict=True):
+                prog.AddLinearConstraint(row @ v - w - mk * (1.0 - b[k]) <= 0)
+        return
+    vk = prog.NewContinuousVariables(len(speed_C), 2, "v_k")
+    for d in range(2):
+        prog.AddLinearEqualityConstraint(np.sum(vk[:, d]) - v[d] == 0)
+    for k, C in enumerate(speed_C):
+        for row in C:
+            prog.AddLinearConstraint(row @ vk[k] - w * b[k] <= 0)
 
 
 def _foothold_hull(prog, cfg: R1PlanConfig, segs, foot, au, b_fp, fmax, j) -> None:
@@ -938,7 +1024,7 @@ def _plan_r1_once(terrain: Terrain, cfg: R1PlanConfig, solver: str, time_limit: 
         "n_jumps": cfg.n_jumps, "formulation": cfg.formulation, "objective": cfg.objective,
         "n_cells": len(rp.ellipsoids.cells), "n_nodes": cfg.n_nodes,
         "bezier_order": cfg.bezier_order, "torque_polygon": cfg.torque_polygon,
-        "joint_speed_limit": cfg.joint_speed_limit},
+        "joint_speed_limit": cfg.joint_speed_limit, "speed_bound": cfg.speed_bound},
         **out.report()}
     return plan, out
 

@@ -333,15 +333,23 @@ def test_parkour_executes_to_goal(parkour_plan):
 @pytest.mark.long_solve
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "the parkour's optimal plan leaps with the knee at 75.1 rad/s (Table 2.1's limit "
-    "33.4 rad/s; SCIP 10, 204 s CPU), and with the speed limit at the nodes "
-    "(R1PlanConfig.joint_speed_limit, 0.9 of the limit through each cell's Jacobian bound) "
-    "SCIP proves the two-jump program infeasible (48 s CPU); executed on the default plant "
-    "(the torque-speed line on) the plan misses the goal, CoM 1.33 m RMS off the plan"))
-def test_parkour_respects_the_motors_speed(parkour_plan):
-    """R1 on the shipped parkour within the motors' speed limit, in the plan and on the
-    default plant (the torque-speed line on)."""
-    terrain, _, plan = parkour_plan
+    "no two-jump parkour plan within the motors' speed: the thesis' program's optimum leaps "
+    "with the knee at 75.1 rad/s (Table 2.1's limit 33.4 rad/s), and with the limit at the "
+    "nodes SCIP 10 proves the program infeasible in every variant tried (CPU s): the speed "
+    "ball at 0.9 of the limit with stance_time 0.30 s (48), 0.40 s (21), 0.50 s (77); with "
+    "48 cells (n_radius 4, 63); the per-joint speed polygon (speed_bound='polygon') at 0.9 "
+    "(327) and at the full limit (558); see benchmarks/README.md, micp, 'The parkour within "
+    "the motors' speed'"))
+def test_parkour_respects_the_motors_speed():
+    """R1 on the shipped parkour within the motors' speed limit: the planner with the limit
+    at the nodes (:func:`plan_r1`'s re-plan) finds a plan whose dense post-check is within
+    the limit, and on the default plant (the torque-speed line on) it reaches the goal
+    without a joint passing the limit."""
+    terrain = micp_terrain("parkour")
+    cfg = R1PlanConfig(n_jumps=2, formulation="hull", objective="goal_l1", torque_polygon=12,
+                       joint_speed_limit=True)
+    plan, res = plan_r1(terrain, cfg, solver="scip", time_limit=1200)
+    assert plan is not None, res.status
     assert plan.info["verification"]["joint_speed"]["within_speed_limit"]
     m = execute_plan(plan, terrain)
     assert m["reached_goal"] and m["within_speed_limit"]

@@ -149,6 +149,9 @@ class R1PlanConfig:
     #: linear constraints of :func:`cell_speed_polygons`, which bound each joint's speed
     #: along its own row of ``J^-1`` (a push along the leg is limited by the knee near
     #: extension, one across it by the hip near the shortest leg, not both everywhere).
+    #: ``"ball"`` is the default (chosen): on the shipped parkour both are infeasible (the
+    #: polygon's proof took 327 s CPU against the ball's 48 s) and on the test-size step-up
+    #: both return the same optimum (benchmarks/README.md, ``micp``).
     speed_bound: str = "ball"
     speed_sides: int = 12
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)

@@ -338,7 +338,8 @@ def test_parkour_executes_to_goal(parkour_plan):
     "nodes SCIP 10 proves the program infeasible in every variant tried (CPU s): the speed "
     "ball at 0.9 of the limit with stance_time 0.30 s (48), 0.40 s (21), 0.50 s (77); with "
     "48 cells (n_radius 4, 63); the per-joint speed polygon (speed_bound='polygon') at 0.9 "
-    "(327) and at the full limit (558); see benchmarks/README.md, micp, 'The parkour within "
+    "(327) and at the full limit (558); no incumbent in 600 with that polygon and 48 "
+    "cells, nor with three jumps; see benchmarks/README.md, micp, 'The parkour within "
     "the motors' speed'"))
 def test_parkour_respects_the_motors_speed():
     """R1 on the shipped parkour within the motors' speed limit: the planner with the limit

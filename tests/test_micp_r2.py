@@ -144,8 +144,12 @@ def test_parkour_one_jump_is_proven_infeasible():
 @pytest.mark.long_solve
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="not reproduced: the two-jump program (602 binaries) "
-                   "has no incumbent after 600 s CPU with SCIP (900 s wall with HiGHS); the "
-                   "thesis solves it in 27 s with Gurobi (benchmarks/README.md, micp R2)")
+                   "has no incumbent after 600 s CPU with SCIP (900 s wall with HiGHS), nor "
+                   "with the segments fixed (276 s SCIP) or segments and node regions fixed "
+                   "(122 s SCIP), and the fix-and-solve guesses (relaxed path, cell pump) "
+                   "are infeasible; the second jump alone, from rest on the left platform's "
+                   "far end, is infeasible in double stance (7 s); the thesis solves it in "
+                   "27 s with Gurobi (benchmarks/README.md, micp R2)")
 def test_parkour_two_jumps_are_found_and_executed_to_the_goal():
     terrain, cfg, plan, result = _solve("parkour", 2, ("ds", "fs", "bs"), time_limit=600.0)
     assert plan is not None and result.mip.status == "optimal"

@@ -55,11 +55,15 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
                cases: tuple[tuple[str, int], ...] = CASES,
                formulations: tuple[str, ...] = ("bigm", "hull"),
                r2_cases: tuple[tuple[str, int, str], ...] = R2_CASES,
-               r2_solvers: tuple[str, ...] = ("scip", "highs")) -> dict:
+               r2_solvers: tuple[str, ...] = ("scip", "highs"),
+               r2_incumbent: bool = True) -> dict:
     """Solves every case with each formulation and each usable solver (``runs`` times,
     median times).  Each entry: status, objective, gap, nodes, wall and CPU time (s),
     binaries, torque form, and the footholds' segments of the plan.  ``r2``: the same per
-    R2 case and solver (of ``r2_solvers`` that are usable), with the thesis' time.
+    R2 case and solver (of ``r2_solvers`` that are usable), with the thesis' time; with
+    ``r2_incumbent`` also the fix-and-solve incumbent alone (``solver`` ``"incumbent"``)
+    and SCIP started from it (``"scip+incumbent"``), :mod:`~panther_drake.planning.micp.
+    incumbent`.
 
     Raises:
         ValueError: unknown size.
@@ -97,13 +101,16 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
                               "segments": ver.get("foothold_segments")})
     return {"size": size, "time_limit_s": time_limit, "results": table,
             "r2": _bench_r2(runs, time_limit, r2_cases,
-                            tuple(s for s in r2_solvers if avail.get(s))),
+                            tuple(s for s in r2_solvers if avail.get(s))
+                            + (("incumbent", "scip+incumbent") if r2_incumbent
+                               and avail.get("scip") else ())),
             "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
             "load_average": list(os.getloadavg())}
 
 
 def _bench_r2(runs: int, time_limit: float, cases, solvers: tuple[str, ...]) -> list[dict]:
     from panther_drake.planning.micp import fwp
+    from panther_drake.planning.micp.incumbent import plan_r2_warm
     from panther_drake.planning.micp.r2 import R2PlanConfig, plan_r2
     from panther_drake.planning.terrains import r2_terrain
 
@@ -119,8 +126,12 @@ def _bench_r2(runs: int, time_limit: float, cases, solvers: tuple[str, ...]) -> 
             scip = ScipOptions(params={"timing/clocktype": 1}) if solver == "scip" else None
             walls, cpus, last = [], [], None
             for _ in range(max(1, runs)):
-                _, res = plan_r2(terrain, cfg, solver=solver, time_limit=time_limit,
-                                 scip=scip, prioritize=solver == "scip", polys=polys)
+                if solver in ("incumbent", "scip+incumbent"):
+                    _, res = plan_r2_warm(terrain, cfg, time_limit=time_limit,
+                                          solve=solver != "incumbent", polys=polys)
+                else:
+                    _, res = plan_r2(terrain, cfg, solver=solver, time_limit=time_limit,
+                                     scip=scip, prioritize=solver == "scip", polys=polys)
                 walls.append(res.mip.time_s)
                 cpus.append(res.mip.cpu_s if res.mip.cpu_s is not None else np.nan)
                 last = res

@@ -393,7 +393,7 @@ def plan_r2_warm(terrain, config=None, time_limit: float = 60.0, rel_gap: float 
     from panther_drake.planning.micp.mip_tools import values
 
     cfg = config or r2.R2PlanConfig()
-    cpu0 = time.process_time()
+    cpu0, wall0 = time.process_time(), time.perf_counter()
     rp = r2.build_program(terrain, cfg, polys, start)
     inc = find_incumbent(rp, stages=stages, stage_limit=stage_limit, pump=pump)
     used = time.process_time() - cpu0
@@ -411,6 +411,7 @@ def plan_r2_warm(terrain, config=None, time_limit: float = 60.0, rel_gap: float 
                                 message=f"SCIP: {mip.status}; the incumbent")
     mip._index = idx
     mip.cpu_s = time.process_time() - cpu0
+    mip.time_s = time.perf_counter() - wall0
     stats = rp.stats()
     if not mip.has_solution:
         out = r2.R2PlanResult(mip.status, mip, None, stats)

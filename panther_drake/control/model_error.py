@@ -50,7 +50,10 @@ class ModelErrorIntegralConfig:
             (it settles a step in ~0.1 s), so the integral does not fight it; a 3 cm sag
             is removed in ~2 s.
         limits: ``I_max`` (m, rad, rad): chosen 0.06 m (twice the sag of a 25 % mass
-            error) and 0.1 rad (2.5 times its lean).
+            error) and 0.25 rad: the lean a base CoM 5 mm to the side gives a trot
+            without the integral (0.2 rad, about -43 rad/m), with margin; at 0.1 rad
+            (2.5 times a 25 % mass error's lean) trials with a 4.4-4.9 mm CoM offset
+            kept 0.12 rad of roll at the clip (2 of 50 Monte-Carlo trials).
         error_window: errors above these (m, rad, rad) are not integrated: chosen 0.05 m
             and 0.15 rad, larger than a steady model error's, smaller than a push's.
         fall_tilt: an estimated tilt above this (rad) resets the integral: chosen 0.8, the
@@ -64,7 +67,7 @@ class ModelErrorIntegralConfig:
 
     enabled: bool = False
     gains: list[float] = field(default_factory=lambda: [2.0, 2.0, 2.0])  # chosen
-    limits: list[float] = field(default_factory=lambda: [0.06, 0.1, 0.1])  # chosen
+    limits: list[float] = field(default_factory=lambda: [0.06, 0.25, 0.25])  # chosen
     error_window: list[float] = field(default_factory=lambda: [0.05, 0.15, 0.15])  # chosen
     fall_tilt: float = 0.8  # chosen
     fall_height_fraction: float = 0.5  # chosen

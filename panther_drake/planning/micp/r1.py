@@ -73,6 +73,7 @@ from panther_drake.robots.hopper_r1 import HopperR1Params
 FORMULATIONS = ("bigm", "hull")
 OBJECTIVES = ("goal_l2", "goal_l1", "feasibility")
 SPEED_BOUNDS = ("ball", "polygon")
+INCUMBENTS = ("off", "relaxation", "hybrid")
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,13 @@ class R1PlanConfig:
     speed_bound: str = "ball"
     speed_sides: int = 12
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
+    #: A fix-and-solve incumbent handed to SCIP as its starting solution
+    #: (:mod:`.r1_incumbent`): ``"off"`` (default), ``"relaxation"`` (segments in x order,
+    #: aerial times and cells from the LP relaxation) or ``"hybrid"`` (the choices of the
+    #: hybrid planner's plan, Chapter 5; the relaxation's when it finds none with
+    #: ``n_jumps`` jumps); each of its stages gets ``incumbent_stage_limit`` CPU s.
+    incumbent: str = "off"
+    incumbent_stage_limit: float = 30.0
 
     def __post_init__(self) -> None:
         if isinstance(self.n_jumps, bool) or int(self.n_jumps) != self.n_jumps \
@@ -197,6 +205,11 @@ class R1PlanConfig:
         if isinstance(self.speed_sides, bool) or int(self.speed_sides) != self.speed_sides \
                 or self.speed_sides < 3:
             raise ValueError(f"speed_sides must be an integer >= 3, got {self.speed_sides!r}")
+        if self.incumbent not in INCUMBENTS:
+            raise ValueError(f"incumbent must be one of {INCUMBENTS}, got {self.incumbent!r}")
+        if not self.incumbent_stage_limit > 0:
+            raise ValueError(f"incumbent_stage_limit must be positive, got "
+                             f"{self.incumbent_stage_limit}")
 
     def replace(self, **changes) -> R1PlanConfig:
         return dataclasses.replace(self, **changes)
@@ -1007,8 +1020,17 @@ def _plan_r1_once(terrain: Terrain, cfg: R1PlanConfig, solver: str, time_limit: 
     if prioritize:
         scip = dataclasses.replace(scip or solvers.ScipOptions(),
                                    priorities=branch_priorities(rp))
+    inc = None
+    if cfg.incumbent != "off" and solvers.resolve_solver(solver, rp.prog) == "scip":
+        from panther_drake.planning.micp import r1_incumbent
+
+        inc = r1_incumbent.warm_start(rp, cfg.incumbent, cfg.incumbent_stage_limit)
+        scip = r1_incumbent.scip_start(rp, inc, scip)
+        time_limit = max(time_limit - inc.cpu_s, 1.0)
     mip = solvers.solve_mip(rp.prog, solver, time_limit, rel_gap, scip=scip, clock=clock)
     stats = rp.stats()
+    if inc is not None:
+        stats["incumbent"] = inc.report()
     if not mip.has_solution:
         return None, R1PlanResult(mip.status, mip, None, stats)
 

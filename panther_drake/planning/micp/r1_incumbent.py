@@ -1,0 +1,276 @@
+"""Fix-and-solve incumbents for R1's MICP (4.19): fix the discrete choices, solve the rest.
+
+R1's branch and bound spends its time in the binaries: foothold segments ``B^fp``, the
+aerial-time grid ``B^mc`` and the cells ``B^cs`` of every node.  A guess of them leaves a
+small program (only the flight clearance's column binaries free, :mod:`.flight`):
+
+- *from a plan* (:func:`choices_from_plan`): any :class:`~panther_drake.planning.plan.JumpPlan`
+  with ``n_jumps + 1`` stances, e.g. the hybrid planner's (Chapter 5): each foothold's
+  segment, each flight's aerial time rounded to the grid (:func:`~.r1.air_times`), and the
+  cell of the local configuration ``q - p_fp`` at the program's node fractions of each
+  stance (the plan's stance durations may differ from the program's fixed ones: the nodes
+  are taken at the same fractions ``i / (N_t - 1)``);
+- *from the program's structure* (:func:`choices_from_relaxation`): the segments in x
+  order between the start's and the goal's (:func:`segment_sequence`), and the aerial
+  times and cells of the LP relaxation with those segments fixed.
+
+:func:`find_incumbent` then solves stages, most fixed first (``cells``: segments, aerial
+times and cells fixed; ``air``: segments and aerial times; ``segments``), each a smaller
+MIP with a short CPU limit; the first solution is a full assignment of the program's
+variables, feasible for the unfixed program (fixing adds bounds only).  It is returned as
+the plan or handed to SCIP as a starting solution
+(:class:`~panther_drake.planning.solvers.ScipOptions` ``start``, :func:`plan_r1_warm`).
+
+All functions are pure in (program, guess): the program is cloned, never changed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.solvers import MathematicalProgram
+
+from panther_drake.planning import solvers
+from panther_drake.planning.plan import JumpPlan
+
+#: Stages of :func:`find_incumbent`, most fixed first.
+STAGES = ("cells", "air", "segments")
+
+
+@dataclass
+class Choices:
+    """A guess of R1's discrete choices: the segment index of every foothold after the
+    first, the aerial-time grid index of every flight, the cell index (into
+    ``rp.ellipsoids.cells``) of every node of every stance (arrays of length ``N_t``)."""
+
+    segments: list[int]
+    air: list[int]
+    cells: list[np.ndarray]
+    source: str = ""
+
+    def report(self, rp) -> dict:
+        from panther_drake.planning.micp.r1 import air_times
+
+        taus = air_times(rp.config)
+        return {"source": self.source,
+                "segments": [rp.terrain.segments[k].name for k in self.segments],
+                "t_air_s": [float(taus[k]) for k in self.air],
+                "cells": [np.asarray(c).tolist() for c in self.cells]}
+
+
+@dataclass
+class IncumbentResult:
+    """What :func:`find_incumbent` returns: the solution (values of the program's decision
+    variables, None if no stage found one), the stage that found it, one entry per stage
+    tried (status, objective, CPU s, nodes, binaries left free) and the guess."""
+
+    x: np.ndarray | None
+    stage: str | None
+    objective: float | None
+    choices: dict = field(default_factory=dict)
+    stages: list[dict] = field(default_factory=list)
+    cpu_s: float = 0.0
+
+    @property
+    def found(self) -> bool:
+        return self.x is not None
+
+    def start(self, prog: MathematicalProgram) -> dict[int, float]:
+        """``{variable id: value}`` of the solution (for ``ScipOptions.start``)."""
+        return {v.get_id(): float(val) for v, val in zip(prog.decision_variables(), self.x,
+                                                         strict=True)}
+
+    def report(self) -> dict:
+        return {"found": self.found, "stage": self.stage, "objective": self.objective,
+                "choices": self.choices, "stages": self.stages, "cpu_s": self.cpu_s}
+
+
+def segment_sequence(terrain, n_jumps: int) -> list[int]:
+    """The foothold segment (index) of every stance after the first: the last is the
+    segment under the goal region's centre; the ``n_jumps - 1`` before it go, in x order,
+    on the segments strictly between the start's and the goal's, spread evenly (the goal's
+    segment again when there are none)."""
+    i0 = terrain.segment_index(float(terrain.start[0]))
+    goal_x = float(terrain.goal.array().mean(axis=0)[0])
+    ig = terrain.segment_index(goal_x)
+    if ig is None:
+        raise ValueError(f"terrain {terrain.name!r}: no segment under the goal's centre "
+                         f"(x = {goal_x:.3f} m)")
+    order = sorted(range(len(terrain.segments)), key=lambda i: terrain.segments[i].x_lo)
+    a, b = sorted((order.index(i0), order.index(ig)))
+    between = [order[k] for k in range(a + 1, b)]
+    if order.index(ig) < order.index(i0):
+        between = between[::-1]
+    seq = []
+    for k in range(n_jumps - 1):
+        seq.append(between[min(len(between) - 1, (k * len(between)) // max(n_jumps - 1, 1))]
+                   if between else ig)
+    return [*seq, ig]
+
+
+def _nearest_cell(ell, q: np.ndarray) -> int:
+    """The cell containing ``q`` (local configuration, m), else the one it violates least."""
+    viol = [float(np.max(c.A @ q - c.b)) for c in ell.cells]
+    return int(np.argmin(viol))
+
+
+def choices_from_plan(rp, plan: JumpPlan) -> Choices:
+    """The discrete choices of ``plan`` in the program ``rp`` (:class:`~.r1.R1Program`).
+
+    Raises:
+        ValueError: a plan with another number of stances, or a foothold over no segment.
+    """
+    from panther_drake.planning.micp.r1 import air_times
+
+    cfg = rp.config
+    if len(plan.stances) != cfg.n_jumps + 1:
+        raise ValueError(f"the plan has {len(plan.stances)} stances, the program "
+                         f"{cfg.n_jumps + 1}")
+    taus = air_times(cfg)
+    segs, air, cells = [], [], []
+    s_nodes = np.linspace(0.0, 1.0, cfg.n_nodes)
+    for j, s in enumerate(plan.stances):
+        if j > 0:
+            k = rp.terrain.segment_index(float(s.foot[0]))
+            if k is None:
+                raise ValueError(f"stance {j}: foothold x = {s.foot[0]:.3f} m over no segment")
+            segs.append(int(k))
+            prev = plan.stances[j - 1]
+            t_air = s.t_touchdown - (prev.t_touchdown + prev.duration)
+            air.append(int(np.argmin(np.abs(taus - t_air))))
+        com, _ = s.state(s_nodes * s.duration, plan.mass)
+        cells.append(np.array([_nearest_cell(rp.ellipsoids, q - s.foot) for q in com]))
+    return Choices(segs, air, cells, "plan")
+
+
+def _fixes(rp, ch: Choices, stage: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(variables, values) pairs that fix the choices of ``stage``."""
+    out = [(b, np.eye(len(b))[k]) for b, k in zip(rp.b_fp, ch.segments, strict=True)]
+    if stage in ("cells", "air"):
+        out += [(b, np.eye(len(b))[k]) for b, k in zip(rp.b_mc, ch.air, strict=True)]
+    if stage == "cells":
+        n_cells = len(rp.ellipsoids.cells)
+        out += [(b, np.eye(n_cells)[np.asarray(c)]) for b, c in zip(rp.b_cs, ch.cells,
+                                                                     strict=True)]
+    return out
+
+
+def _fix(prog: MathematicalProgram, pairs) -> MathematicalProgram:
+    """A clone of ``prog`` with the variables of each pair fixed to the values."""
+    out = prog.Clone()
+    for v, val in pairs:
+        v = np.asarray(v, dtype=object).reshape(-1)
+        if v.size:
+            val = np.asarray(val, dtype=float).reshape(-1)
+            out.AddBoundingBoxConstraint(val, val, v)
+    return out
+
+
+def choices_from_relaxation(rp, segments: list[int] | None = None) -> Choices | None:
+    """The guess from the program's structure: ``segments`` (default
+    :func:`segment_sequence`) fixed, the aerial times and cells of the LP relaxation's
+    solution (HiGHS; quadratic costs dropped, so this needs ``torque_polygon``); the
+    largest relaxed binary per flight and per node.  None if the relaxation is infeasible.
+    """
+    from scipy.optimize import milp
+
+    segments = segments if segments is not None else segment_sequence(rp.terrain,
+                                                                       rp.config.n_jumps)
+    ch = Choices(list(segments), [], [], "relaxation")
+    prog = _fix(rp.prog, _fixes(rp, ch, "segments"))
+    for c in list(prog.quadratic_costs()):
+        prog.RemoveCost(c)
+    m = solvers.to_milp(prog)
+    res = milp(m["c"], integrality=np.zeros_like(m["integrality"]), bounds=m["bounds"],
+               constraints=m["constraints"])
+    if res.x is None:
+        return None
+    from panther_drake.planning.micp.r1 import _to_plan
+
+    idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
+    x = np.asarray(res.x)
+
+    def get(a):
+        arr = np.asarray(a, dtype=object)
+        out = np.empty(arr.shape)
+        for k, e in np.ndenumerate(arr):
+            out[k] = (x[idx[e.get_id()]] if hasattr(e, "get_id") else
+                      e.Evaluate({v: x[idx[v.get_id()]] for v in e.GetVariables()})
+                      if hasattr(e, "Evaluate") else float(e))
+        return out
+
+    # The relaxed path: its aerial times (relaxed T = sum_k tau_k lam_k) round to the grid,
+    # its nodes' configurations give the cells.
+    guess = choices_from_plan(rp, _to_plan(rp, get))
+    return Choices(list(segments), guess.air, guess.cells, "relaxation")
+
+
+def find_incumbent(rp, choices: Choices, stages: tuple[str, ...] = STAGES,
+                   stage_limit: float = 30.0) -> IncumbentResult:
+    """Solves the stages (:data:`STAGES`, in order; each ``rp.prog`` with more binaries
+    fixed, SCIP, ``stage_limit`` CPU s) until one has a solution."""
+    for s in stages:
+        if s not in STAGES:
+            raise ValueError(f"unknown stage {s!r}; choose from {STAGES}")
+    cpu0 = time.process_time()
+    res = IncumbentResult(None, None, None, choices=choices.report(rp))
+    n_bin = rp.stats()["binaries"]
+    for stage in stages:
+        fixes = _fixes(rp, choices, stage)
+        mip = solvers.solve_mip(_fix(rp.prog, fixes), "scip", stage_limit, 1e-4,
+                                scip=solvers.ScipOptions(params={"timing/clocktype": 1}))
+        res.stages.append({"stage": stage, "status": mip.status, "objective": mip.objective,
+                           "cpu_s": mip.cpu_s, "nodes": mip.nodes,
+                           "binaries_free": n_bin - int(sum(np.size(v) for v, _ in fixes))})
+        if mip.has_solution:
+            res.x, res.stage, res.objective = mip.x, stage, mip.objective
+            break
+    res.cpu_s = time.process_time() - cpu0
+    return res
+
+
+def incumbent_for(rp, plan: JumpPlan | None = None, stages: tuple[str, ...] = STAGES,
+                  stage_limit: float = 30.0) -> IncumbentResult:
+    """:func:`find_incumbent` from ``plan``'s choices, else from the relaxation's."""
+    cpu0 = time.process_time()
+    ch = choices_from_plan(rp, plan) if plan is not None else choices_from_relaxation(rp)
+    if ch is None:
+        return IncumbentResult(None, None, None, stages=[{"stage": "relaxation",
+                                                          "status": "infeasible"}],
+                               cpu_s=time.process_time() - cpu0)
+    res = find_incumbent(rp, ch, stages, stage_limit)
+    res.cpu_s = time.process_time() - cpu0
+    return res
+
+
+def scip_start(rp, inc: IncumbentResult, scip: solvers.ScipOptions | None = None
+               ) -> solvers.ScipOptions:
+    """``scip`` (default options) with the incumbent as SCIP's starting solution."""
+    base = scip or solvers.ScipOptions(params={"timing/clocktype": 1})
+    return dataclasses.replace(base, start=inc.start(rp.prog)) if inc.found else base
+
+
+def hybrid_plan(rp, seed: int = 0, max_time: float = 10.0) -> JumpPlan | None:
+    """The hybrid planner's plan (Chapter 5) on ``rp``'s terrain for ``rp``'s robot, if it
+    finds one in ``max_time`` CPU s with the program's number of jumps, else None."""
+    from panther_drake.planning.hybrid.planner import HybridConfig, plan_hybrid
+
+    res = plan_hybrid(rp.terrain, params=rp.config.params,
+                      config=HybridConfig(max_time=max_time, budget_clock="cpu"), seed=seed)
+    if not res.success or len(res.plan.stances) != rp.config.n_jumps + 1:
+        return None
+    return res.plan
+
+
+def warm_start(rp, source: str = "relaxation", stage_limit: float = 30.0) -> IncumbentResult:
+    """The incumbent of :attr:`~.r1.R1PlanConfig.incumbent` ``source``: ``"hybrid"``
+    (:func:`hybrid_plan`'s choices; the relaxation's without a plan) or ``"relaxation"``."""
+    cpu0 = time.process_time()
+    plan = hybrid_plan(rp) if source == "hybrid" else None
+    res = incumbent_for(rp, plan, stage_limit=stage_limit)
+    res.cpu_s = time.process_time() - cpu0
+    res.choices["source"] = "hybrid" if plan is not None else "relaxation"
+    return res

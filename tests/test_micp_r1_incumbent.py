@@ -63,7 +63,7 @@ def test_a_plans_own_choices_give_its_optimum(step_up):
 
 
 def test_plan_r1_with_the_incumbent_hook():
-    plan, res = plan_r1(micp_terrain("step_up"), CFG.replace(incumbent="relaxation"),
+    plan, res = plan_r1(micp_terrain("step_up"), CFG.replace(incumbent="relaxed_cells"),
                         solver="scip", time_limit=60.0, speed_replan=False)
     assert res.status == "optimal" and plan is not None
     assert res.program_stats["incumbent"]["found"]

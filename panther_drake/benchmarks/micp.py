@@ -46,6 +46,10 @@ R2_CASES = (("platform-forward", 1, "ds"), ("platform-backward", 1, "ds"),
 #: Fig. 4.11); no time is given for the one-jump parkour.
 R2_THESIS_S = {("platform-forward", 1): 0.84, ("platform-backward", 1): 5.94,
                ("parkour", 2): 27.0}
+#: R1 cases with and without the fix-and-solve incumbent (:mod:`..planning.micp.r1_incumbent`):
+#: terrain, jumps, the motors' speed limit in the program; always at the full size (the
+#: parkour is infeasible at the test size), SCIP, hull, 12-gons.
+INCUMBENT_CASES = (("parkour", 2, False), ("parkour", 2, True))
 #: Torque-constraint form per back end: None keeps the cones, an int is a polygon.
 POLYGON = {"bnb": None, "scip": 12, "mosek": None, "gurobi": None}
 
@@ -55,11 +59,15 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
                cases: tuple[tuple[str, int], ...] = CASES,
                formulations: tuple[str, ...] = ("bigm", "hull"),
                r2_cases: tuple[tuple[str, int, str], ...] = R2_CASES,
-               r2_solvers: tuple[str, ...] = ("scip", "highs")) -> dict:
+               r2_solvers: tuple[str, ...] = ("scip", "highs"),
+               incumbent_cases: tuple[tuple[str, int, bool], ...] = INCUMBENT_CASES,
+               incumbent: str = "relaxed_cells") -> dict:
     """Solves every case with each formulation and each usable solver (``runs`` times,
     median times).  Each entry: status, objective, gap, nodes, wall and CPU time (s),
     binaries, torque form, and the footholds' segments of the plan.  ``r2``: the same per
     R2 case and solver (of ``r2_solvers`` that are usable), with the thesis' time.
+    ``incumbent``: per ``incumbent_cases`` entry, SCIP without and with the ``incumbent``
+    start (:attr:`~..planning.micp.r1.R1PlanConfig.incumbent`; its CPU time counts).
 
     Raises:
         ValueError: unknown size.
@@ -98,8 +106,32 @@ def bench_micp(runs: int = 1, size: str | None = None, time_limit: float = 120.0
     return {"size": size, "time_limit_s": time_limit, "results": table,
             "r2": _bench_r2(runs, time_limit, r2_cases,
                             tuple(s for s in r2_solvers if avail.get(s))),
+            "incumbent": _bench_incumbent(time_limit, incumbent_cases, incumbent)
+            if avail["scip"] else [],
             "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
             "load_average": list(os.getloadavg())}
+
+
+def _bench_incumbent(time_limit: float, cases, source: str) -> list[dict]:
+    rows = []
+    for terrain_name, jumps, speed in cases:
+        terrain = micp_terrain(terrain_name)
+        for inc in ("off", source):
+            cfg = R1PlanConfig(n_jumps=jumps, formulation="hull", objective="goal_l1",
+                               torque_polygon=12, joint_speed_limit=speed, incumbent=inc)
+            _, res = plan_r1(terrain, cfg, solver="scip", time_limit=time_limit,
+                             scip=ScipOptions(params={"timing/clocktype": 1}),
+                             speed_replan=False)
+            found = res.program_stats.get("incumbent", {})
+            rows.append({"terrain": terrain_name, "jumps": jumps, "speed_limit": speed,
+                         "incumbent": inc, "status": res.mip.status,
+                         "objective": res.mip.objective, "nodes": res.mip.nodes,
+                         "mip_cpu_s": res.mip.cpu_s,
+                         "incumbent_cpu_s": found.get("cpu_s", 0.0),
+                         "incumbent_stage": found.get("stage"),
+                         "incumbent_objective": found.get("objective"),
+                         "cpu_s": (res.mip.cpu_s or 0.0) + found.get("cpu_s", 0.0)})
+    return rows
 
 
 def _bench_r2(runs: int, time_limit: float, cases, solvers: tuple[str, ...]) -> list[dict]:

@@ -73,7 +73,7 @@ from panther_drake.robots.hopper_r1 import HopperR1Params
 FORMULATIONS = ("bigm", "hull")
 OBJECTIVES = ("goal_l2", "goal_l1", "feasibility")
 SPEED_BOUNDS = ("ball", "polygon")
-INCUMBENTS = ("off", "relaxation", "hybrid")
+INCUMBENTS = ("off", "relaxed_cells", "relaxation", "hybrid")
 
 
 @dataclass(frozen=True)
@@ -157,10 +157,11 @@ class R1PlanConfig:
     speed_sides: int = 12
     cspace: CSpaceConfig = field(default_factory=CSpaceConfig)
     #: A fix-and-solve incumbent handed to SCIP as its starting solution
-    #: (:mod:`.r1_incumbent`): ``"off"`` (default), ``"relaxation"`` (segments in x order,
-    #: aerial times and cells from the LP relaxation) or ``"hybrid"`` (the choices of the
-    #: hybrid planner's plan, Chapter 5; the relaxation's when it finds none with
-    #: ``n_jumps`` jumps); each of its stages gets ``incumbent_stage_limit`` CPU s.
+    #: (:mod:`.r1_incumbent`): ``"off"`` (default), ``"relaxed_cells"`` (segments in x
+    #: order, aerial times and cells from the program with the cells' binaries relaxed),
+    #: ``"relaxation"`` (from the LP relaxation) or ``"hybrid"`` (the choices of the hybrid
+    #: planner's plan, Chapter 5; ``"relaxed_cells"`` when it finds none with ``n_jumps``
+    #: jumps); each of its stages gets ``incumbent_stage_limit`` CPU s.
     incumbent: str = "off"
     incumbent_stage_limit: float = 30.0
 

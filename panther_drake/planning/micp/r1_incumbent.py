@@ -10,16 +10,21 @@ small program (only the flight clearance's column binaries free, :mod:`.flight`)
   cell of the local configuration ``q - p_fp`` at the program's node fractions of each
   stance (the plan's stance durations may differ from the program's fixed ones: the nodes
   are taken at the same fractions ``i / (N_t - 1)``);
-- *from the program's structure* (:func:`choices_from_relaxation`): the segments in x
-  order between the start's and the goal's (:func:`segment_sequence`), and the aerial
-  times and cells of the LP relaxation with those segments fixed.
+- *from the program's structure*: the segments in x order between the start's and the
+  goal's (:func:`segment_sequence`) fixed, and the aerial times and cells of either the
+  program with the cells' binaries relaxed (relax-and-fix, SCIP,
+  :func:`choices_from_relaxed_cells`) or its LP relaxation
+  (:func:`choices_from_relaxation`; weak: on the parkour its aerial times, 0.2 and 0.4 s,
+  are far from the optimum's 0.65 and 0.60 s, benchmarks/README.md ``micp``).
 
 :func:`find_incumbent` then solves stages, most fixed first (``cells``: segments, aerial
 times and cells fixed; ``air``: segments and aerial times; ``segments``), each a smaller
-MIP with a short CPU limit; the first solution is a full assignment of the program's
-variables, feasible for the unfixed program (fixing adds bounds only).  It is returned as
-the plan or handed to SCIP as a starting solution
-(:class:`~panther_drake.planning.solvers.ScipOptions` ``start``, :func:`plan_r1_warm`).
+MIP with a short CPU limit (``neighbours``, between ``cells`` and ``air``: each node in
+its guessed cell or one sharing an edge with it); the first solution is a full assignment
+of the program's variables, feasible for the unfixed program (fixing adds bounds only).
+It is handed to SCIP as a starting solution
+(:class:`~panther_drake.planning.solvers.ScipOptions` ``start``;
+:attr:`~.r1.R1PlanConfig.incumbent` in :func:`~.r1.plan_r1`).
 
 All functions are pure in (program, guess): the program is cloned, never changed.
 """
@@ -37,7 +42,7 @@ from panther_drake.planning import solvers
 from panther_drake.planning.plan import JumpPlan
 
 #: Stages of :func:`find_incumbent`, most fixed first.
-STAGES = ("cells", "air", "segments")
+STAGES = ("cells", "neighbours", "air", "segments")
 
 
 @dataclass
@@ -151,11 +156,23 @@ def _fixes(rp, ch: Choices, stage: str) -> list[tuple[np.ndarray, np.ndarray]]:
     out = [(b, np.eye(len(b))[k]) for b, k in zip(rp.b_fp, ch.segments, strict=True)]
     if stage in ("cells", "air"):
         out += [(b, np.eye(len(b))[k]) for b, k in zip(rp.b_mc, ch.air, strict=True)]
-    if stage == "cells":
+    if stage in ("cells", "neighbours"):
         n_cells = len(rp.ellipsoids.cells)
-        out += [(b, np.eye(n_cells)[np.asarray(c)]) for b, c in zip(rp.b_cs, ch.cells,
-                                                                     strict=True)]
+        nb = neighbours(rp.ellipsoids) if stage == "neighbours" else None
+        for b, c in zip(rp.b_cs, ch.cells, strict=True):
+            for i, k in enumerate(np.asarray(c)):
+                if nb is None:
+                    out.append((b[i], np.eye(n_cells)[k]))
+                else:
+                    off = [m for m in range(n_cells) if m not in nb[int(k)]]
+                    out.append((b[i, off], np.zeros(len(off))))
     return out
+
+
+def neighbours(ell) -> list[set[int]]:
+    """Per cell, the cells sharing an edge (two vertices) with it, itself included."""
+    keys = [{tuple(np.round(v, 9)) for v in c.vertices} for c in ell.cells]
+    return [{m for m, km in enumerate(keys) if len(k & km) >= 2} for k in keys]
 
 
 def _fix(prog: MathematicalProgram, pairs) -> MathematicalProgram:
@@ -190,8 +207,15 @@ def choices_from_relaxation(rp, segments: list[int] | None = None) -> Choices | 
         return None
     from panther_drake.planning.micp.r1 import _to_plan
 
+    # The relaxed path: its aerial times (relaxed T = sum_k tau_k lam_k) round to the grid,
+    # its nodes' configurations give the cells.
+    guess = choices_from_plan(rp, _to_plan(rp, _getter(prog, np.asarray(res.x))))
+    return Choices(list(segments), guess.air, guess.cells, "relaxation")
+
+
+def _getter(prog: MathematicalProgram, x: np.ndarray):
+    """Values of variables, affine expressions or constants (any shape) at ``x``."""
     idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
-    x = np.asarray(res.x)
 
     def get(a):
         arr = np.asarray(a, dtype=object)
@@ -201,11 +225,37 @@ def choices_from_relaxation(rp, segments: list[int] | None = None) -> Choices | 
                       e.Evaluate({v: x[idx[v.get_id()]] for v in e.GetVariables()})
                       if hasattr(e, "Evaluate") else float(e))
         return out
+    return get
 
-    # The relaxed path: its aerial times (relaxed T = sum_k tau_k lam_k) round to the grid,
-    # its nodes' configurations give the cells.
-    guess = choices_from_plan(rp, _to_plan(rp, get))
-    return Choices(list(segments), guess.air, guess.cells, "relaxation")
+
+def choices_from_relaxed_cells(rp, segments: list[int] | None = None,
+                               time_limit: float = 30.0) -> Choices | None:
+    """Relax-and-fix: ``segments`` (default :func:`segment_sequence`) fixed, SCIP on the
+    program with the cells' binaries relaxed to [0, 1] (the aerial-time grid and the flight
+    clearance stay binary, so the flights are exactly ballistic and clear the terrain),
+    ``time_limit`` CPU s; its aerial times and its nodes' cells (containing the
+    configuration, else the nearest).  None without a solution."""
+    from panther_drake.planning.micp.r1 import _to_plan
+
+    segments = segments if segments is not None else segment_sequence(rp.terrain,
+                                                                       rp.config.n_jumps)
+    prog = _fix(rp.prog, _fixes(rp, Choices(list(segments), [], []), "segments"))
+    model, xs = solvers.to_scip(prog)
+    idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
+    for b in rp.b_cs:
+        for v in np.asarray(b, dtype=object).reshape(-1):
+            if hasattr(v, "get_id"):
+                model.chgVarType(xs[idx[v.get_id()]], "C")
+    model.hideOutput()
+    model.setParam("timing/clocktype", 1)
+    model.setParam("limits/time", float(time_limit))
+    model.optimize()
+    if model.getNSols() == 0:
+        return None
+    sol = model.getBestSol()
+    x = np.array([model.getSolVal(sol, v) for v in xs])
+    guess = choices_from_plan(rp, _to_plan(rp, _getter(prog, x)))
+    return Choices(list(segments), guess.air, guess.cells, "relaxed_cells")
 
 
 def find_incumbent(rp, choices: Choices, stages: tuple[str, ...] = STAGES,
@@ -233,13 +283,23 @@ def find_incumbent(rp, choices: Choices, stages: tuple[str, ...] = STAGES,
 
 
 def incumbent_for(rp, plan: JumpPlan | None = None, stages: tuple[str, ...] = STAGES,
-                  stage_limit: float = 30.0) -> IncumbentResult:
-    """:func:`find_incumbent` from ``plan``'s choices, else from the relaxation's."""
+                  stage_limit: float = 30.0, source: str = "relaxed_cells"
+                  ) -> IncumbentResult:
+    """:func:`find_incumbent` from ``plan``'s choices, else from ``source``'s:
+    ``"relaxed_cells"`` (:func:`choices_from_relaxed_cells`, ``stage_limit`` CPU s) or
+    ``"relaxation"`` (:func:`choices_from_relaxation`)."""
     cpu0 = time.process_time()
-    ch = choices_from_plan(rp, plan) if plan is not None else choices_from_relaxation(rp)
+    if plan is not None:
+        ch = choices_from_plan(rp, plan)
+    elif source == "relaxed_cells":
+        ch = choices_from_relaxed_cells(rp, time_limit=stage_limit)
+    elif source == "relaxation":
+        ch = choices_from_relaxation(rp)
+    else:
+        raise ValueError(f"source must be 'relaxed_cells' or 'relaxation', got {source!r}")
     if ch is None:
-        return IncumbentResult(None, None, None, stages=[{"stage": "relaxation",
-                                                          "status": "infeasible"}],
+        return IncumbentResult(None, None, None, stages=[{"stage": source,
+                                                          "status": "no solution"}],
                                cpu_s=time.process_time() - cpu0)
     res = find_incumbent(rp, ch, stages, stage_limit)
     res.cpu_s = time.process_time() - cpu0
@@ -265,12 +325,16 @@ def hybrid_plan(rp, seed: int = 0, max_time: float = 10.0) -> JumpPlan | None:
     return res.plan
 
 
-def warm_start(rp, source: str = "relaxation", stage_limit: float = 30.0) -> IncumbentResult:
+def warm_start(rp, source: str = "relaxed_cells", stage_limit: float = 30.0
+               ) -> IncumbentResult:
     """The incumbent of :attr:`~.r1.R1PlanConfig.incumbent` ``source``: ``"hybrid"``
-    (:func:`hybrid_plan`'s choices; the relaxation's without a plan) or ``"relaxation"``."""
+    (:func:`hybrid_plan`'s choices; relax-and-fix without a plan), ``"relaxed_cells"`` or
+    ``"relaxation"`` (:func:`incumbent_for`)."""
     cpu0 = time.process_time()
     plan = hybrid_plan(rp) if source == "hybrid" else None
-    res = incumbent_for(rp, plan, stage_limit=stage_limit)
+    res = incumbent_for(rp, plan, stage_limit=stage_limit,
+                        source="relaxed_cells" if source == "hybrid" else source)
     res.cpu_s = time.process_time() - cpu0
-    res.choices["source"] = "hybrid" if plan is not None else "relaxation"
+    res.choices["source"] = "hybrid" if plan is not None else (
+        "relaxed_cells" if source == "hybrid" else source)
     return res

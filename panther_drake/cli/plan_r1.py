@@ -52,6 +52,10 @@ def add_parser(plan_subparsers) -> None:
     p.add_argument("--prioritize", action="store_true",
                    help="SCIP branches on footholds, then flight times, then cells (faster; "
                         "may pick another plan of equal objective)")
+    p.add_argument("--incumbent", choices=("off", "relaxed_cells", "relaxation", "hybrid"),
+                   default="off",
+                   help="SCIP starts from a fix-and-solve incumbent (micp/r1_incumbent.py; "
+                        "relaxed_cells halves the parkour's CPU time, default off)")
     p.add_argument("--flight-samples", type=int, default=None, metavar="N",
                    help="flight clearance: CoM and swing foot above the terrain at N "
                         "samples per flight and between them (default 9); 0: none, the "
@@ -91,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--flight-samples must be >= 0, got {args.flight_samples}")
         extra["flight_samples"] = args.flight_samples
     cfg = R1PlanConfig(n_jumps=args.jumps, formulation=args.formulation, cspace=cs,
-                       objective="goal_l1", torque_polygon=args.polygon or None, **extra)
+                       objective="goal_l1", torque_polygon=args.polygon or None,
+                       incumbent=args.incumbent, **extra)
     plan, result = plan_r1(terrain, cfg, solver=args.solver, time_limit=args.time_limit,
                            prioritize=args.prioritize,
                            clock="wall" if args.wall_clock else "cpu",

@@ -161,9 +161,11 @@ class R1PlanConfig:
     #: order, aerial times and cells from the program with the cells' binaries relaxed),
     #: ``"relaxation"`` (from the LP relaxation) or ``"hybrid"`` (the choices of the hybrid
     #: planner's plan, Chapter 5; ``"relaxed_cells"`` when it finds none with ``n_jumps``
-    #: jumps); each of its stages gets ``incumbent_stage_limit`` CPU s.
+    #: jumps); each of its stages gets ``incumbent_stage_limit`` CPU s (chosen: on the
+    #: parkour the relax-and-fix took 40 s and the neighbours stage 43 s, benchmarks/README.md
+    #: ``micp``).
     incumbent: str = "off"
-    incumbent_stage_limit: float = 30.0
+    incumbent_stage_limit: float = 60.0
 
     def __post_init__(self) -> None:
         if isinstance(self.n_jumps, bool) or int(self.n_jumps) != self.n_jumps \

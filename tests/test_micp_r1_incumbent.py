@@ -70,3 +70,18 @@ def test_plan_r1_with_the_incumbent_hook():
     assert res.verification["final_in_goal"] and res.verification["nodes_in_cspace"]
     with pytest.raises(ValueError, match="incumbent"):
         CFG.replace(incumbent="guess")
+
+
+def test_cli_incumbent_flag(tmp_path, capsys):
+    from panther_drake.cli import main
+
+    js = tmp_path / "plan.json"
+    rc = main(["plan", "r1", "--terrain", "step_up", "--jumps", "1", "--small",
+               "--solver", "scip", "--flight-samples", "0", "--time-limit", "60",
+               "--incumbent", "relaxed_cells", "--metrics", str(js)])
+    assert rc == 0
+    import json
+
+    inc = json.loads(js.read_text())["plan"]["program"]["incumbent"]
+    assert inc["found"] and inc["choices"]["segments"] == ["step"]
+    assert main(["plan", "r1", "--incumbent", "guess"]) == 2  # bad input

@@ -35,6 +35,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram
 
 from panther_drake.planning import solvers
+from panther_drake.planning.micp import mip_tools
 from panther_drake.planning.micp.r2_cspace import REGIONS
 
 #: Stages of :func:`find_incumbent`, most fixed first.
@@ -62,8 +63,7 @@ class IncumbentResult:
 
     def start(self, prog: MathematicalProgram) -> dict[int, float]:
         """``{variable id: value}`` of the solution (for ``ScipOptions.start``)."""
-        return {v.get_id(): float(val) for v, val in zip(prog.decision_variables(), self.x,
-                                                         strict=True)}
+        return mip_tools.start_values(prog, self.x)
 
     def report(self) -> dict:
         return {"found": self.found, "stage": self.stage, "objective": self.objective,
@@ -72,43 +72,10 @@ class IncumbentResult:
 
 
 def segment_sequence(terrain, config) -> list[str]:
-    """The foothold segment of every stance after the first (names): the last stance's
-    is the segment under the goal region's centre; the ``n - 1`` stances before it go,
-    in x order, on the segments strictly between the start's and the goal's (spread evenly
-    over them; the goal's segment again when there are none)."""
-    names = [s.name for s in terrain.segments]
-    i0 = terrain.segment_index(float(terrain.start[0]))
-    goal_x = float(terrain.goal.array().mean(axis=0)[0])
-    ig = terrain.segment_index(goal_x)
-    if ig is None:
-        raise ValueError(f"terrain {terrain.name!r}: no segment under the goal's centre "
-                         f"(x = {goal_x:.3f} m)")
-    order = sorted(range(len(names)), key=lambda i: terrain.segments[i].x_lo)
-    a, b = sorted((order.index(i0), order.index(ig)))
-    between = [order[k] for k in range(a + 1, b)]
-    if order.index(ig) < order.index(i0):
-        between = between[::-1]
-    n_after = config.n_stances - 1
-    seq = []
-    for k in range(n_after - 1):
-        if between:
-            seq.append(between[min(len(between) - 1, (k * len(between)) // max(n_after - 1, 1))])
-        else:
-            seq.append(ig)
-    seq.append(ig)
-    return [names[i] for i in seq]
-
-
-def _fix(prog: MathematicalProgram, var_values: list[tuple[np.ndarray, np.ndarray]]
-         ) -> MathematicalProgram:
-    """A clone of ``prog`` with the variables of each pair fixed to the values."""
-    out = prog.Clone()
-    for v, val in var_values:
-        v = np.asarray(v, dtype=object).reshape(-1)
-        val = np.asarray(val, dtype=float).reshape(-1)
-        if v.size:
-            out.AddBoundingBoxConstraint(val, val, v)
-    return out
+    """The foothold segment of every stance after the first (names):
+    :func:`~.mip_tools.segment_sequence` for the ``config.n_stances - 1`` stances."""
+    return [terrain.segments[i].name
+            for i in mip_tools.segment_sequence(terrain, config.n_stances - 1)]
 
 
 def segment_fixes(rp, segments: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -138,20 +105,12 @@ def _lp_relaxation(prog: MathematicalProgram) -> np.ndarray | None:
     return None if res.x is None else np.asarray(res.x, dtype=float)
 
 
-def _getter(prog: MathematicalProgram, x: np.ndarray):
-    idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
-    fake = solvers.MipResult("lp", "relaxed", x=x, _index=idx)
-    from panther_drake.planning.micp.mip_tools import values
-
-    return lambda a: values(fake, a)
-
-
 def node_local_configurations(rp, x: np.ndarray) -> list[np.ndarray]:
     """The local configuration ``q - q_fp`` (N_t, 3) (m, m, rad) at the nodes of every
     take-off stance with cells, in the solution ``x`` of the program's variables."""
     from panther_drake.planning.micp.r2 import _to_plan
 
-    plan = _to_plan(rp, _getter(rp.prog, x))
+    plan = _to_plan(rp, mip_tools.solution_getter(rp.prog, x))
     out = []
     for j, s in enumerate(plan.stances):
         if rp.b_cs[j].shape[1] == 0:
@@ -165,7 +124,7 @@ def node_local_configurations(rp, x: np.ndarray) -> list[np.ndarray]:
 def relaxed_path(rp, segments: list[str]) -> list[np.ndarray] | None:
     """The guessed path: the nodes' local configurations of the LP relaxation of the
     program with the segments fixed (None if even that is infeasible)."""
-    x = _lp_relaxation(_fix(rp.prog, segment_fixes(rp, segments)))
+    x = _lp_relaxation(mip_tools.fix_variables(rp.prog, segment_fixes(rp, segments)))
     return None if x is None else node_local_configurations(rp, x)
 
 
@@ -214,9 +173,9 @@ def _pump_flights(rp, segments, guess, iterations, res: IncumbentResult,
     from panther_drake.planning.micp.mip_tools import air_times
 
     cpu0 = time.process_time()
-    x = _lp_relaxation(_fix(rp.prog, segment_fixes(rp, segments)))
+    x = _lp_relaxation(mip_tools.fix_variables(rp.prog, segment_fixes(rp, segments)))
     taus = air_times(rp.config.t_air, rp.config.t_air_step)
-    T = [float(_getter(rp.prog, x)(np.array([t]))[0]) for t in rp.t_air]
+    T = [float(mip_tools.solution_getter(rp.prog, x)(np.array([t]))[0]) for t in rp.t_air]
     near = [np.argsort(np.abs(taus - t))[:per_flight] for t in T]
     combos = sorted(itertools.product(*near),
                     key=lambda ks: sum(abs(taus[k] - t) for k, t in zip(ks, T, strict=True)))
@@ -276,7 +235,7 @@ def find_incumbent(rp, segments: list[str] | None = None, stages: tuple[str, ...
         else:
             allowed = None
         fixes = seg_fix + (_cell_fixes(rp, allowed) if allowed is not None else [])
-        prog = _fix(rp.prog, fixes)
+        prog = mip_tools.fix_variables(rp.prog, fixes)
         n_fixed = sum(np.size(v) for v, _ in fixes)
         scip = solvers.ScipOptions(params={"timing/clocktype": 1}, display=verbose) \
             if solver == "scip" else None
@@ -326,7 +285,7 @@ def pump_cells(rp, segments: list[str], guess: list[np.ndarray], iterations: int
     fixes = segment_fixes(rp, segments)
     if flights is not None:
         fixes += [(b, np.eye(len(b))[k]) for b, k in zip(rp.b_mc, flights, strict=True)]
-    prog = _fix(rp.prog, fixes)
+    prog = mip_tools.fix_variables(rp.prog, fixes)
     m = solvers.to_milp(prog)
     cs_cols, _ = _binary_columns(rp, prog)
     pos = {int(k): c for c, k in enumerate(rp.cell_index)}

@@ -8,7 +8,12 @@ discrete-time flight of (4.5), reading a solution.
   the grid, which makes the bilinear ``v T`` and the square ``T^2`` of Section 4.2.4 exact
   and linear (the convex hull of the disjunction over the grid).
 - :func:`values`: values of variables, affine expressions or constants in a
-  :class:`~panther_drake.planning.solvers.MipResult`.
+  :class:`~panther_drake.planning.solvers.MipResult`; :func:`solution_getter` the same at
+  any point ``x`` of a program's decision variables.
+- The fix-and-solve incumbents' pieces, shared by R1's and R2's
+  (:mod:`.r1_incumbent`, :mod:`.incumbent`): :func:`segment_sequence` (a guess of the
+  footholds' segments), :func:`fix_variables` (a clone with variables fixed) and
+  :func:`start_values` (a solution as SCIP's start).
 """
 
 from __future__ import annotations
@@ -124,3 +129,55 @@ def values(result: solvers.MipResult, arr) -> np.ndarray:
         else:
             out[idx] = float(e)
     return out
+
+
+def solution_getter(prog: MathematicalProgram, x: np.ndarray):
+    """``get(a)``: the values of variables, affine expressions or constants ``a`` (any
+    shape) of ``prog`` at ``x``, its decision variables' values (:func:`values`)."""
+    idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
+    point = solvers.MipResult("point", "given", x=np.asarray(x, dtype=float), _index=idx)
+    return lambda a: values(point, a)
+
+
+def fix_variables(prog: MathematicalProgram, pairs) -> MathematicalProgram:
+    """A clone of ``prog`` with the variables of each ``(variables, values)`` pair fixed
+    to the values (bounds only: a solution of the clone is one of ``prog``)."""
+    out = prog.Clone()
+    for v, val in pairs:
+        v = np.asarray(v, dtype=object).reshape(-1)
+        if v.size:
+            val = np.asarray(val, dtype=float).reshape(-1)
+            out.AddBoundingBoxConstraint(val, val, v)
+    return out
+
+
+def start_values(prog: MathematicalProgram, x: np.ndarray) -> dict[int, float]:
+    """``{variable id: value}`` of the point ``x`` of ``prog``'s decision variables, for
+    :class:`~panther_drake.planning.solvers.ScipOptions` ``start``."""
+    return {v.get_id(): float(val) for v, val in zip(prog.decision_variables(), x,
+                                                     strict=True)}
+
+
+def segment_sequence(terrain, n_after: int) -> list[int]:
+    """A guess of the foothold segment (index) of each of the ``n_after`` stances after
+    the first: the last is the segment under the goal region's centre; the ``n_after - 1``
+    before it go, in x order, on the segments strictly between the start's and the goal's,
+    spread evenly over them (the goal's segment again when there are none).
+
+    Raises:
+        ValueError: no segment under the goal's centre.
+    """
+    i0 = terrain.segment_index(float(terrain.start[0]))
+    goal_x = float(terrain.goal.array().mean(axis=0)[0])
+    ig = terrain.segment_index(goal_x)
+    if ig is None:
+        raise ValueError(f"terrain {terrain.name!r}: no segment under the goal's centre "
+                         f"(x = {goal_x:.3f} m)")
+    order = sorted(range(len(terrain.segments)), key=lambda i: terrain.segments[i].x_lo)
+    a, b = sorted((order.index(i0), order.index(ig)))
+    between = [order[k] for k in range(a + 1, b)]
+    if order.index(ig) < order.index(i0):
+        between = between[::-1]
+    seq = [between[min(len(between) - 1, (k * len(between)) // max(n_after - 1, 1))]
+           if between else ig for k in range(n_after - 1)]
+    return [*seq, ig]

@@ -39,6 +39,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram
 
 from panther_drake.planning import solvers
+from panther_drake.planning.micp import mip_tools
 from panther_drake.planning.plan import JumpPlan
 
 #: Stages of :func:`find_incumbent`, most fixed first.
@@ -85,8 +86,7 @@ class IncumbentResult:
 
     def start(self, prog: MathematicalProgram) -> dict[int, float]:
         """``{variable id: value}`` of the solution (for ``ScipOptions.start``)."""
-        return {v.get_id(): float(val) for v, val in zip(prog.decision_variables(), self.x,
-                                                         strict=True)}
+        return mip_tools.start_values(prog, self.x)
 
     def report(self) -> dict:
         return {"found": self.found, "stage": self.stage, "objective": self.objective,
@@ -94,26 +94,9 @@ class IncumbentResult:
 
 
 def segment_sequence(terrain, n_jumps: int) -> list[int]:
-    """The foothold segment (index) of every stance after the first: the last is the
-    segment under the goal region's centre; the ``n_jumps - 1`` before it go, in x order,
-    on the segments strictly between the start's and the goal's, spread evenly (the goal's
-    segment again when there are none)."""
-    i0 = terrain.segment_index(float(terrain.start[0]))
-    goal_x = float(terrain.goal.array().mean(axis=0)[0])
-    ig = terrain.segment_index(goal_x)
-    if ig is None:
-        raise ValueError(f"terrain {terrain.name!r}: no segment under the goal's centre "
-                         f"(x = {goal_x:.3f} m)")
-    order = sorted(range(len(terrain.segments)), key=lambda i: terrain.segments[i].x_lo)
-    a, b = sorted((order.index(i0), order.index(ig)))
-    between = [order[k] for k in range(a + 1, b)]
-    if order.index(ig) < order.index(i0):
-        between = between[::-1]
-    seq = []
-    for k in range(n_jumps - 1):
-        seq.append(between[min(len(between) - 1, (k * len(between)) // max(n_jumps - 1, 1))]
-                   if between else ig)
-    return [*seq, ig]
+    """The foothold segment (index) of every stance after the first
+    (:func:`~.mip_tools.segment_sequence`)."""
+    return mip_tools.segment_sequence(terrain, n_jumps)
 
 
 def _nearest_cell(ell, q: np.ndarray) -> int:
@@ -175,17 +158,6 @@ def neighbours(ell) -> list[set[int]]:
     return [{m for m, km in enumerate(keys) if len(k & km) >= 2} for k in keys]
 
 
-def _fix(prog: MathematicalProgram, pairs) -> MathematicalProgram:
-    """A clone of ``prog`` with the variables of each pair fixed to the values."""
-    out = prog.Clone()
-    for v, val in pairs:
-        v = np.asarray(v, dtype=object).reshape(-1)
-        if v.size:
-            val = np.asarray(val, dtype=float).reshape(-1)
-            out.AddBoundingBoxConstraint(val, val, v)
-    return out
-
-
 def choices_from_relaxation(rp, segments: list[int] | None = None) -> Choices | None:
     """The guess from the program's structure: ``segments`` (default
     :func:`segment_sequence`) fixed, the aerial times and cells of the LP relaxation's
@@ -197,7 +169,7 @@ def choices_from_relaxation(rp, segments: list[int] | None = None) -> Choices | 
     segments = segments if segments is not None else segment_sequence(rp.terrain,
                                                                        rp.config.n_jumps)
     ch = Choices(list(segments), [], [], "relaxation")
-    prog = _fix(rp.prog, _fixes(rp, ch, "segments"))
+    prog = mip_tools.fix_variables(rp.prog, _fixes(rp, ch, "segments"))
     for c in list(prog.quadratic_costs()):
         prog.RemoveCost(c)
     m = solvers.to_milp(prog)
@@ -209,23 +181,9 @@ def choices_from_relaxation(rp, segments: list[int] | None = None) -> Choices | 
 
     # The relaxed path: its aerial times (relaxed T = sum_k tau_k lam_k) round to the grid,
     # its nodes' configurations give the cells.
-    guess = choices_from_plan(rp, _to_plan(rp, _getter(prog, np.asarray(res.x))))
+    get = mip_tools.solution_getter(prog, np.asarray(res.x))
+    guess = choices_from_plan(rp, _to_plan(rp, get))
     return Choices(list(segments), guess.air, guess.cells, "relaxation")
-
-
-def _getter(prog: MathematicalProgram, x: np.ndarray):
-    """Values of variables, affine expressions or constants (any shape) at ``x``."""
-    idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
-
-    def get(a):
-        arr = np.asarray(a, dtype=object)
-        out = np.empty(arr.shape)
-        for k, e in np.ndenumerate(arr):
-            out[k] = (x[idx[e.get_id()]] if hasattr(e, "get_id") else
-                      e.Evaluate({v: x[idx[v.get_id()]] for v in e.GetVariables()})
-                      if hasattr(e, "Evaluate") else float(e))
-        return out
-    return get
 
 
 def choices_from_relaxed_cells(rp, segments: list[int] | None = None,
@@ -239,7 +197,8 @@ def choices_from_relaxed_cells(rp, segments: list[int] | None = None,
 
     segments = segments if segments is not None else segment_sequence(rp.terrain,
                                                                        rp.config.n_jumps)
-    prog = _fix(rp.prog, _fixes(rp, Choices(list(segments), [], []), "segments"))
+    prog = mip_tools.fix_variables(rp.prog,
+                                   _fixes(rp, Choices(list(segments), [], []), "segments"))
     model, xs = solvers.to_scip(prog)
     idx = {v.get_id(): i for i, v in enumerate(prog.decision_variables())}
     for b in rp.b_cs:
@@ -254,7 +213,7 @@ def choices_from_relaxed_cells(rp, segments: list[int] | None = None,
         return None
     sol = model.getBestSol()
     x = np.array([model.getSolVal(sol, v) for v in xs])
-    guess = choices_from_plan(rp, _to_plan(rp, _getter(prog, x)))
+    guess = choices_from_plan(rp, _to_plan(rp, mip_tools.solution_getter(prog, x)))
     return Choices(list(segments), guess.air, guess.cells, "relaxed_cells")
 
 
@@ -270,7 +229,8 @@ def find_incumbent(rp, choices: Choices, stages: tuple[str, ...] = STAGES,
     n_bin = rp.stats()["binaries"]
     for stage in stages:
         fixes = _fixes(rp, choices, stage)
-        mip = solvers.solve_mip(_fix(rp.prog, fixes), "scip", stage_limit, 1e-4,
+        fixed = mip_tools.fix_variables(rp.prog, fixes)
+        mip = solvers.solve_mip(fixed, "scip", stage_limit, 1e-4,
                                 scip=solvers.ScipOptions(params={"timing/clocktype": 1}))
         res.stages.append({"stage": stage, "status": mip.status, "objective": mip.objective,
                            "cpu_s": mip.cpu_s, "nodes": mip.nodes,

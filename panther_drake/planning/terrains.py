@@ -145,10 +145,17 @@ def r2_parkour() -> Terrain:
     platform with a single jump due to actuator limitations"; the MICP "exploits the left
     platform as a stepping stone towards the goal region by making two consecutive jumps".
 
-    The thesis gives the terrain as a picture; the dimensions are chosen so that, for this
-    R2 (2.56 kg, Table 2.1's limbs and torque limit), one jump from the ground to the goal
-    is infeasible and two via the left platform are not (``benchmarks/README.md``,
-    ``micp``):
+    The thesis gives the terrain as a picture; the dimensions are chosen (a stepping stone
+    half as high as the goal's platform). Measured for this R2 (2.56 kg, Table 2.1's limbs
+    and torque limit; ``benchmarks/README.md``, ``micp`` R2): one jump from the ground to
+    the goal is proven infeasible (SCIP, 3.6 s CPU); whether two via the left platform are
+    feasible is not settled: SCIP finds no incumbent in 600 s CPU, two jumps in double
+    stance only are proven infeasible, and the second jump alone (foothold to foothold at
+    least 0.50 m and 0.20 m up; the forward platform jump needs 0.45 m) is infeasible or
+    undecided from the states tried. With the gap closed (a step at x = 0.75 m, the goal
+    x 0.95-1.20 m) SCIP finds a two-jump plan in double stance (not one with single
+    stances), but R2's controller does not execute it: kept as below until a terrain is
+    both planned and executed. The dimensions:
 
     - ``ground``: x in [-0.60, 0.25] m, R2 starts at rest at x = 0;
     - ``left_platform``: the stepping stone, 0.20 m high, x in [0.25, 0.85] m;

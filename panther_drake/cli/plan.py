@@ -68,3 +68,12 @@ def speed_lines(check: dict, what: str) -> list[str]:
     if not check["within_speed_limit"]:
         line += " -- too fast for the motors"
     return [line]
+
+
+def replan_lines(first: dict) -> list[str]:
+    """The lines on a plan's first solve when the planner re-planned it with the motors'
+    speed limit (``first``: the result's ``first_solve``)."""
+    return [*speed_lines(first["joint_speed"], "first solve's plan (stances)"),
+            "re-planned with the motors' speed limit at the nodes"
+            + (f" ({first['replan']})" if "replan" in first else
+               f" (first solve: {first['mip']['status']}, objective {first['objective']})")]

@@ -20,6 +20,7 @@ from panther_drake.cli.common import add_output_options, positive_int, report
 from panther_drake.cli.plan import (
     EXIT_STATUS_HELP,
     add_clock_options,
+    replan_lines,
     speed_lines,
     terrain_type,
 )
@@ -120,12 +121,7 @@ def run(args: argparse.Namespace) -> int:
     metrics = {"terrain": terrain.name, "plan": result.report()}
     ex = None
     if result.first_solve is not None:
-        first = result.first_solve
-        lines += speed_lines(first["joint_speed"], "first solve's plan (stances)")
-        lines.append("re-planned with the motors' speed limit at the nodes"
-                     + (f" ({first['replan']})" if "replan" in first else
-                        f" (first solve: {first['mip']['status']}, objective "
-                        f"{first['objective']})"))
+        lines += replan_lines(result.first_solve)
     if plan is None:
         if mip.status == "infeasible":
             lines.append(f"no plan: infeasible ({mip.certificate['method']})")

@@ -43,31 +43,16 @@ STAGES = ("cells", "neighbours", "regions", "segments")
 
 
 @dataclass
-class IncumbentResult:
-    """What :func:`find_incumbent` returns: the solution (values of the program's
-    decision variables, None if no stage found one), the stage that found it and one
-    entry per stage tried (status, objective, CPU s, nodes, binaries left free)."""
+class IncumbentResult(mip_tools.Incumbent):
+    """What :func:`find_incumbent` returns (:class:`~.mip_tools.Incumbent`), with the
+    segments fixed and the guessed cell per node (indices into ``polys.cells``) per
+    take-off stance."""
 
-    x: np.ndarray | None
-    stage: str | None
-    objective: float | None
-    stages: list[dict] = field(default_factory=list)
     segments: list[str] = field(default_factory=list)
-    #: Guessed cell per node (indices into ``polys.cells``) per take-off stance.
     cells: list[np.ndarray] = field(default_factory=list)
-    cpu_s: float = 0.0
-
-    @property
-    def found(self) -> bool:
-        return self.x is not None
-
-    def start(self, prog: MathematicalProgram) -> dict[int, float]:
-        """``{variable id: value}`` of the solution (for ``ScipOptions.start``)."""
-        return mip_tools.start_values(prog, self.x)
 
     def report(self) -> dict:
-        return {"found": self.found, "stage": self.stage, "objective": self.objective,
-                "segments": self.segments, "stages": self.stages, "cpu_s": self.cpu_s,
+        return {**super().report(), "segments": self.segments,
                 "cells": [c.tolist() for c in self.cells]}
 
 

@@ -12,11 +12,14 @@ discrete-time flight of (4.5), reading a solution.
   any point ``x`` of a program's decision variables.
 - The fix-and-solve incumbents' pieces, shared by R1's and R2's
   (:mod:`.r1_incumbent`, :mod:`.incumbent`): :func:`segment_sequence` (a guess of the
-  footholds' segments), :func:`fix_variables` (a clone with variables fixed) and
-  :func:`start_values` (a solution as SCIP's start).
+  footholds' segments), :func:`fix_variables` (a clone with variables fixed),
+  :func:`start_values` (a solution as SCIP's start) and :class:`Incumbent` (a stage-wise
+  search's result).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram
@@ -181,3 +184,29 @@ def segment_sequence(terrain, n_after: int) -> list[int]:
     seq = [between[min(len(between) - 1, (k * len(between)) // max(n_after - 1, 1))]
            if between else ig for k in range(n_after - 1)]
     return [*seq, ig]
+
+
+@dataclass
+class Incumbent:
+    """A fix-and-solve search's result: the solution (values of the program's decision
+    variables, None if no stage found one), the stage that found it, its objective, one
+    entry per stage tried (status, objective, CPU s, nodes, binaries left free) and the
+    CPU seconds spent."""
+
+    x: np.ndarray | None
+    stage: str | None
+    objective: float | None
+    stages: list[dict] = field(default_factory=list)
+    cpu_s: float = 0.0
+
+    @property
+    def found(self) -> bool:
+        return self.x is not None
+
+    def start(self, prog: MathematicalProgram) -> dict[int, float]:
+        """``{variable id: value}`` of the solution (for ``ScipOptions.start``)."""
+        return start_values(prog, self.x)
+
+    def report(self) -> dict:
+        return {"found": self.found, "stage": self.stage, "objective": self.objective,
+                "stages": self.stages, "cpu_s": self.cpu_s}

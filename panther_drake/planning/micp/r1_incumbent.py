@@ -36,7 +36,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.solvers import MathematicalProgram
 
 from panther_drake.planning import solvers
 from panther_drake.planning.micp import mip_tools
@@ -68,29 +67,14 @@ class Choices:
 
 
 @dataclass
-class IncumbentResult:
-    """What :func:`find_incumbent` returns: the solution (values of the program's decision
-    variables, None if no stage found one), the stage that found it, one entry per stage
-    tried (status, objective, CPU s, nodes, binaries left free) and the guess."""
+class IncumbentResult(mip_tools.Incumbent):
+    """What :func:`find_incumbent` returns (:class:`~.mip_tools.Incumbent`), with the
+    guess (:meth:`Choices.report`)."""
 
-    x: np.ndarray | None
-    stage: str | None
-    objective: float | None
     choices: dict = field(default_factory=dict)
-    stages: list[dict] = field(default_factory=list)
-    cpu_s: float = 0.0
-
-    @property
-    def found(self) -> bool:
-        return self.x is not None
-
-    def start(self, prog: MathematicalProgram) -> dict[int, float]:
-        """``{variable id: value}`` of the solution (for ``ScipOptions.start``)."""
-        return mip_tools.start_values(prog, self.x)
 
     def report(self) -> dict:
-        return {"found": self.found, "stage": self.stage, "objective": self.objective,
-                "choices": self.choices, "stages": self.stages, "cpu_s": self.cpu_s}
+        return {**super().report(), "choices": self.choices}
 
 
 def segment_sequence(terrain, n_jumps: int) -> list[int]:
